@@ -1,0 +1,132 @@
+"""Where robot descriptions come from: the shipped URDFs and example-robot-data's arms.
+
+A robot is named by a path to a URDF file, by the name of a robot shipped with arsmc
+(``kelly_2dof``), or by the name of a fixed-base arm of example-robot-data (``panda``,
+``ur5``, ...). The example-robot-data 6.x wheel ships the files only, without a Python
+module, so they are found through the distribution's metadata.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import importlib.resources
+from dataclasses import dataclass
+from pathlib import Path
+
+from .errors import UnknownRobotError
+
+__all__ = ["RobotEntry", "example_robot_data_dir", "known_robots", "resolve_robot"]
+
+
+@dataclass(frozen=True)
+class RobotEntry:
+    """One named robot.
+
+    Attributes:
+        name: The name to load it by.
+        path: Its URDF file.
+        package_dirs: Folders that ``package://`` mesh paths are resolved against.
+        origin: ``"arsmc"`` for shipped robots, ``"example-robot-data"`` otherwise.
+        lock_joints: Joints locked by default (the panda's fingers).
+        description: One line for listings.
+    """
+
+    name: str
+    path: Path
+    package_dirs: tuple[Path, ...]
+    origin: str
+    lock_joints: tuple[str, ...] = ()
+    description: str = ""
+
+
+# name -> (file below the robots folder, default locked joints, description). Left out:
+# so101 and finger_edu (a link with a singular inertia), talos_left_arm (mimic gripper).
+_EXAMPLE_ARMS: dict[str, tuple[str, tuple[str, ...], str]] = {
+    "panda": (
+        "panda_description/urdf/panda.urdf",
+        ("panda_finger_joint1", "panda_finger_joint2"),
+        "Franka Emika Panda, fingers locked",
+    ),
+    "ur3": ("ur_description/urdf/ur3_robot.urdf", (), "Universal Robots UR3"),
+    "ur5": ("ur_description/urdf/ur5_robot.urdf", (), "Universal Robots UR5"),
+    "ur10": ("ur_description/urdf/ur10_robot.urdf", (), "Universal Robots UR10"),
+    "double_pendulum": (
+        "double_pendulum_description/urdf/double_pendulum.urdf",
+        (),
+        "double pendulum",
+    ),
+    "double_pendulum_continuous": (
+        "double_pendulum_description/urdf/double_pendulum_continuous.urdf",
+        (),
+        "double pendulum with continuous joints",
+    ),
+    "so100": ("so_arm_description/urdf/so100.urdf", (), "SO-100 arm"),
+    "z1": ("z1_description/urdf/z1.urdf", (), "Unitree Z1"),
+    "xarm7": ("xarm_description/urdf/xarm7.urdf", (), "UFactory xArm 7"),
+    "kinova": ("kinova_description/robots/kinova.urdf", (), "Kinova Jaco"),
+    "asr_twodof": ("asr_twodof_description/urdf/TwoDofs.urdf", (), "ASR planar 2-DOF arm"),
+}
+
+_SHIPPED: dict[str, str] = {
+    "kelly_2dof": "direct-drive 2-DOF arm of the paper (Kelly et al.)",
+}
+
+
+def example_robot_data_dir() -> Path | None:
+    """The ``robots`` folder of the installed example-robot-data, or None if absent."""
+    try:
+        dist = importlib.metadata.distribution("example-robot-data")
+    except importlib.metadata.PackageNotFoundError:
+        return None
+    folder = Path(str(dist.locate_file("cmeel.prefix/share/example-robot-data/robots")))
+    return folder if folder.is_dir() else None
+
+
+def _package_dirs(erd: Path) -> tuple[Path, ...]:
+    # example-robot-data names meshes package://example-robot-data/robots/...
+    return (erd.parent.parent, erd)
+
+
+def _shipped_dir() -> Path:
+    return Path(str(importlib.resources.files("arsmc._robots"))) / "urdf"
+
+
+def known_robots() -> dict[str, RobotEntry]:
+    """Every robot that can be loaded by name, shipped ones first."""
+    entries: dict[str, RobotEntry] = {}
+    shipped = _shipped_dir()
+    for name, description in _SHIPPED.items():
+        entries[name] = RobotEntry(name, shipped / f"{name}.urdf", (shipped,), "arsmc", (), description)
+    erd = example_robot_data_dir()
+    if erd is not None:
+        for name, (relative, locked, description) in _EXAMPLE_ARMS.items():
+            path = erd / relative
+            if path.is_file():
+                entries[name] = RobotEntry(
+                    name, path, _package_dirs(erd), "example-robot-data", locked, description
+                )
+    return entries
+
+
+def resolve_robot(source: str | Path) -> RobotEntry:
+    """Turn a path or a robot name into a :class:`RobotEntry`.
+
+    Args:
+        source: A path to a URDF file, or a name from :func:`known_robots`.
+
+    Raises:
+        UnknownRobotError: ``source`` is neither an existing file nor a known name.
+    """
+    text = str(source)
+    known = known_robots()
+    if text in known:
+        return known[text]
+    path = Path(text).expanduser()
+    looks_like_path = path.suffix.lower() in {".urdf", ".xml"} or "/" in text or "\\" in text
+    if path.is_file() or looks_like_path:
+        package_dirs = [path.parent.resolve(), path.parent.parent.resolve()]
+        erd = example_robot_data_dir()
+        if erd is not None:
+            package_dirs.extend(_package_dirs(erd))
+        return RobotEntry(path.stem, path, tuple(package_dirs), "file")
+    raise UnknownRobotError(text, known)

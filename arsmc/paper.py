@@ -1,0 +1,123 @@
+"""What the paper publishes about its arm and its experiment (Gorji and Yazdanpanah, §5).
+
+This is the one module that speaks of a particular arm: the closed forms below are
+the paper's own equations, kept to check Pinocchio against them and to express θ̂ in
+the paper's coordinates. Everything that runs uses the URDF ``kelly_2dof`` through
+Pinocchio like any other arm.
+
+θ = [θ1, θ2, θ3, b1, b2, θ4, θ5] (NOTES 2.6): inertia terms, viscous friction, then
+gravity terms. The paper's C(q, dq) gives the right C dq but is not the Christoffel
+factorization (NOTES 2.5); the regressor here uses the Christoffel one, as the
+adaptive law needs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .parameters import ParameterBasis, base_parameters, change_basis
+
+__all__ = [
+    "COULOMB",
+    "GAINS",
+    "PARAMETER_NAMES",
+    "STEP_DISTURBANCE",
+    "THETA",
+    "THETA0",
+    "closed_form_coriolis",
+    "closed_form_gravity",
+    "closed_form_mass",
+    "closed_form_regressor",
+    "paper_basis",
+]
+
+PARAMETER_NAMES = ("theta1", "theta2", "theta3", "b1", "b2", "theta4", "theta5")
+THETA = np.array([2.351, 0.084, 0.102, 2.288, 0.175, 38.465, 1.825])
+"""The true parameters as the paper lists them (§5)."""
+THETA0 = np.array([2.88, 0.103, 0.125, 2.803, 0.214, 47.119, 2.235])
+"""The initial estimate θ̂(0) of §5."""
+COULOMB = np.array([50.0, 30.0])
+"""Coulomb friction levels F_c1, F_c2 of the worst condition [N m]."""
+STEP_DISTURBANCE = np.array([400.0, 200.0])
+"""The step disturbance of figure 1 [N m]."""
+GAINS = {
+    "Lambda": np.array([3.0, 8.0]),
+    "beta": np.array([4.0, 10.0]),
+    "Kp": np.array([400.0, 200.0]),
+    "KD": np.array([150.0, 70.0]),
+    "Gamma": np.array([15000.0, 10000.0]),
+    "gamma": np.array([2.0, 2.0, 5.0, 2.0, 4.0, 10.0, 3.0]),
+}
+"""The design parameters of §5 (diagonals)."""
+
+
+def closed_form_mass(q: np.ndarray, theta: np.ndarray = THETA) -> np.ndarray:
+    """M(q) of §5."""
+    c2 = np.cos(q[1])
+    m12 = theta[2] + theta[1] * c2
+    return np.array([[theta[0] + 2 * theta[1] * c2, m12], [m12, theta[2]]])
+
+
+def closed_form_coriolis(q: np.ndarray, dq: np.ndarray, theta: np.ndarray = THETA) -> np.ndarray:
+    """C(q, dq) as the paper prints it (right C dq, not skew-compatible; NOTES 2.5)."""
+    h = theta[1] * np.sin(q[1])
+    return np.array([[-2 * h * dq[1], -h * dq[1]], [h * dq[0], 0.0]])
+
+
+def closed_form_gravity(q: np.ndarray, theta: np.ndarray = THETA) -> np.ndarray:
+    """g(q) of §5 (q = 0 hangs down)."""
+    s12 = np.sin(q[0] + q[1])
+    return np.array([theta[5] * np.sin(q[0]) + theta[6] * s12, theta[6] * s12])
+
+
+def closed_form_regressor(
+    q: np.ndarray, dq: np.ndarray, dq_r: np.ndarray, ddq_r: np.ndarray
+) -> np.ndarray:
+    """Y_paper with Y θ = M ddq_r + C(q, dq) dq_r + g + b dq, Christoffel C [2 x 7]."""
+    s2, c2 = np.sin(q[1]), np.cos(q[1])
+    s1, s12 = np.sin(q[0]), np.sin(q[0] + q[1])
+    theta2_row1 = (
+        2 * c2 * ddq_r[0] + c2 * ddq_r[1] - s2 * dq[1] * dq_r[0] - s2 * (dq[0] + dq[1]) * dq_r[1]
+    )
+    theta2_row2 = c2 * ddq_r[0] + s2 * dq[0] * dq_r[0]
+    return np.array(
+        [
+            [ddq_r[0], theta2_row1, ddq_r[1], dq[0], 0.0, s1, s12],
+            [0.0, theta2_row2, ddq_r[0] + ddq_r[1], 0.0, dq[1], 0.0, s12],
+        ]
+    )
+
+
+def paper_basis(robot, samples: int = 50, seed: int = 0) -> ParameterBasis:
+    """θ in the paper's coordinates for an arm with the paper's structure (NOTES 2.10).
+
+    The split-gravity base set of the URDF (5 inertial/gravity parameters plus two
+    viscous ones) spans the same regressor space as the paper's θ; the constant map
+    T with Y_base = Y_paper T is found by least squares on random states, and the
+    basis becomes θ_paper = T θ_base.
+
+    Raises:
+        ValueError: The robot does not have the paper's structure (wrong size, or the
+            paper's regressor does not reproduce its base regressor).
+    """
+    basis = base_parameters(robot, split_gravity=True, seed=seed)
+    if robot.nv != 2 or basis.size != len(PARAMETER_NAMES):
+        raise ValueError(
+            f"the paper's coordinates need a 2-joint arm with 7 base parameters; "
+            f"{robot.name} has {robot.nv} joints and {basis.size} base parameters"
+        )
+    Y = robot.regressor_function(split_gravity=True)
+    states = zip(*robot.random_states(samples, seed=seed + 1), strict=True)
+    rows_paper, rows_base = [], []
+    for q, dq, dq_r, ddq_r in states:
+        rows_paper.append(closed_form_regressor(q, dq, dq_r, ddq_r))
+        rows_base.append(basis.project(Y(q, dq, dq_r, ddq_r)))
+    W_paper, W_base = np.vstack(rows_paper), np.vstack(rows_base)
+    T, *_ = np.linalg.lstsq(W_paper, W_base, rcond=None)
+    residual = np.abs(W_paper @ T - W_base).max() / np.abs(W_base).max()
+    if residual > 1e-9 or np.linalg.matrix_rank(T) < T.shape[0]:
+        raise ValueError(
+            f"{robot.name} does not have the paper's structure (fit residual {residual:.2e})"
+        )
+    T[np.abs(T) < 1e-12 * np.abs(T).max()] = 0.0
+    return change_basis(basis, T, "paper", PARAMETER_NAMES)

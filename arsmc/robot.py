@@ -1,0 +1,392 @@
+"""A fixed-base serial arm loaded from URDF, with its rigid-body dynamics from Pinocchio.
+
+:func:`load_robot` validates the description first (with clear, one-line errors that
+name the file), then builds the Pinocchio model and the visual and collision geometry.
+The :class:`Robot` carries the model, the joint limits and the friction read from the
+URDF's ``<dynamics>``, and the dynamics of the true parameters: M(q), the Christoffel
+C(q, dq), g(q), the friction torque and the Slotine-Li regressor.
+
+A :class:`Robot` owns one Pinocchio ``Data`` for these convenience methods. The plant
+and the controllers each build their own from ``robot.model`` (the controller never
+reads the true parameters; see :mod:`arsmc.plant`).
+"""
+
+from __future__ import annotations
+
+import warnings
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from . import regressor as _regressor
+from .catalog import resolve_robot
+from .errors import (
+    InvalidInertiaError,
+    RobotFileError,
+    UnknownJointError,
+    UnsupportedRobotError,
+)
+
+__all__ = ["Robot", "load_robot"]
+
+_MOVABLE = {"revolute", "continuous", "prismatic"}
+_REJECTED = {"floating": "a floating base joint", "planar": "a planar joint"}
+_INERTIA_TOL = 1e-12
+
+
+@dataclass
+class Robot:
+    """A fixed-base serial arm with 1-DOF joints.
+
+    Attributes:
+        name: Short name (the robot name or the file's stem).
+        path: The URDF file.
+        model: Pinocchio model with the URDF's (true) parameters.
+        package_dirs: Folders that ``package://`` paths were resolved against.
+        joint_names: Movable joints, in the order of the velocity vector.
+        locked_joints: Joints frozen at their neutral position when loading.
+        position_lower: Lower position limits, one per joint [rad or m]; -inf if absent.
+        position_upper: Upper position limits [rad or m]; +inf if absent.
+        velocity_limit: Velocity limits [rad/s or m/s]; inf if absent.
+        effort_limit: Effort limits [N m or N]; inf if absent.
+        damping: Viscous friction coefficients from ``<dynamics damping>`` [N m s/rad].
+        coulomb: Coulomb friction levels from ``<dynamics friction>`` [N m].
+        notes: What loading changed or noticed (degenerate limits treated as absent).
+    """
+
+    name: str
+    path: Path
+    model: pin.Model
+    package_dirs: tuple[Path, ...]
+    joint_names: tuple[str, ...]
+    locked_joints: tuple[str, ...]
+    position_lower: np.ndarray
+    position_upper: np.ndarray
+    velocity_limit: np.ndarray
+    effort_limit: np.ndarray
+    damping: np.ndarray
+    coulomb: np.ndarray
+    notes: tuple[str, ...] = ()
+    full_model: pin.Model | None = field(default=None, repr=False)
+    data: pin.Data = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self.data = self.model.createData()
+
+    # -- geometry, built on first use (meshes take most of the loading time) -----------
+    @cached_property
+    def visual_model(self) -> pin.GeometryModel:
+        """Pinocchio geometry model of the URDF's visuals, meshes resolved."""
+        return self._geometry(pin.GeometryType.VISUAL)
+
+    @cached_property
+    def collision_model(self) -> pin.GeometryModel:
+        """Pinocchio geometry model of the URDF's collision shapes."""
+        return self._geometry(pin.GeometryType.COLLISION)
+
+    def _geometry(self, kind: pin.GeometryType) -> pin.GeometryModel:
+        full = self.full_model if self.full_model is not None else self.model
+        dirs = [str(p) for p in self.package_dirs]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # pinocchio warns about its own package_dirs use
+            try:
+                geometry = pin.buildGeomFromUrdf(full, str(self.path), kind, package_dirs=dirs)
+            except ValueError as exc:
+                raise RobotFileError(str(self.path), f"geometry could not be loaded: {exc}") from None
+        if self.locked_joints:
+            ids = [full.getJointId(name) for name in self.locked_joints]
+            _, geometry = pin.buildReducedModel(full, geometry, ids, pin.neutral(full))
+        return geometry
+
+    # -- sizes ------------------------------------------------------------------------
+    @property
+    def nq(self) -> int:
+        """Size of the configuration vector (2 per continuous joint)."""
+        return int(self.model.nq)
+
+    @property
+    def nv(self) -> int:
+        """Number of joints, the size of velocities and torques."""
+        return int(self.model.nv)
+
+    @property
+    def n_bodies(self) -> int:
+        """Number of moving bodies (after merging fixed links)."""
+        return int(self.model.njoints) - 1
+
+    # -- configurations ---------------------------------------------------------------
+    def neutral(self) -> np.ndarray:
+        """The neutral configuration (all joint angles zero) [nq]."""
+        return pin.neutral(self.model)
+
+    def integrate(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Step a configuration by a tangent vector: q ⊕ v (nq may differ from nv)."""
+        return pin.integrate(self.model, q, v)
+
+    def difference(self, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+        """Tangent vector from q0 to q1 [nv]."""
+        return pin.difference(self.model, q0, q1)
+
+    def configuration(self, angles: np.ndarray) -> np.ndarray:
+        """Configuration from joint coordinates (angles for revolute and continuous joints)."""
+        angles = np.asarray(angles, dtype=float)
+        if angles.shape != (self.nv,):
+            raise ValueError(f"expected {self.nv} joint coordinates, got shape {angles.shape}")
+        return pin.integrate(self.model, pin.neutral(self.model), angles)
+
+    def coordinates(self, q: np.ndarray) -> np.ndarray:
+        """Joint coordinates of a configuration, the inverse of :meth:`configuration` [nv]."""
+        return pin.difference(self.model, pin.neutral(self.model), q)
+
+    def random_states(
+        self, count: int, seed: int = 0, speed: float = 2.0
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Seeded random states (q, dq, dq_r, ddq_r) for identification and tests.
+
+        Joint coordinates are uniform in [-π, π]; velocities and accelerations uniform
+        in [-speed, speed]. Returns arrays of shape (count, nq) and three of (count, nv).
+        """
+        rng = np.random.default_rng(seed)
+        angles = rng.uniform(-np.pi, np.pi, (count, self.nv))
+        q = np.array([self.configuration(a) for a in angles])
+        dq, dq_r, ddq_r = (rng.uniform(-speed, speed, (count, self.nv)) for _ in range(3))
+        return q, dq, dq_r, ddq_r
+
+    # -- dynamics of the true parameters ----------------------------------------------
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """M(q), the joint-space inertia matrix (symmetric) [nv x nv]."""
+        M = pin.crba(self.model, self.data, q)
+        return np.triu(M) + np.triu(M, 1).T
+
+    def coriolis_matrix(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """C(q, dq) from the Christoffel symbols, so that Mdot - 2C is skew [nv x nv]."""
+        return pin.computeCoriolisMatrix(self.model, self.data, q, dq).copy()
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        """g(q), the gravity torque [nv]."""
+        return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+
+    def friction_torque(self, dq: np.ndarray, smoothing: float = 0.0) -> np.ndarray:
+        """Viscous plus Coulomb friction of the URDF: damping dq + coulomb sign(dq) [nv].
+
+        Args:
+            dq: Joint velocities [nv].
+            smoothing: Velocity scale of a tanh(dq / smoothing) Coulomb law; 0 for sign.
+        """
+        return self.damping * dq + self.coulomb * _regressor.coulomb_shape(dq, smoothing)
+
+    def regressor(
+        self, q: np.ndarray, dq: np.ndarray, dq_r: np.ndarray, ddq_r: np.ndarray
+    ) -> np.ndarray:
+        """The exact Slotine-Li regressor Y(q, dq, dq_r, ddq_r) (NOTES 3).
+
+        ``Y @ robot.parameters`` equals M ddq_r + C(q, dq) dq_r + g + damping dq
+        + coulomb sign(dq). Columns: the 10 standard inertial parameters of every body
+        (``model.inertias[i].toDynamicParameters()`` order), then one viscous and one
+        Coulomb column per joint.
+
+        Returns:
+            Y [nv x (10 n_bodies + 2 nv)].
+        """
+        return self.regressor_function()(q, dq, dq_r, ddq_r)
+
+    def regressor_function(self, split_gravity: bool = False) -> _regressor.SlotineLiRegressor:
+        """A reusable regressor evaluator with its own Pinocchio data (for hot loops)."""
+        return _regressor.SlotineLiRegressor(self.model, split_gravity=split_gravity)
+
+    @cached_property
+    def parameters(self) -> np.ndarray:
+        """The true parameter vector matching :meth:`regressor` (inertias, damping, friction)."""
+        return _regressor.standard_parameters(self.model, self.damping, self.coulomb)
+
+    @cached_property
+    def parameter_names(self) -> tuple[str, ...]:
+        """Names of the columns of :meth:`regressor` (``link.m``, ``joint.viscous``, ...)."""
+        return _regressor.standard_parameter_names(self.model)
+
+
+def load_robot(source: str | Path, lock_joints: tuple[str, ...] | list[str] | None = None) -> Robot:
+    """Load a fixed-base serial arm.
+
+    Args:
+        source: A path to a URDF file, a shipped robot (``kelly_2dof``) or an
+            example-robot-data arm (``panda``, ``ur5``, ...). ``arsmc robots`` lists them.
+        lock_joints: Joints to freeze at their neutral position. None takes the robot's
+            default (the panda's fingers); an empty tuple locks nothing.
+
+    Raises:
+        UnknownRobotError: ``source`` is neither a file nor a known robot.
+        RobotFileError: The file is missing or not well-formed XML.
+        UnsupportedRobotError: Floating or planar base, mimic joints, no movable joint.
+        InvalidInertiaError: A link with non-positive mass or non-physical inertia.
+        UnknownJointError: A joint to lock that the model does not have.
+    """
+    entry = resolve_robot(source)
+    path = entry.path
+    locked = tuple(entry.lock_joints if lock_joints is None else lock_joints)
+    root = _parse_xml(path)
+    _validate(path, root, locked)
+    notes: list[str] = []
+    try:
+        full_model = pin.buildModelFromUrdf(str(path))
+    except ValueError as exc:
+        raise RobotFileError(str(path), f"Pinocchio could not build it: {exc}") from None
+    model = full_model
+    if locked:
+        ids = [full_model.getJointId(name) for name in locked]
+        model = pin.buildReducedModel(full_model, ids, pin.neutral(full_model))
+    joint_names = tuple(model.names[i] for i in range(1, model.njoints))
+    for i in range(1, model.njoints):
+        if model.joints[i].nv != 1:
+            raise UnsupportedRobotError(
+                str(path), f"joint '{model.names[i]}' has {model.joints[i].nv} DOF, expected 1"
+            )
+    limits, limit_notes = _limits(model)
+    notes.extend(limit_notes)
+    robot = Robot(
+        name=entry.name,
+        path=path,
+        model=model,
+        full_model=full_model,
+        package_dirs=entry.package_dirs,
+        joint_names=joint_names,
+        locked_joints=locked,
+        damping=np.array(model.damping, dtype=float),
+        coulomb=np.array(model.friction, dtype=float),
+        notes=tuple(notes),
+        **limits,
+    )
+    _check_mass_matrix(robot)
+    for note in notes:
+        warnings.warn(f"{path.name}: {note}", stacklevel=2)
+    return robot
+
+
+def _parse_xml(path: Path) -> ET.Element:
+    if not path.is_file():
+        raise RobotFileError(str(path), "no such file")
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise RobotFileError(str(path), f"malformed XML: {exc}") from None
+    if root.tag != "robot":
+        raise RobotFileError(str(path), f"root element is <{root.tag}>, expected <robot>")
+    return root
+
+
+def _validate(path: Path, root: ET.Element, locked: tuple[str, ...]) -> None:
+    """Reject what is not a fixed-base serial arm, before Pinocchio sees the file."""
+    where = str(path)
+    joints = root.findall("joint")
+    names = [j.get("name", "") for j in joints]
+    types = {j.get("name", ""): j.get("type", "") for j in joints}
+    for joint in joints:
+        kind = joint.get("type", "")
+        if kind in _REJECTED:
+            raise UnsupportedRobotError(
+                where, f"joint '{joint.get('name')}' is {_REJECTED[kind]}; only fixed-base arms"
+            )
+    movable = [n for n in names if types[n] in _MOVABLE]
+    for name in locked:
+        if name not in movable:
+            raise UnknownJointError(where, name, movable)
+    for joint in joints:
+        name = joint.get("name", "")
+        if joint.find("mimic") is not None and name not in locked:
+            raise UnsupportedRobotError(
+                where, f"joint '{name}' is a mimic joint; lock it (lock_joints) or remove the mimic"
+            )
+    if not [n for n in movable if n not in locked]:
+        raise UnsupportedRobotError(where, "no movable joint (revolute, continuous, prismatic)")
+    children = [j.find("child").get("link") for j in joints if j.find("child") is not None]
+    roots = {link.get("name") for link in root.findall("link")} - set(children)
+    if len(roots) != 1:
+        raise UnsupportedRobotError(where, f"expected one root link, found {sorted(roots)}")
+    for link in root.findall("link"):
+        _check_inertial(where, link)
+
+
+def _check_inertial(where: str, link: ET.Element) -> None:
+    inertial = link.find("inertial")
+    if inertial is None:
+        return
+    name = link.get("name", "?")
+    mass_el = inertial.find("mass")
+    inertia_el = inertial.find("inertia")
+    try:
+        mass = float(mass_el.get("value")) if mass_el is not None else 0.0
+        keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+        v = {k: float(inertia_el.get(k, 0.0)) if inertia_el is not None else 0.0 for k in keys}
+    except (TypeError, ValueError) as exc:
+        raise InvalidInertiaError(where, name, f"unreadable inertial value ({exc})") from None
+    inertia = np.array(
+        [[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]], [v["ixz"], v["iyz"], v["izz"]]]
+    )
+    values = [mass, *inertia.ravel()]
+    if not np.all(np.isfinite(values)):
+        raise InvalidInertiaError(where, name, "mass or inertia is not finite")
+    if mass == 0.0 and not inertia.any():
+        return  # a massless frame marker
+    if mass <= 0.0:
+        raise InvalidInertiaError(where, name, f"mass must be positive, got {mass:g} kg")
+    eig = np.linalg.eigvalsh(inertia)
+    scale = max(abs(eig).max(), 1e-300)
+    if eig[0] <= _INERTIA_TOL * scale:
+        raise InvalidInertiaError(
+            where, name, f"inertia is not positive definite (eigenvalues {np.round(eig, 9).tolist()})"
+        )
+    if eig[0] + eig[1] < eig[2] * (1.0 - 1e-9):
+        raise InvalidInertiaError(
+            where,
+            name,
+            "inertia violates the triangle inequality "
+            f"({eig[0]:.6g} + {eig[1]:.6g} < {eig[2]:.6g} kg m^2)",
+        )
+
+
+def _limits(model: pin.Model) -> tuple[dict, list[str]]:
+    """Limits per joint, with degenerate ones (effort 0, lower = upper) treated as absent."""
+    notes: list[str] = []
+    lower = np.full(model.nv, -np.inf)
+    upper = np.full(model.nv, np.inf)
+    velocity = np.array(model.velocityLimit, dtype=float)
+    effort = np.array(model.effortLimit, dtype=float)
+    for i in range(1, model.njoints):
+        joint = model.joints[i]
+        name = model.names[i]
+        iv = joint.idx_v
+        if joint.nq == joint.nv:  # continuous joints (cos, sin) have no position limits
+            lo = float(model.lowerPositionLimit[joint.idx_q])
+            hi = float(model.upperPositionLimit[joint.idx_q])
+            if np.isfinite(lo) and np.isfinite(hi) and hi > lo:
+                lower[iv], upper[iv] = lo, hi
+            elif np.isfinite(lo) and np.isfinite(hi) and abs(hi - lo) < 1e6:
+                notes.append(f"joint '{name}' has position limits lower = upper = {lo:g}; ignored")
+        if not effort[iv] > 0.0 or not np.isfinite(effort[iv]):
+            if effort[iv] == 0.0:
+                notes.append(f"joint '{name}' has effort limit 0; treated as no limit")
+            effort[iv] = np.inf
+        if not velocity[iv] > 0.0 or not np.isfinite(velocity[iv]):
+            if velocity[iv] == 0.0:
+                notes.append(f"joint '{name}' has velocity limit 0; treated as no limit")
+            velocity[iv] = np.inf
+    limits = dict(
+        position_lower=lower, position_upper=upper, velocity_limit=velocity, effort_limit=effort
+    )
+    return limits, notes
+
+
+def _check_mass_matrix(robot: Robot) -> None:
+    M = robot.mass_matrix(robot.neutral())
+    eig = np.linalg.eigvalsh(M)
+    if not eig[0] > 1e-12 * max(eig[-1], 1e-300):
+        weak = robot.joint_names[int(np.argmin(np.diag(M)))]
+        raise UnsupportedRobotError(
+            str(robot.path),
+            f"the mass matrix is singular (smallest eigenvalue {eig[0]:.3g}): "
+            f"joint '{weak}' moves no mass",
+        )

@@ -1,0 +1,1 @@
+"""Robot descriptions shipped with arsmc (installed as ``arsmc._robots``)."""
