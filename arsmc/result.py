@@ -1,0 +1,168 @@
+"""The record of one simulated run: arrays, the scenario that produced it, its metrics.
+
+Simulate, then look: plots, animations and reports read a :class:`SimulationResult`
+after the run. It saves to and loads from a single ``.npz`` file; the scenario and
+the metrics travel inside it as JSON.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import ConfigError
+
+__all__ = ["SimulationResult"]
+
+_ARRAYS = (
+    "t",
+    "q",
+    "dq",
+    "ddq",
+    "tau",
+    "q_d",
+    "dq_d",
+    "ddq_d",
+    "S",
+    "theta_hat",
+    "F_est",
+    "perturbation",
+    "disturbance",
+    "controller_state",
+)
+
+
+@dataclass
+class SimulationResult:
+    """Arrays sampled at the output times, and what produced them.
+
+    Attributes:
+        t: Output times [s], shape (N,).
+        q: Configurations, (N, nq) (nq may differ from nv for continuous joints).
+        dq: Joint velocities [rad/s], (N, nv).
+        ddq: Joint accelerations [rad/s^2], (N, nv).
+        tau: Motor torques applied to the plant [N m], (N, nv).
+        q_d, dq_d, ddq_d: The reference in joint coordinates, (N, nv) each.
+        S: Sliding variable (zero for controllers without one), (N, nv).
+        theta_hat: Parameter estimate θ̂ in the controller's basis, (N, p); p may be 0.
+        F_est: Perturbation estimate, (N, nv) or (N, 0).
+        perturbation: The true lumped perturbation F̃ the plant reports, (N, nv).
+        disturbance: The external disturbance torque τ_d alone, (N, nv).
+        controller_state: The controller's whole integrated state, (N, nz).
+        scenario: The full scenario as a plain dictionary (TOML-compatible).
+        metrics: Metrics computed from the arrays (see :mod:`arsmc.metrics`).
+        info: Labels: joint and parameter names, controller name, λ_min, ...
+        status: ``"ok"`` or ``"diverged"``.
+        message: Why a run stopped early; empty otherwise.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+    tau: np.ndarray
+    q_d: np.ndarray
+    dq_d: np.ndarray
+    ddq_d: np.ndarray
+    S: np.ndarray
+    theta_hat: np.ndarray
+    F_est: np.ndarray
+    perturbation: np.ndarray
+    disturbance: np.ndarray
+    controller_state: np.ndarray
+    scenario: dict[str, Any] = field(default_factory=dict)
+    metrics: dict[str, Any] = field(default_factory=dict)
+    info: dict[str, Any] = field(default_factory=dict)
+    status: str = "ok"
+    message: str = ""
+
+    @property
+    def error(self) -> np.ndarray:
+        """Tracking error e = q - q_d in joint coordinates [rad], (N, nv)."""
+        return self.q_coordinates - self.q_d
+
+    @property
+    def q_coordinates(self) -> np.ndarray:
+        """Joint coordinates of :attr:`q` (equal to q when nq == nv) [rad], (N, nv)."""
+        coords = self.info.get("q_coordinates")
+        if coords is not None:
+            return np.asarray(coords)
+        return self.q
+
+    @property
+    def joint_names(self) -> list[str]:
+        """Names of the joints, in velocity order."""
+        return list(self.info.get("joint_names", [f"joint{i + 1}" for i in range(self.dq.shape[1])]))
+
+    def load_robot(self):
+        """The robot of the run's scenario, loaded afresh."""
+        from .robot import load_robot
+
+        robot = self.scenario.get("robot", {})
+        lock = robot.get("lock_joints")
+        return load_robot(robot.get("source", "kelly_2dof"), None if lock is None else tuple(lock))
+
+    def save(self, path: str | Path) -> Path:
+        """Write the result to ``path`` (``.npz``), atomically: a temporary name, then rename."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        arrays = {name: np.asarray(getattr(self, name)) for name in _ARRAYS}
+        meta = {
+            "scenario": self.scenario,
+            "metrics": self.metrics,
+            "info": {k: v for k, v in self.info.items() if k != "q_coordinates"},
+            "status": self.status,
+            "message": self.message,
+        }
+        if "q_coordinates" in self.info:
+            arrays["q_coordinates"] = np.asarray(self.info["q_coordinates"])
+        arrays["meta"] = np.array(json.dumps(meta, default=_jsonable))
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".npz", dir=path.parent)
+        os.close(fd)
+        try:
+            np.savez_compressed(tmp, **arrays)
+            os.replace(tmp, path)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> SimulationResult:
+        """Read a result written by :meth:`save`.
+
+        Raises:
+            ConfigError: The file is missing or is not an arsmc result.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise ConfigError("result", f"no such file: {path}")
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                arrays = {name: data[name] for name in _ARRAYS}
+                meta = json.loads(str(data["meta"]))
+                coords = data["q_coordinates"] if "q_coordinates" in data.files else None
+        except (KeyError, ValueError, OSError) as exc:
+            raise ConfigError("result", f"{path} is not an arsmc result ({exc})") from None
+        info = dict(meta.get("info", {}))
+        if coords is not None:
+            info["q_coordinates"] = coords
+        known = {f.name for f in fields(cls)}
+        extra = {k: meta[k] for k in ("scenario", "metrics", "status", "message") if k in known}
+        return cls(**arrays, info=info, **extra)
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"cannot store {type(value).__name__} in a result")
