@@ -11,6 +11,10 @@ with Y_SL π = M ddq_r + C(q, dq) dq_r + g. The first two terms carry no gravity
 "split" regressor, in which the gravity part has parameters of its own (the paper's
 θ4, θ5 are such gravity-only parameters).
 
+Evaluation takes two calls when gravity is not split: the second term is evaluated
+on a copy of the model without gravity, so the gravity of the first call is kept
+instead of being cancelled and added back, and Y(q, 0, 0) is not needed.
+
 Columns: the 10 standard parameters of every body (m, m c, Ixx, Ixy, Iyy, Ixz, Iyz,
 Izz about the joint frame, Pinocchio's ``toDynamicParameters`` order), twice when
 split (inertial part, then gravity part), then one viscous column diag(dq) and one
@@ -61,8 +65,11 @@ def standard_parameter_names(model: pin.Model, split_gravity: bool = False) -> t
 class SlotineLiRegressor:
     """Evaluates the Slotine-Li regressor, reusing its own Pinocchio data and buffers.
 
+    The model is copied once, without gravity, for the velocity-only term: later changes
+    to its kinematics are not seen (changes to ``model.gravity`` are).
+
     Args:
-        model: Pinocchio model; only its kinematics enter the regressor.
+        model: Pinocchio model; its kinematics and gravity enter the regressor.
         split_gravity: Give the gravity part its own copy of the inertial columns.
         smoothing: Velocity scale of a tanh Coulomb column [rad/s]; 0 for sign(dq).
     """
@@ -76,11 +83,22 @@ class SlotineLiRegressor:
         self.n_inertial = 10 * (model.njoints - 1)
         n_rigid = self.n_inertial * (2 if split_gravity else 1)
         self.n_columns = n_rigid + 2 * nv
+        # The velocity-only term of the polarization, without gravity (see module doc).
+        self._free_model = pin.Model(model)
+        self._free_model.gravity = pin.Motion.Zero()
+        self._free_data = self._free_model.createData()
         self._buffer = np.zeros((nv, self.n_columns))
         self._zero = np.zeros(nv)
-        diagonal = np.arange(nv)
-        self._viscous = (diagonal, n_rigid + diagonal)
-        self._coulomb = (diagonal, n_rigid + nv + diagonal)
+        self._v_plus = np.zeros(nv)
+        self._v_minus = np.zeros(nv)
+        # Views into the buffer, so that each call writes in place: the inertial block,
+        # the gravity block and the diagonals of the viscous and Coulomb blocks.
+        Y = self._buffer
+        self._rigid = Y[:, : self.n_inertial]
+        self._gravity = Y[:, self.n_inertial : n_rigid] if split_gravity else None
+        flat = Y.reshape(-1)
+        self._viscous = flat[n_rigid :: self.n_columns + 1][:nv]
+        self._coulomb = flat[n_rigid + nv :: self.n_columns + 1][:nv]
 
     def __call__(
         self, q: np.ndarray, dq: np.ndarray, dq_r: np.ndarray, ddq_r: np.ndarray
@@ -92,18 +110,21 @@ class SlotineLiRegressor:
         self, q: np.ndarray, dq: np.ndarray, dq_r: np.ndarray, ddq_r: np.ndarray
     ) -> np.ndarray:
         """Y(q, dq, dq_r, ddq_r) in an internal buffer that the next call overwrites."""
-        model, data, zero = self.model, self.data, self._zero
-        n = self.n_inertial
-        Y = self._buffer
-        plus = pin.computeJointTorqueRegressor(model, data, q, 0.5 * (dq + dq_r), ddq_r)
-        minus = pin.computeJointTorqueRegressor(model, data, q, 0.5 * (dq - dq_r), zero)
-        static = pin.computeJointTorqueRegressor(model, data, q, zero, zero)
-        if self.split_gravity:
-            np.subtract(plus, minus, out=Y[:, :n])
-            Y[:, n : 2 * n] = static
+        regressor = pin.computeJointTorqueRegressor
+        zero, v_plus, v_minus = self._zero, self._v_plus, self._v_minus
+        np.add(dq, dq_r, out=v_plus)
+        v_plus *= 0.5
+        np.subtract(v_plus, dq_r, out=v_minus)
+        minus = regressor(self._free_model, self._free_data, q, v_minus, zero)
+        if self._gravity is None:
+            plus = regressor(self.model, self.data, q, v_plus, ddq_r)
         else:
-            np.subtract(plus, minus, out=Y[:, :n])
-            Y[:, :n] += static
-        Y[self._viscous] = dq
-        Y[self._coulomb] = coulomb_shape(dq, self.smoothing)
-        return Y
+            plus = regressor(self._free_model, self._free_data, q, v_plus, ddq_r)
+            self._gravity[...] = regressor(self.model, self.data, q, zero, zero)
+        np.subtract(plus, minus, out=self._rigid)
+        self._viscous[...] = dq
+        if self.smoothing > 0.0:
+            np.tanh(np.divide(dq, self.smoothing), out=self._coulomb)
+        else:
+            np.sign(dq, out=self._coulomb)
+        return self._buffer

@@ -35,6 +35,7 @@ __all__ = ["Robot", "load_robot"]
 
 _MOVABLE = {"revolute", "continuous", "prismatic"}
 _REJECTED = {"floating": "a floating base joint", "planar": "a planar joint"}
+_URDF_TYPES = (*sorted(_MOVABLE), "fixed", *sorted(_REJECTED))
 _INERTIA_TOL = 1e-12
 
 
@@ -96,7 +97,9 @@ class Robot:
             try:
                 geometry = pin.buildGeomFromUrdf(full, str(self.path), kind, package_dirs=dirs)
             except ValueError as exc:
-                raise RobotFileError(str(self.path), f"geometry could not be loaded: {exc}") from None
+                raise RobotFileError(
+                    str(self.path), f"geometry could not be loaded: {exc}"
+                ) from None
         if self.locked_joints:
             ids = [full.getJointId(name) for name in self.locked_joints]
             _, geometry = pin.buildReducedModel(full, geometry, ids, pin.neutral(full))
@@ -192,7 +195,11 @@ class Robot:
         Returns:
             Y [nv x (10 n_bodies + 2 nv)].
         """
-        return self.regressor_function()(q, dq, dq_r, ddq_r)
+        return self._default_regressor(q, dq, dq_r, ddq_r)
+
+    @cached_property
+    def _default_regressor(self) -> _regressor.SlotineLiRegressor:
+        return self.regressor_function()
 
     def regressor_function(self, split_gravity: bool = False) -> _regressor.SlotineLiRegressor:
         """A reusable regressor evaluator with its own Pinocchio data (for hot loops)."""
@@ -286,6 +293,12 @@ def _validate(path: Path, root: ET.Element, locked: tuple[str, ...]) -> None:
     types = {j.get("name", ""): j.get("type", "") for j in joints}
     for joint in joints:
         kind = joint.get("type", "")
+        if kind not in _URDF_TYPES:
+            raise RobotFileError(
+                where,
+                f"joint '{joint.get('name')}' has type '{kind}', "
+                f"expected one of {', '.join(_URDF_TYPES)}",
+            )
         if kind in _REJECTED:
             raise UnsupportedRobotError(
                 where, f"joint '{joint.get('name')}' is {_REJECTED[kind]}; only fixed-base arms"
@@ -324,7 +337,11 @@ def _check_inertial(where: str, link: ET.Element) -> None:
     except (TypeError, ValueError) as exc:
         raise InvalidInertiaError(where, name, f"unreadable inertial value ({exc})") from None
     inertia = np.array(
-        [[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]], [v["ixz"], v["iyz"], v["izz"]]]
+        [
+            [v["ixx"], v["ixy"], v["ixz"]],
+            [v["ixy"], v["iyy"], v["iyz"]],
+            [v["ixz"], v["iyz"], v["izz"]],
+        ]
     )
     values = [mass, *inertia.ravel()]
     if not np.all(np.isfinite(values)):
@@ -337,7 +354,9 @@ def _check_inertial(where: str, link: ET.Element) -> None:
     scale = max(abs(eig).max(), 1e-300)
     if eig[0] <= _INERTIA_TOL * scale:
         raise InvalidInertiaError(
-            where, name, f"inertia is not positive definite (eigenvalues {np.round(eig, 9).tolist()})"
+            where,
+            name,
+            f"inertia is not positive definite (eigenvalues {np.round(eig, 9).tolist()})",
         )
     if eig[0] + eig[1] < eig[2] * (1.0 - 1e-9):
         raise InvalidInertiaError(
@@ -364,8 +383,12 @@ def _limits(model: pin.Model) -> tuple[dict, list[str]]:
             hi = float(model.upperPositionLimit[joint.idx_q])
             if np.isfinite(lo) and np.isfinite(hi) and hi > lo:
                 lower[iv], upper[iv] = lo, hi
-            elif np.isfinite(lo) and np.isfinite(hi) and abs(hi - lo) < 1e6:
+            elif hi == lo:
                 notes.append(f"joint '{name}' has position limits lower = upper = {lo:g}; ignored")
+            elif hi < lo:
+                notes.append(
+                    f"joint '{name}' has position limits lower {lo:g} > upper {hi:g}; ignored"
+                )
         if not effort[iv] > 0.0 or not np.isfinite(effort[iv]):
             if effort[iv] == 0.0:
                 notes.append(f"joint '{name}' has effort limit 0; treated as no limit")
