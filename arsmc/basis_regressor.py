@@ -1,0 +1,185 @@
+"""The Slotine-Li regressor in a parameter basis, for a batch of states.
+
+A controller needs Y(q, dq, dq_r, ddq_r) in its own coordinates at every stage. This
+evaluator makes the three Pinocchio calls of the polarization identity (NOTES 3) per
+run, into one raw buffer, then selects and combines the basis columns for the whole
+batch in one compiled call. It holds a kinematic copy of the model: the regressor
+depends on the kinematics only, and the controller must not carry the true inertias.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+import pinocchio as pin
+
+from .parameters import ParameterBasis
+
+__all__ = ["BasisRegressor", "kinematic_model"]
+
+_INERTIAL, _COMBINED, _GRAVITY, _VISCOUS, _COULOMB = 0, 1, 2, 3, 4
+
+
+def kinematic_model(model: pin.Model) -> pin.Model:
+    """A copy of ``model`` with every inertia, damping and friction value erased.
+
+    What a controller may know of the arm: its kinematics. Regressor calls do not
+    depend on the inertias, so they give the same result on this copy.
+    """
+    copy = model.copy()
+    for i in range(copy.njoints):
+        copy.inertias[i] = pin.Inertia.Zero()
+    copy.damping[:] = 0.0
+    copy.friction[:] = 0.0
+    copy.armature[:] = 0.0
+    return copy
+
+
+@numba.njit(cache=True)
+def _project_run(A, Bm, C, dq, kind, index, smoothing, transform, use_transform, selected, out):  # pragma: no cover
+    """One run: basis columns from the raw triple (A, Bm, C) and dq, into out (nv, p)."""
+    nv = A.shape[0]
+    ps = kind.shape[0]
+    p = out.shape[1]
+    for i in range(nv):
+        for c in range(ps):
+            k = kind[c]
+            col = index[c]
+            if k == 0:
+                value = A[i, col] - Bm[i, col]
+            elif k == 1:
+                value = A[i, col] - Bm[i, col] + C[i, col]
+            elif k == 2:
+                value = C[i, col]
+            elif col != i:
+                value = 0.0
+            elif k == 3:
+                value = dq[i]
+            elif smoothing > 0.0:
+                value = np.tanh(dq[i] / smoothing)
+            else:
+                v = dq[i]
+                value = (v > 0.0) - (v < 0.0)
+            selected[i, c] = value
+    if use_transform:
+        for i in range(nv):
+            for c in range(p):
+                acc = 0.0
+                for s in range(ps):
+                    acc += selected[i, s] * transform[s, c]
+                out[i, c] = acc
+    else:
+        for i in range(nv):
+            for c in range(p):
+                out[i, c] = selected[i, c]
+
+
+@numba.njit(cache=True)
+def _project(raw, dq, kind, index, smoothing, transform, use_transform, selected, out):  # pragma: no cover
+    for b in range(raw.shape[0]):
+        _project_run(raw[b, 0], raw[b, 1], raw[b, 2], dq[b], kind, index, smoothing, transform,
+                     use_transform, selected[b], out[b])
+
+
+@numba.njit(cache=True)
+def _polarize(dq, dq_r, plus, minus):  # pragma: no cover
+    B, n = dq.shape
+    for b in range(B):
+        for j in range(n):
+            plus[b, j] = 0.5 * (dq[b, j] + dq_r[b, j])
+            minus[b, j] = 0.5 * (dq[b, j] - dq_r[b, j])
+
+
+class BasisRegressor:
+    """Y(q, dq, dq_r, ddq_r) in a :class:`ParameterBasis`, batched.
+
+    Args:
+        model: The robot's Pinocchio model (only its kinematics are kept).
+        basis: The coordinates of θ̂.
+        batch: Number of runs evaluated together.
+        smoothing: Velocity scale of a tanh Coulomb column [rad/s]; 0 for sign(dq).
+    """
+
+    def __init__(self, model: pin.Model, basis: ParameterBasis, batch: int = 1, smoothing=0.0):
+        self.model = kinematic_model(model)
+        self.data = self.model.createData()
+        self.basis = basis
+        self.batch = int(batch)
+        nv = self.model.nv
+        self.nv = nv
+        n_inertial = 10 * (self.model.njoints - 1)
+        n_rigid = n_inertial * (2 if basis.split_gravity else 1)
+        kind = np.empty(len(basis.selection), dtype=np.int64)
+        index = np.empty(len(basis.selection), dtype=np.int64)
+        for c, col in enumerate(basis.selection):
+            if col < n_inertial:
+                kind[c] = _INERTIAL if basis.split_gravity else _COMBINED
+                index[c] = col
+            elif col < n_rigid:
+                kind[c], index[c] = _GRAVITY, col - n_inertial
+            elif col < n_rigid + nv:
+                kind[c], index[c] = _VISCOUS, col - n_rigid
+            else:
+                kind[c], index[c] = _COULOMB, col - n_rigid - nv
+        self._kind, self._index = kind, index
+        self._use_transform = basis.transform is not None
+        self._transform = (
+            np.ascontiguousarray(basis.transform, dtype=float)
+            if basis.transform is not None
+            else np.zeros((1, 1))
+        )
+        self.smoothing = float(smoothing)
+        self.raw = np.zeros((self.batch, 3, nv, n_inertial))
+        self._selected = np.zeros((self.batch, nv, len(kind)))
+        self.Y = np.zeros((self.batch, nv, basis.size))
+        self._zero = np.zeros(nv)
+        self._plus = np.zeros((self.batch, nv))
+        self._minus = np.zeros((self.batch, nv))
+
+    @property
+    def size(self) -> int:
+        """Number of parameters p."""
+        return self.basis.size
+
+    def evaluate(self, q, dq, dq_r, ddq_r) -> np.ndarray:
+        """Y for every run, (B, nv, p), in a buffer the next call overwrites."""
+        model, data, zero, raw = self.model, self.data, self._zero, self.raw
+        plus, minus = self._plus, self._minus
+        _polarize(dq, dq_r, plus, minus)
+        regressor = pin.computeJointTorqueRegressor
+        if self.batch == 1:  # no copies into the raw buffer
+            q0 = q[0]
+            _project_run(
+                regressor(model, data, q0, plus[0], ddq_r[0]),
+                regressor(model, data, q0, minus[0], zero),
+                regressor(model, data, q0, zero, zero),
+                dq[0], self._kind, self._index, self.smoothing, self._transform,
+                self._use_transform, self._selected[0], self.Y[0],
+            )
+            return self.Y
+        for b in range(self.batch):
+            qb = q[b]
+            raw[b, 0] = regressor(model, data, qb, plus[b], ddq_r[b])
+            raw[b, 1] = regressor(model, data, qb, minus[b], zero)
+            raw[b, 2] = regressor(model, data, qb, zero, zero)
+        return self.project(raw, dq, self.Y)
+
+    def project(self, raw: np.ndarray, dq: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Basis columns of raw regressor triples (B, 3, nv, 10 n_bodies) into ``out``.
+
+        The triple (A, B, C) stands for A - B in the inertial columns, C in the gravity
+        columns (A - B + C unsplit), and ``dq`` (B, nv) fills the friction columns. The
+        observer builds M dq, C dq and g this way from its own Pinocchio calls.
+        """
+        _project(
+            raw,
+            dq,
+            self._kind,
+            self._index,
+            self.smoothing,
+            self._transform,
+            self._use_transform,
+            self._selected,
+            out,
+        )
+        return out

@@ -1,0 +1,97 @@
+"""Gains: validated per-joint diagonals, and the defaults derived from an arm.
+
+Every gain is the diagonal of a diagonal matrix, one value per joint (or per parameter
+for γ). Validation names the key (``controller.Kp``) and says what was expected.
+
+Defaults. For the paper's arm (``kelly_2dof``) they are the paper's (§5). For any other
+arm they are scaled by its inertia at the home posture, m_j = M(q_home)_jj (floored at
+1e-3 max_j m_j so that light wrist joints still get a usable gain):
+
+    Λ_j = 5 1/s, β_j = 6 1/s² (e converges like (s + 2)(s + 3) once S = 0),
+    K_D,j = 0.5 m_j (so |eig(M⁻¹K_D)| stays near 0.5 and a sampled loop can realize it),
+    K_p,j = 50 (m_j + K_D,j) (S decays at about 50 1/s),
+    Γ_j = 5000 m_j (the paper's Γ is about 6000 times its arm's inertia),
+    γ_i = 1, λ_min = 1,
+    computed torque: ω_n = 10 rad/s, critically damped (K_p = 100, K_d = 20 per joint),
+    PD + gravity: K_p,j = ω_n² m_j, K_d,j = 2 ω_n m_j with ω_n = 15 rad/s.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..paper import GAINS as PAPER_GAINS
+
+__all__ = ["default_gains", "diagonal", "positive_scalar"]
+
+PAPER_ARM = "kelly_2dof"
+
+
+def diagonal(key: str, value, size: int, *, allow_zero: bool = False) -> np.ndarray:
+    """A validated diagonal: ``size`` finite values, positive (or non-negative).
+
+    A scalar is repeated on every joint.
+
+    Raises:
+        ConfigError: Wrong size, not finite, or not positive definite.
+    """
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(key, f"expected numbers, got {value!r}") from None
+    if array.ndim == 0:
+        array = np.full(size, float(array))
+    if array.shape != (size,):
+        raise ConfigError(key, f"expected {size} values, got {array.size}")
+    if not np.all(np.isfinite(array)):
+        raise ConfigError(key, f"values must be finite, got {array.tolist()}")
+    bad = array < 0 if allow_zero else array <= 0
+    if np.any(bad):
+        kind = "non-negative" if allow_zero else "positive (the matrix must be positive definite)"
+        raise ConfigError(key, f"values must be {kind}, got {array.tolist()}")
+    return array
+
+
+def positive_scalar(key: str, value) -> float:
+    """A validated positive finite number."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ConfigError(key, f"expected a number, got {value!r}") from None
+    if not np.isfinite(number) or number <= 0:
+        raise ConfigError(key, f"must be positive and finite, got {value!r}")
+    return number
+
+
+def _home_inertia(robot) -> np.ndarray:
+    m = np.diag(robot.mass_matrix(robot.neutral())).copy()
+    return np.maximum(m, 1e-3 * m.max())
+
+
+def default_gains(robot, controller: str, n_parameters: int) -> dict[str, object]:
+    """The default gains of a controller on an arm (see the module docstring)."""
+    if robot.name == PAPER_ARM and n_parameters == len(PAPER_GAINS["gamma"]):
+        paper = {k: np.array(v) for k, v in PAPER_GAINS.items()}
+        paper["lambda_min"] = 1.0
+        if controller in ("arsmc", "compared", "slotine-li"):
+            return paper
+    m = _home_inertia(robot)
+    nv = robot.nv
+    KD = 0.5 * m
+    sliding = {
+        "Lambda": np.full(nv, 5.0),
+        "beta": np.full(nv, 6.0),
+        "Kp": 50.0 * (m + KD),
+        "KD": KD,
+        "Gamma": 5000.0 * m,
+        "gamma": np.ones(n_parameters),
+        "lambda_min": 1.0,
+    }
+    if controller in ("arsmc", "compared", "slotine-li"):
+        return sliding
+    if controller == "computed-torque":
+        return {"Kp": np.full(nv, 100.0), "Kd": np.full(nv, 20.0)}
+    if controller == "pd-gravity":
+        return {"Kp": 225.0 * m, "Kd": 30.0 * m}
+    return {}

@@ -1,0 +1,62 @@
+"""The classic adaptive law of Slotine and Li, on the same sliding variable.
+
+    u = Y θ̂ - K S,     dθ̂/dt = -γ Yᵀ S.
+
+With the Christoffel C (Ṁ - 2C skew) it gives S → 0 and bounded θ̂ for any
+constant parameters; it has no term for a perturbation.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numba
+
+from .adaptive import AdaptiveSliding
+from .base import StateLayout
+from .gains import diagonal
+
+__all__ = ["SlotineLiController"]
+
+
+@numba.njit(cache=True)
+def _slotine_li_law(Y, theta, S, K, gamma, w, dtheta):  # pragma: no cover
+    B, n, p = Y.shape
+    for b in range(B):
+        for i in range(n):
+            acc = 0.0
+            for c in range(p):
+                acc += Y[b, i, c] * theta[b, c]
+            w[b, i] = acc - K[i] * S[b, i]
+        for c in range(p):
+            acc = 0.0
+            for i in range(n):
+                acc += Y[b, i, c] * S[b, i]
+            dtheta[b, c] = -gamma[c] * acc
+
+
+class SlotineLiController(AdaptiveSliding):
+    """Slotine-Li adaptive control (``slotine-li``); K is the ``Kp`` gain."""
+
+    name: ClassVar[str] = "slotine-li"
+
+    def __init__(self, robot, basis, theta0, *, Lambda, beta, Kp, gamma, batch: int = 1,
+                 coulomb_smoothing: float = 0.0) -> None:
+        super().__init__(robot, basis, theta0, Lambda=Lambda, beta=beta, batch=batch,
+                         coulomb_smoothing=coulomb_smoothing)
+        nv, p = robot.nv, basis.size
+        self.K = diagonal("controller.Kp", Kp, nv)
+        self.gamma = diagonal("controller.gamma", gamma, p, allow_zero=True)
+        self.layout = StateLayout((("integral", nv), ("theta_hat", p)))
+
+    def initial_state(self, q0, dq0):
+        return self._zero_state_with_theta0()
+
+    def evaluate(self, t, q, x, dq, reference, z, perturbation, w, dz) -> None:
+        sl = self.layout.slices
+        surface = self.surface
+        surface.evaluate(x, dq, z[:, sl["integral"]], reference)
+        Y = self.regressor.evaluate(q, dq, surface.dq_r, surface.ddq_r)
+        _slotine_li_law(Y, z[:, sl["theta_hat"]], surface.S, self.K, self.gamma, w,
+                        dz[:, sl["theta_hat"]])
+        dz[:, sl["integral"]] = surface.e

@@ -1,0 +1,192 @@
+"""The simulated arm: true parameters, friction, disturbances and torque limits.
+
+The plant owns its own copy of the Pinocchio model and its own data. It is the only
+place that knows the true parameters, the Coulomb friction and the disturbance; the
+controller sees the state, and (``oracle`` estimator only) the lumped perturbation
+the plant chooses to report.
+
+The continuous-time law of the paper feeds the acceleration back (u = w - K_D ddq,
+NOTES 2.4). The plant closes that loop exactly: with diagonal K_D,
+
+    M ddq + h = w - K_D ddq   <=>   (M + K_D) ddq + h = w,
+
+which is Pinocchio's ABA on a copy of the model with ``armature += diag(K_D)``.
+With torque saturation the loop is solved again with the saturated joints' torques
+fixed at their limits, until the set of saturated joints no longer changes.
+
+Every array has a leading batch axis (B runs of the same robot in lock-step).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+import pinocchio as pin
+
+from .disturbances import Disturbance, NoDisturbance
+from .errors import ConfigError
+
+__all__ = ["Plant"]
+
+_PERTURBATIONS = ("lumped", "disturbance")
+
+
+@numba.njit(cache=True)
+def _forces(dq, tau_d, damping, coulomb, smoothing, lumped, friction, perturbation):  # pragma: no cover
+    B, n = dq.shape
+    for b in range(B):
+        for j in range(n):
+            v = dq[b, j]
+            if smoothing > 0.0:
+                shape = np.tanh(v / smoothing)
+            else:
+                shape = (v > 0.0) - (v < 0.0)
+            coulomb_torque = coulomb[j] * shape
+            friction[b, j] = damping[j] * v + coulomb_torque
+            perturbation[b, j] = tau_d[b, j] - coulomb_torque if lumped else tau_d[b, j]
+
+
+class Plant:
+    """A fixed-base arm under friction, disturbance and optional saturation.
+
+    Args:
+        robot: The arm; its model gives the true parameters.
+        batch: Number of runs advanced together.
+        coulomb: Coulomb friction per joint [N m]; None takes the URDF's.
+        coulomb_smoothing: Velocity scale of a tanh Coulomb law [rad/s]; 0 for sign.
+        disturbance: External torque τ_d(t); none by default.
+        disturbance_scale: Per-run factor on τ_d, (batch,); ones by default.
+        saturate: Clip the motor torque at the URDF effort limits.
+        perturbation: What the plant reports as F̃: ``"lumped"`` = τ_d - F_c (case a)
+            or ``"disturbance"`` = τ_d alone (case b) (NOTES 2.9).
+    """
+
+    def __init__(
+        self,
+        robot,
+        *,
+        batch: int = 1,
+        coulomb=None,
+        coulomb_smoothing: float = 0.0,
+        disturbance: Disturbance | None = None,
+        disturbance_scale=None,
+        saturate: bool = False,
+        perturbation: str = "lumped",
+    ) -> None:
+        nv = robot.nv
+        if perturbation not in _PERTURBATIONS:
+            raise ConfigError(
+                "plant.perturbation", f"expected one of {_PERTURBATIONS}, got '{perturbation}'"
+            )
+        self.robot = robot
+        self.batch = int(batch)
+        self.nq, self.nv = robot.nq, nv
+        self.model = robot.model.copy()
+        self.data = self.model.createData()
+        self._loop_model = self.model
+        self._loop_data = self.data
+        self.feedback_gain = np.zeros(nv)
+        self.damping = np.array(robot.damping, dtype=float)
+        self.coulomb = (
+            np.array(robot.coulomb, dtype=float) if coulomb is None else _per_joint(coulomb, nv)
+        )
+        self.coulomb_smoothing = float(coulomb_smoothing)
+        self.disturbance = disturbance if disturbance is not None else NoDisturbance(nv)
+        if self.disturbance.nv != nv:
+            raise ConfigError(
+                "plant.disturbance", f"gives {self.disturbance.nv} torques, the robot has {nv} joints"
+            )
+        self.disturbance_scale = (
+            np.ones(self.batch) if disturbance_scale is None
+            else np.asarray(disturbance_scale, dtype=float).reshape(self.batch)
+        )
+        self.saturate = bool(saturate)
+        self.effort_limit = np.array(robot.effort_limit, dtype=float)
+        self.perturbation_kind = perturbation
+        # Filled by forces(), read by the simulator (and by an oracle estimator).
+        self.disturbance_torque = np.zeros((self.batch, nv))
+        self.friction = np.zeros((self.batch, nv))
+        self.perturbation = np.zeros((self.batch, nv))
+        self._tau_d = np.zeros(nv)
+
+    # -- the acceleration feedback loop ------------------------------------------------
+    def close_loop(self, feedback_gain) -> None:
+        """Solve u = w - diag(feedback_gain) ddq exactly from now on (continuous mode)."""
+        gain = _per_joint(feedback_gain, self.nv)
+        self.feedback_gain = gain
+        if np.any(gain != 0.0):
+            self._loop_model = self.model.copy()
+            self._loop_model.armature = self.model.armature + gain
+            self._loop_data = self._loop_model.createData()
+        else:
+            self._loop_model, self._loop_data = self.model, self.data
+
+    # -- evaluation --------------------------------------------------------------------
+    def forces(self, t: float, dq: np.ndarray) -> None:
+        """Disturbance, friction and reported perturbation at (t, dq), into the buffers."""
+        if self.disturbance.is_zero:
+            self.disturbance_torque[:] = 0.0
+        else:
+            self.disturbance.value_into(t, self._tau_d)
+            np.multiply(self.disturbance_scale[:, None], self._tau_d, out=self.disturbance_torque)
+        _forces(
+            dq,
+            self.disturbance_torque,
+            self.damping,
+            self.coulomb,
+            self.coulomb_smoothing,
+            self.perturbation_kind == "lumped",
+            self.friction,
+            self.perturbation,
+        )
+
+    def acceleration(
+        self, q: np.ndarray, dq: np.ndarray, command: np.ndarray, ddq: np.ndarray, tau: np.ndarray
+    ) -> None:
+        """ddq of the plant under motor torque u = command - K ddq (K from close_loop).
+
+        Call :meth:`forces` first at the same (t, dq). Writes ddq and the applied motor
+        torque u (after saturation) into the given (B, nv) arrays.
+        """
+        external = self.disturbance_torque - self.friction
+        gain = self.feedback_gain
+        for b in range(self.batch):
+            ddq[b] = pin.aba(self._loop_model, self._loop_data, q[b], dq[b], command[b] + external[b])
+        np.subtract(command, gain * ddq, out=tau)
+        if self.saturate:
+            limit = self.effort_limit
+            for b in np.nonzero(np.any(np.abs(tau) > limit, axis=1))[0]:
+                self._saturated(q[b], dq[b], command[b], external[b], ddq[b], tau[b])
+
+    def _saturated(self, q, dq, command, external, ddq, tau) -> None:
+        limit = self.effort_limit
+        gain = self.feedback_gain
+        model = self.model.copy()
+        data = model.createData()
+        fixed = np.abs(tau) > limit
+        for _ in range(self.nv + 1):
+            model.armature = self.model.armature + np.where(fixed, 0.0, gain)
+            u_fixed = np.clip(tau, -limit, limit)
+            drive = np.where(fixed, u_fixed, command)
+            ddq[:] = pin.aba(model, data, q, dq, drive + external)
+            tau[:] = np.where(fixed, u_fixed, command - gain * ddq)
+            over = np.abs(tau) > limit * (1 + 1e-12)
+            if not np.any(over & ~fixed):
+                break
+            fixed |= over
+        np.clip(tau, -limit, limit, out=tau)
+
+    def energy(self, q: np.ndarray, dq: np.ndarray) -> float:
+        """Kinetic plus potential energy of one state [J] (for conservation checks)."""
+        kinetic = pin.computeKineticEnergy(self.model, self.data, q, dq)
+        potential = pin.computePotentialEnergy(self.model, self.data, q)
+        return float(kinetic + potential)
+
+
+def _per_joint(value, nv: int) -> np.ndarray:
+    array = np.asarray(value, dtype=float)
+    if array.ndim == 0:
+        array = np.full(nv, float(array))
+    if array.shape != (nv,):
+        raise ConfigError("plant", f"expected {nv} per-joint values, got shape {array.shape}")
+    return array
