@@ -36,9 +36,17 @@ def kinematic_model(model: pin.Model) -> pin.Model:
 
 
 @numba.njit(cache=True)
-def _project_run(A, Bm, C, dq, kind, index, smoothing, transform, use_transform, selected, out):  # pragma: no cover
-    """One run: basis columns from the raw triple (A, Bm, C) and dq, into out (nv, p)."""
+def _project_run(A, Bm, C, dq, spec, options, transform, selected, out):  # pragma: no cover
+    """One run: basis columns from the raw triple (A, Bm, C) and dq, into out (nv, p).
+
+    ``spec`` rows: column kind, column index; ``options``: [use transform, Coulomb
+    smoothing]. (Packed: a compiled call costs per argument.)
+    """
     nv = A.shape[0]
+    kind = spec[0]
+    index = spec[1]
+    use_transform = options[0] != 0.0
+    smoothing = options[1]
     ps = kind.shape[0]
     p = out.shape[1]
     for i in range(nv):
@@ -75,10 +83,11 @@ def _project_run(A, Bm, C, dq, kind, index, smoothing, transform, use_transform,
 
 
 @numba.njit(cache=True)
-def _project(raw, dq, kind, index, smoothing, transform, use_transform, selected, out):  # pragma: no cover
+def _project(raw, dq, spec, options, transform, selected, out):  # pragma: no cover
     for b in range(raw.shape[0]):
-        _project_run(raw[b, 0], raw[b, 1], raw[b, 2], dq[b], kind, index, smoothing, transform,
-                     use_transform, selected[b], out[b])
+        _project_run(
+            raw[b, 0], raw[b, 1], raw[b, 2], dq[b], spec, options, transform, selected[b], out[b]
+        )
 
 
 @numba.njit(cache=True)
@@ -103,6 +112,11 @@ class BasisRegressor:
     def __init__(self, model: pin.Model, basis: ParameterBasis, batch: int = 1, smoothing=0.0):
         self.model = kinematic_model(model)
         self.data = self.model.createData()
+        # The velocity-only terms run on a gravity-free copy: gravity then needs no
+        # cancelling, and an unsplit basis needs two calls instead of three.
+        self._free = self.model.copy()
+        self._free.gravity = pin.Motion.Zero()
+        self._free_data = self._free.createData()
         self.basis = basis
         self.batch = int(batch)
         nv = self.model.nv
@@ -121,47 +135,71 @@ class BasisRegressor:
                 kind[c], index[c] = _VISCOUS, col - n_rigid
             else:
                 kind[c], index[c] = _COULOMB, col - n_rigid - nv
-        self._kind, self._index = kind, index
         self._use_transform = basis.transform is not None
+        self.smoothing = float(smoothing)
+        self._spec = np.stack([kind, index])
+        self._options = np.array([float(self._use_transform), self.smoothing])
         self._transform = (
             np.ascontiguousarray(basis.transform, dtype=float)
             if basis.transform is not None
             else np.zeros((1, 1))
         )
-        self.smoothing = float(smoothing)
         self.raw = np.zeros((self.batch, 3, nv, n_inertial))
         self._selected = np.zeros((self.batch, nv, len(kind)))
         self.Y = np.zeros((self.batch, nv, basis.size))
         self._zero = np.zeros(nv)
+        self._zero_block = np.zeros((nv, n_inertial))
         self._plus = np.zeros((self.batch, nv))
         self._minus = np.zeros((self.batch, nv))
+        self._selected0, self._Y0 = self._selected[0], self.Y[0]
 
     @property
     def size(self) -> int:
         """Number of parameters p."""
         return self.basis.size
 
-    def evaluate(self, q, dq, dq_r, ddq_r) -> np.ndarray:
-        """Y for every run, (B, nv, p), in a buffer the next call overwrites."""
-        model, data, zero, raw = self.model, self.data, self._zero, self.raw
-        plus, minus = self._plus, self._minus
-        _polarize(dq, dq_r, plus, minus)
+    def evaluate(self, q, dq, dq_r, ddq_r, v_plus=None, v_minus=None) -> np.ndarray:
+        """Y for every run, (B, nv, p), in a buffer the next call overwrites.
+
+        ``v_plus`` and ``v_minus`` are (dq ± dq_r)/2 if the caller has them already
+        (the sliding surface does); they are computed otherwise.
+        """
+        if v_plus is None or v_minus is None:
+            v_plus, v_minus = self._plus, self._minus
+            _polarize(dq, dq_r, v_plus, v_minus)
         regressor = pin.computeJointTorqueRegressor
+        free, free_data, model, data = self._free, self._free_data, self.model, self.data
+        zero, split = self._zero, self.basis.split_gravity
         if self.batch == 1:  # no copies into the raw buffer
             q0 = q[0]
+            minus = regressor(free, free_data, q0, v_minus[0], zero)
+            if split:
+                plus = regressor(free, free_data, q0, v_plus[0], ddq_r[0])
+                static = regressor(model, data, q0, zero, zero)
+            else:
+                plus = regressor(model, data, q0, v_plus[0], ddq_r[0])
+                static = self._zero_block
             _project_run(
-                regressor(model, data, q0, plus[0], ddq_r[0]),
-                regressor(model, data, q0, minus[0], zero),
-                regressor(model, data, q0, zero, zero),
-                dq[0], self._kind, self._index, self.smoothing, self._transform,
-                self._use_transform, self._selected[0], self.Y[0],
+                plus,
+                minus,
+                static,
+                dq[0],
+                self._spec,
+                self._options,
+                self._transform,
+                self._selected0,
+                self._Y0,
             )
             return self.Y
+        raw = self.raw
         for b in range(self.batch):
             qb = q[b]
-            raw[b, 0] = regressor(model, data, qb, plus[b], ddq_r[b])
-            raw[b, 1] = regressor(model, data, qb, minus[b], zero)
-            raw[b, 2] = regressor(model, data, qb, zero, zero)
+            raw[b, 1] = regressor(free, free_data, qb, v_minus[b], zero)
+            if split:
+                raw[b, 0] = regressor(free, free_data, qb, v_plus[b], ddq_r[b])
+                raw[b, 2] = regressor(model, data, qb, zero, zero)
+            else:
+                raw[b, 0] = regressor(model, data, qb, v_plus[b], ddq_r[b])
         return self.project(raw, dq, self.Y)
 
     def project(self, raw: np.ndarray, dq: np.ndarray, out: np.ndarray) -> np.ndarray:
@@ -171,15 +209,5 @@ class BasisRegressor:
         columns (A - B + C unsplit), and ``dq`` (B, nv) fills the friction columns. The
         observer builds M dq, C dq and g this way from its own Pinocchio calls.
         """
-        _project(
-            raw,
-            dq,
-            self._kind,
-            self._index,
-            self.smoothing,
-            self._transform,
-            self._use_transform,
-            self._selected,
-            out,
-        )
+        _project(raw, dq, self._spec, self._options, self._transform, self._selected, out)
         return out

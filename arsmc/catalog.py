@@ -96,7 +96,9 @@ def known_robots() -> dict[str, RobotEntry]:
     entries: dict[str, RobotEntry] = {}
     shipped = _shipped_dir()
     for name, description in _SHIPPED.items():
-        entries[name] = RobotEntry(name, shipped / f"{name}.urdf", (shipped,), "arsmc", (), description)
+        entries[name] = RobotEntry(
+            name, shipped / f"{name}.urdf", (shipped,), "arsmc", (), description
+        )
     erd = example_robot_data_dir()
     if erd is not None:
         for name, (relative, locked, description) in _EXAMPLE_ARMS.items():

@@ -6,7 +6,6 @@ the lumped perturbation to an ``oracle`` estimator only (NOTES 2.3).
 
 from __future__ import annotations
 
-import importlib
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable
@@ -90,8 +89,12 @@ class SumOfSines(Disturbance):
         amplitude = np.atleast_2d(np.asarray(amplitude, dtype=float))
         super().__init__(amplitude.shape[0])
         self.amplitude = amplitude
-        self.omega = np.ascontiguousarray(np.broadcast_to(np.asarray(omega, float), amplitude.shape))
-        self.phase = np.ascontiguousarray(np.broadcast_to(np.asarray(phase, float), amplitude.shape))
+        self.omega = np.ascontiguousarray(
+            np.broadcast_to(np.asarray(omega, float), amplitude.shape)
+        )
+        self.phase = np.ascontiguousarray(
+            np.broadcast_to(np.asarray(phase, float), amplitude.shape)
+        )
         self.offset = np.zeros(self.nv) if offset is None else np.asarray(offset, dtype=float)
         self._scratch = np.zeros((3, self.nv))
 

@@ -33,8 +33,15 @@ from .simulator import SimulatorSettings, Trajectory, run_batch
 __all__ = ["Experiment", "build", "simulate", "to_result"]
 
 _SIMULATOR_KEYS = (
-    "mode", "integrator", "dt", "control_dt", "duration", "output_dt", "divergence_limit",
-    "acceleration_cutoff", "realizability",
+    "mode",
+    "integrator",
+    "dt",
+    "control_dt",
+    "duration",
+    "output_dt",
+    "divergence_limit",
+    "acceleration_cutoff",
+    "realizability",
 )
 _GAIN_KEYS = ("Lambda", "beta", "Kp", "KD", "Kd", "Gamma", "gamma", "lambda_min")
 
@@ -104,7 +111,9 @@ def _disturbance(plant: dict[str, Any], nv: int) -> dist.Disturbance:
         return dist.NoDisturbance(nv)
     if kind == "paper":
         if nv != 2:
-            raise ConfigError("plant.disturbance", f"'paper' is eq. (21) for 2 joints, the robot has {nv}")
+            raise ConfigError(
+                "plant.disturbance", f"'paper' is eq. (21) for 2 joints, the robot has {nv}"
+            )
         return dist.paper_disturbance()
     if kind == "step":
         if "disturbance_amplitude" not in plant:
@@ -139,7 +148,9 @@ def _reference(robot: Robot, section: dict[str, Any], q0, duration: float) -> re
     kind = section.get("kind", "sinusoid")
     if kind == "paper":
         if nv != 2:
-            raise ConfigError("reference.kind", f"'paper' is eq. (20) for 2 joints, the robot has {nv}")
+            raise ConfigError(
+                "reference.kind", f"'paper' is eq. (20) for 2 joints, the robot has {nv}"
+            )
         omega = float(section.get("omega", 1.0))
         if not omega > 0:
             raise ConfigError("reference.omega", f"must be positive, got {omega}")
@@ -208,12 +219,15 @@ def build(
     Raises:
         ConfigError: Any inconsistent or invalid setting, naming its key.
     """
-    section = {name: dict(scenario.get(name, {})) for name in
-               ("robot", "plant", "reference", "controller", "simulator", "metrics")}
+    section = {
+        name: dict(scenario.get(name, {}))
+        for name in ("robot", "plant", "reference", "controller", "simulator", "metrics")
+    }
     if robot is None:
         lock = section["robot"].get("lock_joints")
-        robot = load_robot(section["robot"].get("source", "kelly_2dof"),
-                           None if lock is None else tuple(lock))
+        robot = load_robot(
+            section["robot"].get("source", "kelly_2dof"), None if lock is None else tuple(lock)
+        )
     nv = robot.nv
     settings = _settings(section["simulator"])
     plant_cfg, ctrl_cfg = section["plant"], section["controller"]
@@ -243,7 +257,9 @@ def build(
 
     name = ctrl_cfg.get("name", "arsmc")
     if name not in CONTROLLERS:
-        raise ConfigError("controller.name", f"expected one of {', '.join(CONTROLLERS)}, got '{name}'")
+        raise ConfigError(
+            "controller.name", f"expected one of {', '.join(CONTROLLERS)}, got '{name}'"
+        )
     cls = CONTROLLERS[name]
     info: dict[str, Any] = {"controller": name, "joint_names": list(robot.joint_names)}
     kwargs: dict[str, Any] = {"batch": batch}
@@ -255,12 +271,18 @@ def build(
             start = np.asarray(theta0, dtype=float)
         elif isinstance(start, str):
             if start != "nominal":
-                raise ConfigError("controller.theta0", f"expected a list or 'nominal', got '{start}'")
+                raise ConfigError(
+                    "controller.theta0", f"expected a list or 'nominal', got '{start}'"
+                )
             start = basis.values * float(ctrl_cfg.get("theta0_scale", 1.0))
-        kwargs.update(basis=basis, theta0=start,
-                      coulomb_smoothing=float(ctrl_cfg.get("coulomb_smoothing", 0.0)))
-        info.update(basis=basis.name, parameter_names=list(basis.names),
-                    theta_true=basis.values.tolist())
+        kwargs.update(
+            basis=basis,
+            theta0=start,
+            coulomb_smoothing=float(ctrl_cfg.get("coulomb_smoothing", 0.0)),
+        )
+        info.update(
+            basis=basis.name, parameter_names=list(basis.names), theta_true=basis.values.tolist()
+        )
     elif name in ("computed-torque", "pd-gravity"):
         factor = float(ctrl_cfg.get("model_error", 1.2))
         if not (math.isfinite(factor) and factor > 0):
@@ -268,7 +290,7 @@ def build(
         kwargs["nominal"] = scaled_model(robot.model, factor)
         info["model_error"] = factor
     accepted = set(inspect.signature(cls.__init__).parameters)
-    gains = default_gains(robot, name, basis.size if basis is not None else 0)
+    gains = default_gains(robot, name, kwargs.get("theta0"))
     gains.update({k: ctrl_cfg[k] for k in _GAIN_KEYS if k in ctrl_cfg})
     for key in ("estimator", "observer_gain", "F0"):
         if key in ctrl_cfg:
@@ -288,8 +310,9 @@ def build(
         lambda_min=getattr(controller, "lambda_min", None),
         effort_limit=[float(x) for x in robot.effort_limit],
     )
-    return Experiment(scenario, robot, plant, controller, reference, settings, q0_config, dq0,
-                      basis, info)
+    return Experiment(
+        scenario, robot, plant, controller, reference, settings, q0_config, dq0, basis, info
+    )
 
 
 def to_result(experiment: Experiment, trajectory: Trajectory, run: int = 0) -> SimulationResult:
@@ -301,8 +324,10 @@ def to_result(experiment: Experiment, trajectory: Trajectory, run: int = 0) -> S
         coords = q
     else:
         coords = np.array(
-            [robot.coordinates(row) if np.all(np.isfinite(row)) else np.full(robot.nv, np.nan)
-             for row in q]
+            [
+                robot.coordinates(row) if np.all(np.isfinite(row)) else np.full(robot.nv, np.nan)
+                for row in q
+            ]
         )
     z = tr.z[run]
     parts = controller.parts(z)
@@ -311,21 +336,36 @@ def to_result(experiment: Experiment, trajectory: Trajectory, run: int = 0) -> S
     if robot.nq != robot.nv:
         info["q_coordinates"] = coords
     result = SimulationResult(
-        t=tr.t, q=q, dq=tr.dq[run], ddq=tr.ddq[run], tau=tr.tau[run],
-        q_d=tr.reference[:, 0], dq_d=tr.reference[:, 1], ddq_d=tr.reference[:, 2],
-        S=tr.S[run], theta_hat=parts.get("theta_hat", np.zeros((len(tr.t), 0))),
+        t=tr.t,
+        q=q,
+        dq=tr.dq[run],
+        ddq=tr.ddq[run],
+        tau=tr.tau[run],
+        q_d=tr.reference[:, 0],
+        dq_d=tr.reference[:, 1],
+        ddq_d=tr.reference[:, 2],
+        S=tr.S[run],
+        theta_hat=parts.get("theta_hat", np.zeros((len(tr.t), 0))),
         F_est=parts.get("F_est", np.zeros((len(tr.t), 0))),
-        perturbation=tr.perturbation[run], disturbance=tr.disturbance[run],
-        controller_state=z, scenario=experiment.scenario, info=info,
+        perturbation=tr.perturbation[run],
+        disturbance=tr.disturbance[run],
+        controller_state=z,
+        scenario=experiment.scenario,
+        info=info,
     )
     if np.isfinite(tr.diverged_at[run]):
         result.status = "diverged"
         result.message = f"diverged at t = {tr.diverged_at[run]:.4f} s: {tr.diverged_reason[run]}"
     del nv
     result.metrics = compute_metrics(
-        result.t, coords - result.q_d, result.tau, result.S, robot.effort_limit,
+        result.t,
+        coords - result.q_d,
+        result.tau,
+        result.S,
+        robot.effort_limit,
         tail=float(experiment.scenario.get("metrics", {}).get("tail", 0.5)),
-        theta_hat=result.theta_hat, theta_true=info.get("theta_true"),
+        theta_hat=result.theta_hat,
+        theta_true=info.get("theta_true"),
     )
     result.metrics["status"] = result.status
     return result
@@ -356,8 +396,14 @@ def simulate(
         resolved = resolve(apply_overrides(scenario, overrides or []))
     experiment = build(resolved)
     trajectory = run_batch(
-        experiment.robot, experiment.plant, experiment.controller, experiment.reference,
-        experiment.settings, experiment.q0, experiment.dq0, progress,
+        experiment.robot,
+        experiment.plant,
+        experiment.controller,
+        experiment.reference,
+        experiment.settings,
+        experiment.q0,
+        experiment.dq0,
+        progress,
     )
     result = to_result(experiment, trajectory)
     if result.status == "diverged" and raise_on_divergence:
@@ -365,8 +411,12 @@ def simulate(
         index = int(np.argmax(~np.isfinite(result.t) | (result.t >= t_div))) - 1
         dq = result.dq[max(index, 0)]
         joint = int(np.nanargmax(np.abs(dq))) if np.isfinite(dq).any() else 0
-        error = SimulationDiverged(t_div, experiment.robot.joint_names[joint], "speed",
-                                   float(np.abs(dq[joint])) if np.isfinite(dq).any() else np.nan)
+        error = SimulationDiverged(
+            t_div,
+            experiment.robot.joint_names[joint],
+            "speed",
+            float(np.abs(dq[joint])) if np.isfinite(dq).any() else np.nan,
+        )
         error.result = result
         raise error
     return result

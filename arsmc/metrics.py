@@ -75,7 +75,8 @@ def compute_metrics(
         "max_abs_error_tail": _nanmax_abs(error[mask]),
         "rms_error_tail": (
             np.sqrt(np.mean(error[mask] ** 2, axis=0)).tolist()
-            if mask.any() else [float("nan")] * error.shape[1]
+            if mask.any()
+            else [float("nan")] * error.shape[1]
         ),
         "max_abs_error": _nanmax_abs(error),
         "peak_torque": _nanmax_abs(tau),

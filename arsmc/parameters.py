@@ -128,8 +128,11 @@ def base_parameters(
     names = []
     for row in range(rank):
         terms = [names_full[rigid_cols[row]]]
-        terms += [names_full[c] for c, b in zip(candidates[dependent], beta[row], strict=True)
-                  if abs(b) > 1e-12]
+        terms += [
+            names_full[c]
+            for c, b in zip(candidates[dependent], beta[row], strict=True)
+            if abs(b) > 1e-12
+        ]
         names.append(" + ".join(terms[:1]) + (" (regrouped)" if len(terms) > 1 else ""))
     names += [names_full[c] for c in friction_cols]
     return ParameterBasis(

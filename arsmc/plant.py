@@ -32,18 +32,21 @@ _PERTURBATIONS = ("lumped", "disturbance")
 
 
 @numba.njit(cache=True)
-def _forces(dq, tau_d, damping, coulomb, smoothing, lumped, friction, perturbation):  # pragma: no cover
+def _forces(dq, tau_d, coefficients, smoothing, lumped, out):  # pragma: no cover
+    """out rows: friction, perturbation F̃, external torque τ_d - friction (each (B, nv)).
+
+    ``coefficients`` rows: viscous damping, Coulomb level.
+    """
     B, n = dq.shape
     for b in range(B):
         for j in range(n):
             v = dq[b, j]
-            if smoothing > 0.0:
-                shape = np.tanh(v / smoothing)
-            else:
-                shape = (v > 0.0) - (v < 0.0)
-            coulomb_torque = coulomb[j] * shape
-            friction[b, j] = damping[j] * v + coulomb_torque
-            perturbation[b, j] = tau_d[b, j] - coulomb_torque if lumped else tau_d[b, j]
+            shape = np.tanh(v / smoothing) if smoothing > 0.0 else (v > 0.0) - (v < 0.0)
+            coulomb_torque = coefficients[1, j] * shape
+            friction = coefficients[0, j] * v + coulomb_torque
+            out[0, b, j] = friction
+            out[1, b, j] = tau_d[b, j] - coulomb_torque if lumped else tau_d[b, j]
+            out[2, b, j] = tau_d[b, j] - friction
 
 
 class Plant:
@@ -94,20 +97,29 @@ class Plant:
         self.disturbance = disturbance if disturbance is not None else NoDisturbance(nv)
         if self.disturbance.nv != nv:
             raise ConfigError(
-                "plant.disturbance", f"gives {self.disturbance.nv} torques, the robot has {nv} joints"
+                "plant.disturbance",
+                f"gives {self.disturbance.nv} torques, the robot has {nv} joints",
             )
         self.disturbance_scale = (
-            np.ones(self.batch) if disturbance_scale is None
+            np.ones(self.batch)
+            if disturbance_scale is None
             else np.asarray(disturbance_scale, dtype=float).reshape(self.batch)
         )
         self.saturate = bool(saturate)
         self.effort_limit = np.array(robot.effort_limit, dtype=float)
         self.perturbation_kind = perturbation
+        self.supplies_perturbation = True
         # Filled by forces(), read by the simulator (and by an oracle estimator).
         self.disturbance_torque = np.zeros((self.batch, nv))
-        self.friction = np.zeros((self.batch, nv))
-        self.perturbation = np.zeros((self.batch, nv))
-        self._tau_d = np.zeros(nv)
+        self._forces = np.zeros((3, self.batch, nv))
+        self.friction, self.perturbation, self._external = self._forces
+        self._coefficients = np.stack([self.damping, self.coulomb])
+        self._lumped = perturbation == "lumped"
+        self._unscaled = bool(np.all(self.disturbance_scale == 1.0))
+        self._tau_d = self.disturbance_torque[0] if self.batch == 1 else np.zeros(nv)
+        self._drive = np.zeros(nv)
+        self._tau = np.zeros((self.batch, nv))
+        self._pool = None
 
     # -- the acceleration feedback loop ------------------------------------------------
     def close_loop(self, feedback_gain) -> None:
@@ -120,39 +132,63 @@ class Plant:
             self._loop_data = self._loop_model.createData()
         else:
             self._loop_model, self._loop_data = self.model, self.data
+        if self.batch > 1:
+            # Batched ABA; one thread: the cores are better spent on parallel batches.
+            self._pool = pin.ModelPool(self._loop_model, self.batch)
+            self._columns = np.zeros((4, self.nv, self.batch))
+            self._q_columns = np.zeros((self.nq, self.batch))
 
     # -- evaluation --------------------------------------------------------------------
     def forces(self, t: float, dq: np.ndarray) -> None:
         """Disturbance, friction and reported perturbation at (t, dq), into the buffers."""
         if self.disturbance.is_zero:
             self.disturbance_torque[:] = 0.0
+        elif self.batch == 1 and self._unscaled:
+            self.disturbance.value_into(t, self._tau_d)
         else:
             self.disturbance.value_into(t, self._tau_d)
             np.multiply(self.disturbance_scale[:, None], self._tau_d, out=self.disturbance_torque)
         _forces(
             dq,
             self.disturbance_torque,
-            self.damping,
-            self.coulomb,
+            self._coefficients,
             self.coulomb_smoothing,
-            self.perturbation_kind == "lumped",
-            self.friction,
-            self.perturbation,
+            self._lumped,
+            self._forces,
         )
 
     def acceleration(
-        self, q: np.ndarray, dq: np.ndarray, command: np.ndarray, ddq: np.ndarray, tau: np.ndarray
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        command: np.ndarray,
+        ddq: np.ndarray,
+        tau: np.ndarray | None = None,
     ) -> None:
         """ddq of the plant under motor torque u = command - K ddq (K from close_loop).
 
-        Call :meth:`forces` first at the same (t, dq). Writes ddq and the applied motor
-        torque u (after saturation) into the given (B, nv) arrays.
+        Call :meth:`forces` first at the same (t, dq). Writes ddq, and the applied motor
+        torque u (after saturation) if ``tau`` is given, into (B, nv) arrays.
         """
-        external = self.disturbance_torque - self.friction
-        gain = self.feedback_gain
-        for b in range(self.batch):
-            ddq[b] = pin.aba(self._loop_model, self._loop_data, q[b], dq[b], command[b] + external[b])
-        np.subtract(command, gain * ddq, out=tau)
+        external = self._external
+        if self.batch == 1:
+            np.add(command[0], external[0], out=self._drive)
+            ddq[0] = pin.aba(self._loop_model, self._loop_data, q[0], dq[0], self._drive)
+        else:
+            if self._pool is None:
+                self.close_loop(self.feedback_gain)
+            columns = self._columns
+            self._q_columns[:] = q.T
+            columns[1] = dq.T
+            np.add(command, external, out=columns[2].T)
+            pin.abaInParallel(1, self._pool, self._q_columns, columns[1], columns[2], columns[3])
+            ddq[:] = columns[3].T
+        if tau is None and not self.saturate:
+            return
+        if tau is None:
+            tau = self._tau
+        np.multiply(self.feedback_gain, ddq, out=tau)
+        np.subtract(command, tau, out=tau)
         if self.saturate:
             limit = self.effort_limit
             for b in np.nonzero(np.any(np.abs(tau) > limit, axis=1))[0]:

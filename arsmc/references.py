@@ -171,7 +171,8 @@ class Waypoints(Reference):
         positions = np.asarray(positions, dtype=float)
         if positions.ndim != 2 or positions.shape[0] != times.shape[0] or len(times) < 2:
             raise ConfigError(
-                "reference.file", f"need at least 2 waypoints of equal length, got {positions.shape}"
+                "reference.file",
+                f"need at least 2 waypoints of equal length, got {positions.shape}",
             )
         if np.any(np.diff(times) <= 0):
             raise ConfigError("reference.file", "waypoint times must be strictly increasing")
@@ -198,11 +199,14 @@ class Waypoints(Reference):
                 except ValueError:
                     if not rows and number == 1:
                         continue  # header
-                    raise ConfigError("reference.file", f"{path}:{number}: not numbers: {row}") from None
+                    raise ConfigError(
+                        "reference.file", f"{path}:{number}: not numbers: {row}"
+                    ) from None
                 if len(values) != nv + 1:
                     raise ConfigError(
                         "reference.file",
-                        f"{path}:{number}: expected time and {nv} joint values, got {len(values)} columns",
+                        f"{path}:{number}: expected time and {nv} joint values, "
+                        f"got {len(values)} columns",
                     )
                 rows.append(values)
         data = np.array(rows)

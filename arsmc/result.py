@@ -98,7 +98,9 @@ class SimulationResult:
     @property
     def joint_names(self) -> list[str]:
         """Names of the joints, in velocity order."""
-        return list(self.info.get("joint_names", [f"joint{i + 1}" for i in range(self.dq.shape[1])]))
+        return list(
+            self.info.get("joint_names", [f"joint{i + 1}" for i in range(self.dq.shape[1])])
+        )
 
     def load_robot(self):
         """The robot of the run's scenario, loaded afresh."""

@@ -51,7 +51,8 @@ SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], str]]] = {
         "coulomb_smoothing": (_NUMBER, "tanh velocity scale of Coulomb friction [rad/s]; 0: sign"),
         "disturbance": ((str,), "none | paper | step | sines | function"),
         "disturbance_amplitude": (
-            _LIST_OR_NUMBER, "step: torque per joint; sines: amplitudes per joint and term [N m]",
+            _LIST_OR_NUMBER,
+            "step: torque per joint; sines: amplitudes per joint and term [N m]",
         ),
         "disturbance_omega": (_LIST_OR_NUMBER, "sines: angular frequencies [rad/s]"),
         "disturbance_phase": (_LIST_OR_NUMBER, "sines: phases [rad]"),
@@ -59,7 +60,10 @@ SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], str]]] = {
         "disturbance_function": ((str,), "function: 'module:function' or 'file.py:function'"),
         "disturbance_scale": (_NUMBER, "factor on the whole disturbance [-]"),
         "saturation": ((bool,), "clip motor torques at the URDF effort limits"),
-        "perturbation": ((str,), "what F̃ is: lumped (τ_d - F_c, case a) | disturbance (τ_d, case b)"),
+        "perturbation": (
+            (str,),
+            "what F̃ is: lumped (τ_d - F_c, case a) | disturbance (τ_d, case b)",
+        ),
         "report_perturbation": ((bool,), "the plant can hand F̃ to an oracle estimator"),
         "q0": (_LIST_OR_NUMBER, "initial joint coordinates [rad]"),
         "dq0": (_LIST_OR_NUMBER, "initial joint velocities [rad/s]"),
@@ -82,7 +86,10 @@ SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], str]]] = {
         "lambda_min": (_NUMBER, "arsmc: λ_min of eq. (11) [-]"),
         "Lambda": (_LIST_OR_NUMBER, "diagonal of Λ [1/s]"),
         "beta": (_LIST_OR_NUMBER, "diagonal of β [1/s^2]"),
-        "Kp": (_LIST_OR_NUMBER, "diagonal of K_p [N m s/rad]; computed-torque [1/s^2], pd-gravity [N m/rad]"),
+        "Kp": (
+            _LIST_OR_NUMBER,
+            "diagonal of K_p [N m s/rad]; computed-torque [1/s^2], pd-gravity [N m/rad]",
+        ),
         "KD": (_LIST_OR_NUMBER, "arsmc: diagonal of K_D [N m s^2/rad]"),
         "Kd": (_LIST_OR_NUMBER, "computed-torque [1/s], pd-gravity [N m s/rad]: derivative gain"),
         "Gamma": (_LIST_OR_NUMBER, "diagonal of Γ, F_est adaptation [N m/rad]"),
@@ -207,7 +214,8 @@ def _check_types(data: dict[str, Any], source: str | None) -> None:
             if not isinstance(value, types):
                 names = " or ".join(t.__name__ for t in types)
                 raise ConfigError(
-                    f"{section}.{key}", f"expected {names}, got {type(value).__name__} {value!r}",
+                    f"{section}.{key}",
+                    f"expected {names}, got {type(value).__name__} {value!r}",
                     source,
                 )
             if isinstance(value, float) and not math.isfinite(value):

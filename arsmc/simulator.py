@@ -103,20 +103,20 @@ class SimulatorSettings:
     @property
     def steps(self) -> int:
         """Number of integration steps."""
-        return int(round(self.duration / self.dt))
+        return round(self.duration / self.dt)
 
     @property
     def control_every(self) -> int:
         """Integration steps per controller period (sampled mode)."""
         period = self.control_dt if self.control_dt is not None else self.dt
-        return int(round(period / self.dt))
+        return round(period / self.dt)
 
     @property
     def output_every(self) -> int:
         """Integration steps per recorded sample."""
         if self.output_dt is not None:
-            return int(round(self.output_dt / self.dt))
-        every = max(1, int(round(1e-3 / self.dt)))  # 1 kHz records by default
+            return round(self.output_dt / self.dt)
+        every = max(1, round(1e-3 / self.dt))  # 1 kHz records by default
         if self.mode == "sampled":
             every = max(every, self.control_every)
             every -= every % self.control_every
@@ -158,10 +158,9 @@ def _axpy(out, x, h, k):  # pragma: no cover
 
 
 @numba.njit(cache=True)
-def _rk4_finish(x, h, k1, k2, k3, k4, nq, nv):  # pragma: no cover
-    """x += h/6 (k1 + 2 k2 + 2 k3 + k4); returns the largest |dq| per run, NaN if not finite."""
+def _rk4_finish(x, h, k1, k2, k3, k4, nq, nv, worst):  # pragma: no cover
+    """x += h/6 (k1 + 2 k2 + 2 k3 + k4); worst = the largest |dq| per run (NaN if not finite)."""
     B, n = x.shape
-    worst = np.zeros(B)
     c = h / 6.0
     for b in range(B):
         finite = True
@@ -176,7 +175,29 @@ def _rk4_finish(x, h, k1, k2, k3, k4, nq, nv):  # pragma: no cover
             if a > m:
                 m = a
         worst[b] = m if finite else np.nan
-    return worst
+
+
+@numba.njit(cache=True)
+def _over(worst, limit):  # pragma: no cover
+    """True if any run's worst speed is over the limit or not finite."""
+    for b in range(worst.shape[0]):  # noqa: SIM110 (no generators in compiled code)
+        if not worst[b] <= limit:
+            return True
+    return False
+
+
+@numba.njit(cache=True)
+def _record(i, X, signals, alive, out_state, out_signals):  # pragma: no cover
+    """Copy the state (B, nx) and the signals (S, B, nv) of the runs still alive into row i."""
+    B = X.shape[0]
+    for b in range(B):
+        if not alive[b]:
+            continue
+        for k in range(X.shape[1]):
+            out_state[b, i, k] = X[b, k]
+        for s in range(signals.shape[0]):
+            for j in range(signals.shape[2]):
+                out_signals[b, i, s, j] = signals[s, b, j]
 
 
 class _Dynamics:
@@ -194,6 +215,9 @@ class _Dynamics:
         self.x = np.zeros((B, nv))
         self.nx = nq + nv + controller.state_size
         self.nk = 2 * nv + controller.state_size
+        self._cache: dict = {}
+        self.worst = np.zeros(B)
+        self.always_torque = controller.needs_applied_torque or plant.saturate
 
     def coordinates(self, q: np.ndarray) -> np.ndarray:
         if self.euclidean:
@@ -203,24 +227,50 @@ class _Dynamics:
             self.x[b] = pin.difference(self.model, neutral, q[b])
         return self.x
 
-    def __call__(self, t: float, X: np.ndarray, K: np.ndarray) -> None:
-        """Write dX/dt (tangent: dq, ddq, dz) of the state X into K."""
-        nq, nv = self.nq, self.nv
-        q = X[:, :nq]
-        dq = X[:, nq : nq + nv]
-        z = X[:, nq + nv :]
-        dz = K[:, 2 * nv :]
+    def _views(self, X: np.ndarray, K: np.ndarray):
+        # The integrators pass the same few buffers over and over: slice them once.
+        key = (id(X), id(K))
+        views = self._cache.get(key)
+        if views is None:
+            nq, nv = self.nq, self.nv
+            views = (
+                X,
+                K,
+                X[:, :nq],
+                X[:, nq : nq + nv],
+                X[:, nq + nv :],
+                K[:, :nv],
+                K[:, nv : 2 * nv],
+                K[:, 2 * nv :],
+            )
+            self._cache[key] = views
+        return views
+
+    def __call__(self, t: float, X: np.ndarray, K: np.ndarray, torque: bool = True) -> None:
+        """Write dX/dt (tangent: dq, ddq, dz) of the state X into K.
+
+        ``torque``: also compute the applied torque ``self.u`` (needed for records,
+        observers and saturation; skipped on the other RK4 stages).
+        """
+        _, _, q, dq, z, dq_out, ddq, dz = self._views(X, K)
         plant, controller = self.plant, self.controller
         self.reference.sample_into(t, self.ref)
         plant.forces(t, dq)
         controller.evaluate(
-            t, q, self.coordinates(q), dq, self.ref, z,
-            plant.perturbation if controller.needs_perturbation else None, self.w, dz,
+            t,
+            q,
+            q if self.euclidean else self.coordinates(q),
+            dq,
+            self.ref,
+            z,
+            plant.perturbation if controller.needs_perturbation else None,
+            self.w,
+            dz,
         )
-        plant.acceleration(q, dq, self.w, K[:, nv : 2 * nv], self.u)
+        plant.acceleration(q, dq, self.w, ddq, self.u if torque or self.always_torque else None)
         if controller.needs_applied_torque:
             controller.complete(q, dq, z, self.u, dz)
-        K[:, :nv] = dq
+        dq_out[:] = dq
 
 
 def _realizability(robot, controller: Controller, reference: Reference, settings, q0) -> float:
@@ -234,7 +284,9 @@ def _realizability(robot, controller: Controller, reference: Reference, settings
     worst = 0.0
     for q in configurations:
         M = robot.mass_matrix(q)
-        worst = max(worst, float(np.max(np.abs(np.linalg.eigvals(np.linalg.solve(M, np.diag(gain)))))))
+        worst = max(
+            worst, float(np.max(np.abs(np.linalg.eigvals(np.linalg.solve(M, np.diag(gain))))))
+        )
     return worst
 
 
@@ -297,20 +349,20 @@ def run_batch(
     rec = _Recorder(B, n_out, nq, nv, nz)
     stepper = _continuous if settings.mode == "continuous" else _sampled
     stepper(f, X, settings, rec, progress)
-    return rec.trajectory(settings.dt * every)
+    return rec.trajectory()
 
 
 class _Recorder:
+    """Preallocated records; one compiled copy per output sample."""
+
+    SIGNALS = ("ddq", "tau", "S", "perturbation", "disturbance")
+
     def __init__(self, B, n, nq, nv, nz) -> None:
         self.i = 0
-        self.q = np.full((B, n, nq), np.nan)
-        self.dq = np.full((B, n, nv), np.nan)
-        self.ddq = np.full((B, n, nv), np.nan)
-        self.tau = np.full((B, n, nv), np.nan)
-        self.S = np.full((B, n, nv), np.nan)
-        self.z = np.full((B, n, nz), np.nan)
-        self.perturbation = np.full((B, n, nv), np.nan)
-        self.disturbance = np.full((B, n, nv), np.nan)
+        self.nq, self.nv = nq, nv
+        self.state = np.full((B, n, nq + nv + nz), np.nan)
+        self.signals = np.full((B, n, len(self.SIGNALS), nv), np.nan)
+        self._scratch = np.zeros((len(self.SIGNALS), B, nv))
         self.reference = np.full((n, 3, nv), np.nan)
         self.t = np.full(n, np.nan)
         self.diverged_at = np.full(B, np.nan)
@@ -318,30 +370,18 @@ class _Recorder:
         self.alive = np.ones(B, dtype=bool)
 
     def record(self, t, X, ddq, f: _Dynamics) -> None:
-        i, nq, nv = self.i, f.nq, f.nv
-        alive = self.alive
+        i = self.i
         if i >= self.t.shape[0]:
             return
         self.t[i] = t
         self.reference[i] = f.ref
-        if alive.all():
-            self.q[:, i] = X[:, :nq]
-            self.dq[:, i] = X[:, nq : nq + nv]
-            self.z[:, i] = X[:, nq + nv :]
-            self.ddq[:, i] = ddq
-            self.tau[:, i] = f.u
-            self.S[:, i] = f.controller.sliding
-            self.perturbation[:, i] = f.plant.perturbation
-            self.disturbance[:, i] = f.plant.disturbance_torque
-        else:
-            self.q[alive, i] = X[alive, :nq]
-            self.dq[alive, i] = X[alive, nq : nq + nv]
-            self.z[alive, i] = X[alive, nq + nv :]
-            self.ddq[alive, i] = ddq[alive]
-            self.tau[alive, i] = f.u[alive]
-            self.S[alive, i] = f.controller.sliding[alive]
-            self.perturbation[alive, i] = f.plant.perturbation[alive]
-            self.disturbance[alive, i] = f.plant.disturbance_torque[alive]
+        scratch = self._scratch
+        scratch[0] = ddq
+        scratch[1] = f.u
+        scratch[2] = f.controller.sliding
+        scratch[3] = f.plant.perturbation
+        scratch[4] = f.plant.disturbance_torque
+        _record(i, X, scratch, self.alive, self.state, self.signals)
         self.i += 1
 
     def check(self, t, worst, limit, X, X0, joint_names=None) -> None:
@@ -353,16 +393,24 @@ class _Recorder:
             self.alive[b] = False
             self.diverged_at[b] = t
             self.reason[b] = (
-                "state is not finite" if not np.isfinite(worst[b])
+                "state is not finite"
+                if not np.isfinite(worst[b])
                 else f"joint speed {worst[b]:.4g} rad/s over the limit {limit:g}"
             )
             X[b] = X0[b]  # park it on a finite state; its records stay NaN from here
 
-    def trajectory(self, out_dt: float) -> Trajectory:
+    def trajectory(self) -> Trajectory:
+        nq, nv = self.nq, self.nv
+        signal = {name: self.signals[:, :, k] for k, name in enumerate(self.SIGNALS)}
         return Trajectory(
-            t=self.t, q=self.q, dq=self.dq, ddq=self.ddq, tau=self.tau, S=self.S, z=self.z,
-            perturbation=self.perturbation, disturbance=self.disturbance,
-            reference=self.reference, diverged_at=self.diverged_at, diverged_reason=self.reason,
+            t=self.t,
+            q=self.state[:, :, :nq],
+            dq=self.state[:, :, nq : nq + nv],
+            z=self.state[:, :, nq + nv :],
+            reference=self.reference,
+            diverged_at=self.diverged_at,
+            diverged_reason=self.reason,
+            **signal,
         )
 
 
@@ -383,12 +431,14 @@ def _rk4(f: _Dynamics, func, t, X, h, k, Xs) -> np.ndarray:
     nq, nv = f.nq, f.nv
     if f.euclidean:
         _axpy(Xs, X, 0.5 * h, k1)
-        func(t + 0.5 * h, Xs, k2)
+        func(t + 0.5 * h, Xs, k2, False)
         _axpy(Xs, X, 0.5 * h, k2)
-        func(t + 0.5 * h, Xs, k3)
+        func(t + 0.5 * h, Xs, k3, False)
         _axpy(Xs, X, h, k3)
-        func(t + h, Xs, k4)
-        return _rk4_finish(X, h, k1, k2, k3, k4, nq, nv)
+        func(t + h, Xs, k4, False)
+        worst = f.worst
+        _rk4_finish(X, h, k1, k2, k3, k4, nq, nv, worst)
+        return worst
     _step_configuration(f, Xs, X, 0.5 * h, k1)
     func(t + 0.5 * h, Xs, k2)
     _step_configuration(f, Xs, X, 0.5 * h, k2)
@@ -421,7 +471,7 @@ def _continuous(f: _Dynamics, X, settings: SimulatorSettings, rec: _Recorder, pr
         else:
             _semi_implicit(f, X, h, k[0])
             worst = _worst(X, f.nq, nv)
-        if not np.all(worst <= limit):
+        if _over(worst, limit):
             rec.check(t + h, worst, limit, X, X0)
         if progress is not None and n % report == 0:
             progress(n, steps)
@@ -456,7 +506,7 @@ class _PlantOnly:
         self.command = np.zeros_like(f.w)
         self.u = np.zeros_like(f.w)
 
-    def __call__(self, t, X, K) -> None:
+    def __call__(self, t, X, K, torque: bool = True) -> None:
         f = self.f
         nq, nv = f.nq, f.nv
         q, dq = X[:, :nq], X[:, nq : nq + nv]
@@ -498,8 +548,15 @@ def _sampled(f: _Dynamics, X, settings: SimulatorSettings, rec: _Recorder, progr
             f.reference.sample_into(t, f.ref)
             plant.forces(t, dq)
             controller.evaluate(
-                t, q, f.coordinates(q), dq, f.ref, z,
-                plant.perturbation if controller.needs_perturbation else None, f.w, dz,
+                t,
+                q,
+                f.coordinates(q),
+                dq,
+                f.ref,
+                z,
+                plant.perturbation if controller.needs_perturbation else None,
+                f.w,
+                dz,
             )
             np.subtract(f.w, gain * accel, out=plant_only.command)
         plant_only(t, P, k[0])
@@ -518,7 +575,7 @@ def _sampled(f: _Dynamics, X, settings: SimulatorSettings, rec: _Recorder, progr
         else:
             _semi_implicit(f, P, h, k[0])
             worst = _worst(P, nq, nv)
-        if not np.all(worst <= limit):
+        if _over(worst, limit):
             state = np.concatenate([P, z], axis=1)
             rec.check(t + h, worst, limit, state, X0)
             P[:], z[:] = state[:, : nq + nv], state[:, nq + nv :]

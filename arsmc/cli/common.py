@@ -53,10 +53,15 @@ def format_metrics(result: SimulationResult) -> str:
     """A short per-joint table of the main metrics."""
     m = result.metrics
     names = result.joint_names
-    header = f"{'joint':<14}{'max|e| tail':>13}{'rms e tail':>12}{'peak |tau|':>12}{'limit':>8}{'t over':>9}"
-    lines = [f"tail: the last {100 * m.get('tail', 0.5):.0f}% of the run (from t = "
-             f"{_number(m.get('tail_start'))} s); errors in rad, torques in N m, times in s",
-             header]
+    header = (
+        f"{'joint':<14}{'max|e| tail':>13}{'rms e tail':>12}{'peak |tau|':>12}"
+        f"{'limit':>8}{'t over':>9}"
+    )
+    lines = [
+        f"tail: the last {100 * m.get('tail', 0.5):.0f}% of the run (from t = "
+        f"{_number(m.get('tail_start'))} s); errors in rad, torques in N m, times in s",
+        header,
+    ]
     for j, name in enumerate(names):
         lines.append(
             f"{name:<14}{_number(m['max_abs_error_tail'][j]):>13}{_number(m['rms_error_tail'][j]):>12}"

@@ -17,10 +17,17 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Run one scenario and write DIR/result.npz and DIR/metrics.json.",
     )
     parser.add_argument("scenario", nargs="?", help="scenario TOML file (default: paper case a)")
-    parser.add_argument("--set", dest="overrides", action="append", default=[],
-                        metavar="KEY=VALUE", help="override one key, e.g. controller.lambda_min=70")
-    parser.add_argument("--out", type=Path, default=None,
-                        help="output folder (default: out/<scenario name>)")
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override one key, e.g. controller.lambda_min=70",
+    )
+    parser.add_argument(
+        "--out", type=Path, default=None, help="output folder (default: out/<scenario name>)"
+    )
     parser.add_argument("--quiet", action="store_true", help="print nothing but errors")
     parser.set_defaults(func=run)
 
@@ -34,8 +41,10 @@ def _describe(result) -> str:
     if info.get("lambda_min") is not None:
         parts.append(f"lambda_min = {info['lambda_min']:g}")
     sim = scenario["simulator"]
-    parts.append(f"{sim.get('mode', 'continuous')} {sim.get('integrator', 'rk4')}, "
-                 f"dt = {sim.get('dt', 1e-3):g} s, {sim.get('duration'):g} s")
+    parts.append(
+        f"{sim.get('mode', 'continuous')} {sim.get('integrator', 'rk4')}, "
+        f"dt = {sim.get('dt', 1e-3):g} s, {sim.get('duration'):g} s"
+    )
     return ", ".join(parts)
 
 
@@ -54,9 +63,11 @@ def run(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(_describe(result))
         if args.scenario is None and not args.overrides:
-            print("the paper's case (a): eq. (21) disturbance plus Coulomb 50 / 30 N m; "
-                  "lambda_min = 1 is the value that reproduces the published bound "
-                  "|e1| <= 0.06, |e2| <= 0.03 rad (NOTES 2.2)")
+            print(
+                "the paper's case (a): eq. (21) disturbance plus Coulomb 50 / 30 N m; "
+                "lambda_min = 1 is the value that reproduces the published bound "
+                "|e1| <= 0.06, |e2| <= 0.03 rad (NOTES 2.2)"
+            )
         print(format_metrics(result))
         print(f"wrote {out / 'result.npz'} and {out / 'metrics.json'}")
     if status:

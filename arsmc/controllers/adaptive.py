@@ -48,7 +48,8 @@ class AdaptiveSliding(Controller):
         if theta0.shape not in ((basis.size,), (self.batch, basis.size)):
             raise ConfigError(
                 "controller.theta0",
-                f"expected {basis.size} values ({', '.join(basis.names)}), got shape {theta0.shape}",
+                f"expected {basis.size} values ({', '.join(basis.names)}), "
+                f"got shape {theta0.shape}",
             )
         if not np.all(np.isfinite(theta0)):
             raise ConfigError("controller.theta0", "values must be finite")

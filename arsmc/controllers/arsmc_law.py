@@ -34,26 +34,30 @@ ESTIMATORS = ("oracle", "observer")
 
 
 @numba.njit(cache=True)
-def _arsmc_law(Y, theta, F_est, S, ddq_r, target, Kp, KD, rate_theta, rate_F, w, dtheta, dF):  # pragma: no cover
+def _arsmc_law(Y, z, dz, at, e, S, ddq_r, target, joint, rate_theta, w):  # pragma: no cover
+    """w and dz of eqs. (10)-(11); ``at`` = offsets of ∫e, θ̂, F_est in z; ``joint`` =
+    rows K_p, K_D, Γ/λ_min."""
     B, n, p = Y.shape
+    i_int, i_theta, i_F = at[0], at[1], at[2]
     y_theta = np.empty(n)
     for b in range(B):
         for i in range(n):
             acc = 0.0
             for c in range(p):
-                acc += Y[b, i, c] * theta[b, c]
+                acc += Y[b, i, c] * z[b, i_theta + c]
             y_theta[i] = acc
-            w[b, i] = acc - Kp[i] * S[b, i] + KD[i] * ddq_r[b, i] - F_est[b, i]
+            w[b, i] = acc - joint[0, i] * S[b, i] + joint[1, i] * ddq_r[b, i] - z[b, i_F + i]
+            dz[b, i_int + i] = e[b, i]
         for c in range(p):
             acc = 0.0
             for i in range(n):
                 sgn = (y_theta[i] > 0.0) - (y_theta[i] < 0.0)
                 acc += Y[b, i, c] * sgn * abs(S[b, i])
-            dtheta[b, c] = -rate_theta[c] * acc
+            dz[b, i_theta + c] = -rate_theta[c] * acc
         for i in range(n):
-            E = F_est[b, i] - target[b, i]
+            E = z[b, i_F + i] - target[b, i]
             sgn = (E > 0.0) - (E < 0.0)
-            dF[b, i] = -rate_F[i] * sgn * abs(S[b, i])
+            dz[b, i_F + i] = -joint[2, i] * sgn * abs(S[b, i])
 
 
 class ArsmcController(AdaptiveSliding):
@@ -95,7 +99,12 @@ class ArsmcController(AdaptiveSliding):
         coulomb_smoothing: float = 0.0,
     ) -> None:
         super().__init__(
-            robot, basis, theta0, Lambda=Lambda, beta=beta, batch=batch,
+            robot,
+            basis,
+            theta0,
+            Lambda=Lambda,
+            beta=beta,
+            batch=batch,
             coulomb_smoothing=coulomb_smoothing,
         )
         nv, p = robot.nv, basis.size
@@ -124,7 +133,11 @@ class ArsmcController(AdaptiveSliding):
             self.observer = None
             self.needs_perturbation = True
         self.layout = StateLayout(tuple(parts))
-        self._slices = tuple(self.layout.slices[k] for k in ("integral", "theta_hat", "F_est"))
+        self._integral = self.layout.slices["integral"]
+        self._offsets = np.array(
+            [self.layout.slices[k].start for k in ("integral", "theta_hat", "F_est")]
+        )
+        self._joint_gains = np.stack([self.Kp, self.KD, self._rate_F])
 
     def initial_state(self, q0: np.ndarray, dq0: np.ndarray) -> np.ndarray:
         z = self._zero_state_with_theta0()
@@ -136,22 +149,35 @@ class ArsmcController(AdaptiveSliding):
         return z
 
     def evaluate(self, t, q, x, dq, reference, z, perturbation, w, dz) -> None:
-        integral, theta, F_est = self._slices
         surface = self.surface
-        surface.evaluate(x, dq, z[:, integral], reference)
-        Y = self.regressor.evaluate(q, dq, surface.dq_r, surface.ddq_r)
+        surface.evaluate(x, dq, z[:, self._integral], reference)
+        Y = self.regressor.evaluate(
+            q, dq, surface.dq_r, surface.ddq_r, surface.v_plus, surface.v_minus
+        )
         if self.observer is not None:
             sl = self.layout.slices
             target = self.observer.evaluate(
-                q, dq, z[:, theta], z[:, sl["observer_integral"]], z[:, sl["observer_p0"]]
+                q,
+                dq,
+                z[:, sl["theta_hat"]],
+                z[:, sl["observer_integral"]],
+                z[:, sl["observer_p0"]],
             )
         else:
             target = perturbation
         _arsmc_law(
-            Y, z[:, theta], z[:, F_est], surface.S, surface.ddq_r, target, self.Kp, self.KD,
-            self._rate_theta, self._rate_F, w, dz[:, theta], dz[:, F_est],
+            Y,
+            z,
+            dz,
+            self._offsets,
+            surface.e,
+            surface.S,
+            surface.ddq_r,
+            target,
+            self._joint_gains,
+            self._rate_theta,
+            w,
         )
-        dz[:, integral] = surface.e
 
     def complete(self, q, dq, z, u, dz) -> None:
         if self.observer is not None:

@@ -115,8 +115,9 @@ class Controller(ABC):
             dz: Output, dz/dt (B, nz).
         """
 
-    def complete(self, q: np.ndarray, dq: np.ndarray, z: np.ndarray, u: np.ndarray,
-                 dz: np.ndarray) -> None:
+    def complete(  # noqa: B027 (optional hook; most controllers need nothing here)
+        self, q: np.ndarray, dq: np.ndarray, z: np.ndarray, u: np.ndarray, dz: np.ndarray
+    ) -> None:
         """Finish dz once the applied torque u (B, nv) is known (observers need it)."""
 
     def parts(self, z: np.ndarray) -> dict[str, np.ndarray]:

@@ -21,20 +21,22 @@ __all__ = ["ComparedController"]
 
 
 @numba.njit(cache=True)
-def _compared_law(Y, theta, F_est, S, Kp, gamma, Gamma, w, dtheta, dF):  # pragma: no cover
+def _compared_law(Y, z, dz, at, e, S, Kp, Gamma, gamma, w):  # pragma: no cover
     B, n, p = Y.shape
+    i_int, i_theta, i_F = at[0], at[1], at[2]
     for b in range(B):
         for i in range(n):
             acc = 0.0
             for c in range(p):
-                acc += Y[b, i, c] * theta[b, c]
-            w[b, i] = acc - Kp[i] * S[b, i] - F_est[b, i]
-            dF[b, i] = Gamma[i] * S[b, i]
+                acc += Y[b, i, c] * z[b, i_theta + c]
+            w[b, i] = acc - Kp[i] * S[b, i] - z[b, i_F + i]
+            dz[b, i_F + i] = Gamma[i] * S[b, i]
+            dz[b, i_int + i] = e[b, i]
         for c in range(p):
             acc = 0.0
             for i in range(n):
                 acc += Y[b, i, c] * S[b, i]
-            dtheta[b, c] = -gamma[c] * acc
+            dz[b, i_theta + c] = -gamma[c] * acc
 
 
 class ComparedController(AdaptiveSliding):
@@ -51,16 +53,39 @@ class ComparedController(AdaptiveSliding):
 
     name: ClassVar[str] = "compared"
 
-    def __init__(self, robot, basis, theta0, *, Lambda, beta, Kp, Gamma, gamma, F0=0.0,
-                 batch: int = 1, coulomb_smoothing: float = 0.0) -> None:
-        super().__init__(robot, basis, theta0, Lambda=Lambda, beta=beta, batch=batch,
-                         coulomb_smoothing=coulomb_smoothing)
+    def __init__(
+        self,
+        robot,
+        basis,
+        theta0,
+        *,
+        Lambda,
+        beta,
+        Kp,
+        Gamma,
+        gamma,
+        F0=0.0,
+        batch: int = 1,
+        coulomb_smoothing: float = 0.0,
+    ) -> None:
+        super().__init__(
+            robot,
+            basis,
+            theta0,
+            Lambda=Lambda,
+            beta=beta,
+            batch=batch,
+            coulomb_smoothing=coulomb_smoothing,
+        )
         nv, p = robot.nv, basis.size
         self.Kp = diagonal("controller.Kp", Kp, nv)
         self.Gamma = diagonal("controller.Gamma", Gamma, nv)
         self.gamma = diagonal("controller.gamma", gamma, p, allow_zero=True)
         self.F0 = np.broadcast_to(np.asarray(F0, dtype=float), (self.batch, nv)).copy()
         self.layout = StateLayout((("integral", nv), ("theta_hat", p), ("F_est", nv)))
+        self._offsets = np.array(
+            [self.layout.slices[k].start for k in ("integral", "theta_hat", "F_est")]
+        )
 
     def initial_state(self, q0, dq0):
         z = self._zero_state_with_theta0()
@@ -68,12 +93,11 @@ class ComparedController(AdaptiveSliding):
         return z
 
     def evaluate(self, t, q, x, dq, reference, z, perturbation, w, dz) -> None:
-        sl = self.layout.slices
         surface = self.surface
-        surface.evaluate(x, dq, z[:, sl["integral"]], reference)
-        Y = self.regressor.evaluate(q, dq, surface.dq_r, surface.ddq_r)
-        _compared_law(
-            Y, z[:, sl["theta_hat"]], z[:, sl["F_est"]], surface.S, self.Kp, self.gamma,
-            self.Gamma, w, dz[:, sl["theta_hat"]], dz[:, sl["F_est"]],
+        surface.evaluate(x, dq, z[:, self.layout.slices["integral"]], reference)
+        Y = self.regressor.evaluate(
+            q, dq, surface.dq_r, surface.ddq_r, surface.v_plus, surface.v_minus
         )
-        dz[:, sl["integral"]] = surface.e
+        _compared_law(
+            Y, z, dz, self._offsets, surface.e, surface.S, self.Kp, self.Gamma, self.gamma, w
+        )

@@ -8,10 +8,13 @@ arm they are scaled by its inertia at the home posture, m_j = M(q_home)_jj (floo
 1e-3 max_j m_j so that light wrist joints still get a usable gain):
 
     Λ_j = 5 1/s, β_j = 6 1/s² (e converges like (s + 2)(s + 3) once S = 0),
-    K_D,j = 0.5 m_j (so |eig(M⁻¹K_D)| stays near 0.5 and a sampled loop can realize it),
+    K_D,j = 0.3 μ with μ the smallest eigenvalue of M(q_home) (so |eig(M⁻¹K_D)| stays
+        near 0.3 and a sampled 1 kHz loop can realize the K_D dS term, NOTES 2.4),
     K_p,j = 50 (m_j + K_D,j) (S decays at about 50 1/s),
     Γ_j = 5000 m_j (the paper's Γ is about 6000 times its arm's inertia),
-    γ_i = 1, λ_min = 1,
+    γ_i = 0.5 max(|θ̂_i(0)|, 1e-3 max_k |θ̂_k(0)|): each parameter adapts at a rate in
+        proportion to its own size (a uniform γ lets the light wrist links' estimates
+        run away: kinova diverges in 0.8 s with γ = 1), λ_min = 1,
     computed torque: ω_n = 10 rad/s, critically damped (K_p = 100, K_d = 20 per joint),
     PD + gravity: K_p,j = ω_n² m_j, K_d,j = 2 ω_n m_j with ω_n = 15 rad/s.
 """
@@ -69,8 +72,16 @@ def _home_inertia(robot) -> np.ndarray:
     return np.maximum(m, 1e-3 * m.max())
 
 
-def default_gains(robot, controller: str, n_parameters: int) -> dict[str, object]:
-    """The default gains of a controller on an arm (see the module docstring)."""
+def default_gains(robot, controller: str, theta0=None) -> dict[str, object]:
+    """The default gains of a controller on an arm (see the module docstring).
+
+    Args:
+        robot: The arm.
+        controller: Registry name of the controller.
+        theta0: θ̂(0) of an adaptive law, (p,) or (B, p) (sets the size and scale of γ).
+    """
+    theta = np.zeros(0) if theta0 is None else np.abs(np.atleast_2d(theta0)).max(axis=0)
+    n_parameters = theta.shape[0]
     if robot.name == PAPER_ARM and n_parameters == len(PAPER_GAINS["gamma"]):
         paper = {k: np.array(v) for k, v in PAPER_GAINS.items()}
         paper["lambda_min"] = 1.0
@@ -78,14 +89,15 @@ def default_gains(robot, controller: str, n_parameters: int) -> dict[str, object
             return paper
     m = _home_inertia(robot)
     nv = robot.nv
-    KD = 0.5 * m
+    KD = np.full(nv, 0.3 * np.linalg.eigvalsh(robot.mass_matrix(robot.neutral()))[0])
+    floor = 1e-3 * theta.max() if n_parameters else 0.0
     sliding = {
         "Lambda": np.full(nv, 5.0),
         "beta": np.full(nv, 6.0),
         "Kp": 50.0 * (m + KD),
         "KD": KD,
         "Gamma": 5000.0 * m,
-        "gamma": np.ones(n_parameters),
+        "gamma": 0.5 * np.maximum(theta, floor),
         "lambda_min": 1.0,
     }
     if controller in ("arsmc", "compared", "slotine-li"):

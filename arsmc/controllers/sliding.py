@@ -1,7 +1,7 @@
 """The sliding variable with an integral term, eqs. (4)-(5), shared by the adaptive laws.
 
-    e = q - q_d,     S = de + Λ e + β ∫e,
-    dq_r = dq_d - Λ e - β ∫e,     ddq_r = ddq_d - Λ de - β e,     S = dq - dq_r.
+e = q - q_d,     S = de + Λ e + β ∫e,
+dq_r = dq_d - Λ e - β ∫e,     ddq_r = ddq_d - Λ de - β e,     S = dq - dq_r.
 """
 
 from __future__ import annotations
@@ -13,21 +13,26 @@ __all__ = ["SlidingSurface"]
 
 
 @numba.njit(cache=True)
-def _sliding(x, dq, integral, ref, Lam, beta, e, S, dq_r, ddq_r):  # pragma: no cover
+def _sliding(x, dq, integral, ref, gains, out):  # pragma: no cover
     B, n = dq.shape
     for b in range(B):
         for j in range(n):
             ej = x[b, j] - ref[0, j]
             dej = dq[b, j] - ref[1, j]
-            e[b, j] = ej
-            r = ref[1, j] - Lam[j] * ej - beta[j] * integral[b, j]
-            dq_r[b, j] = r
-            ddq_r[b, j] = ref[2, j] - Lam[j] * dej - beta[j] * ej
-            S[b, j] = dq[b, j] - r
+            r = ref[1, j] - gains[0, j] * ej - gains[1, j] * integral[b, j]
+            out[0, b, j] = ej
+            out[1, b, j] = dq[b, j] - r
+            out[2, b, j] = r
+            out[3, b, j] = ref[2, j] - gains[0, j] * dej - gains[1, j] * ej
+            out[4, b, j] = 0.5 * (dq[b, j] + r)
+            out[5, b, j] = 0.5 * (dq[b, j] - r)
 
 
 class SlidingSurface:
     """Evaluates e, S, dq_r and ddq_r for a batch, into its own buffers.
+
+    It also gives (dq + dq_r)/2 and (dq - dq_r)/2, the velocities of the regressor's
+    polarization identity (NOTES 3), from the same pass over the data.
 
     Args:
         Lambda: Diagonal of Λ [1/s], (nv,).
@@ -39,14 +44,10 @@ class SlidingSurface:
         self.Lambda = np.ascontiguousarray(Lambda, dtype=float)
         self.beta = np.ascontiguousarray(beta, dtype=float)
         nv = self.Lambda.shape[0]
-        self.e = np.zeros((batch, nv))
-        self.S = np.zeros((batch, nv))
-        self.dq_r = np.zeros((batch, nv))
-        self.ddq_r = np.zeros((batch, nv))
+        self._gains = np.stack([self.Lambda, self.beta])
+        self._out = np.zeros((6, batch, nv))
+        self.e, self.S, self.dq_r, self.ddq_r, self.v_plus, self.v_minus = self._out
 
     def evaluate(self, x, dq, integral, reference) -> None:
-        """Fill e, S, dq_r, ddq_r from coordinates x, velocities dq and ∫e (all (B, nv))."""
-        _sliding(
-            x, dq, integral, reference, self.Lambda, self.beta, self.e, self.S, self.dq_r,
-            self.ddq_r,
-        )
+        """Fill e, S, dq_r, ddq_r (and the polarization velocities) from x, dq and ∫e (B, nv)."""
+        _sliding(x, dq, integral, reference, self._gains, self._out)

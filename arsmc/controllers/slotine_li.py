@@ -11,6 +11,7 @@ from __future__ import annotations
 from typing import ClassVar
 
 import numba
+import numpy as np
 
 from .adaptive import AdaptiveSliding
 from .base import StateLayout
@@ -20,19 +21,21 @@ __all__ = ["SlotineLiController"]
 
 
 @numba.njit(cache=True)
-def _slotine_li_law(Y, theta, S, K, gamma, w, dtheta):  # pragma: no cover
+def _slotine_li_law(Y, z, dz, at, e, S, K, gamma, w):  # pragma: no cover
     B, n, p = Y.shape
+    i_int, i_theta = at[0], at[1]
     for b in range(B):
         for i in range(n):
             acc = 0.0
             for c in range(p):
-                acc += Y[b, i, c] * theta[b, c]
+                acc += Y[b, i, c] * z[b, i_theta + c]
             w[b, i] = acc - K[i] * S[b, i]
+            dz[b, i_int + i] = e[b, i]
         for c in range(p):
             acc = 0.0
             for i in range(n):
                 acc += Y[b, i, c] * S[b, i]
-            dtheta[b, c] = -gamma[c] * acc
+            dz[b, i_theta + c] = -gamma[c] * acc
 
 
 class SlotineLiController(AdaptiveSliding):
@@ -40,23 +43,41 @@ class SlotineLiController(AdaptiveSliding):
 
     name: ClassVar[str] = "slotine-li"
 
-    def __init__(self, robot, basis, theta0, *, Lambda, beta, Kp, gamma, batch: int = 1,
-                 coulomb_smoothing: float = 0.0) -> None:
-        super().__init__(robot, basis, theta0, Lambda=Lambda, beta=beta, batch=batch,
-                         coulomb_smoothing=coulomb_smoothing)
+    def __init__(
+        self,
+        robot,
+        basis,
+        theta0,
+        *,
+        Lambda,
+        beta,
+        Kp,
+        gamma,
+        batch: int = 1,
+        coulomb_smoothing: float = 0.0,
+    ) -> None:
+        super().__init__(
+            robot,
+            basis,
+            theta0,
+            Lambda=Lambda,
+            beta=beta,
+            batch=batch,
+            coulomb_smoothing=coulomb_smoothing,
+        )
         nv, p = robot.nv, basis.size
         self.K = diagonal("controller.Kp", Kp, nv)
         self.gamma = diagonal("controller.gamma", gamma, p, allow_zero=True)
         self.layout = StateLayout((("integral", nv), ("theta_hat", p)))
+        self._offsets = np.array([self.layout.slices[k].start for k in ("integral", "theta_hat")])
 
     def initial_state(self, q0, dq0):
         return self._zero_state_with_theta0()
 
     def evaluate(self, t, q, x, dq, reference, z, perturbation, w, dz) -> None:
-        sl = self.layout.slices
         surface = self.surface
-        surface.evaluate(x, dq, z[:, sl["integral"]], reference)
-        Y = self.regressor.evaluate(q, dq, surface.dq_r, surface.ddq_r)
-        _slotine_li_law(Y, z[:, sl["theta_hat"]], surface.S, self.K, self.gamma, w,
-                        dz[:, sl["theta_hat"]])
-        dz[:, sl["integral"]] = surface.e
+        surface.evaluate(x, dq, z[:, self.layout.slices["integral"]], reference)
+        Y = self.regressor.evaluate(
+            q, dq, surface.dq_r, surface.ddq_r, surface.v_plus, surface.v_minus
+        )
+        _slotine_li_law(Y, z, dz, self._offsets, surface.e, surface.S, self.K, self.gamma, w)
