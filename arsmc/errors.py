@@ -128,3 +128,17 @@ class SimulationDiverged(ArsmcError, RuntimeError):
         super().__init__(
             f"run diverged at t = {time:.4f} s: {quantity} of joint '{joint}' is {value:.4g}"
         )
+
+
+class ViewerError(ArsmcError, RuntimeError):
+    """The live viewer could not be started or stopped answering.
+
+    Attributes:
+        reason: What went wrong (a port in use, a server that did not start in time).
+        port: The web port asked for, if any.
+    """
+
+    def __init__(self, reason: str, port: int | None = None) -> None:
+        self.reason = reason
+        self.port = port
+        super().__init__(f"viewer: {reason}")

@@ -17,7 +17,7 @@ from ..errors import ArsmcError, SimulationDiverged
 
 __all__ = ["build_parser", "main"]
 
-COMMANDS = ("robots", "simulate")
+COMMANDS = ("robots", "simulate", "view")
 
 
 def build_parser() -> argparse.ArgumentParser:

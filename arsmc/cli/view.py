@@ -1,0 +1,70 @@
+"""``arsmc view``: watch a saved run in the browser, live or as a standalone page."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    parser = sub.add_parser(
+        "view",
+        help="animate a saved run in the browser (meshcat)",
+        description=(
+            "Animate RESULT.npz: the robot, a translucent ghost of the reference and the "
+            "end-effector paths. With --html, write a standalone page that opens offline "
+            "and exit; otherwise serve it on 127.0.0.1 until Ctrl-C."
+        ),
+    )
+    parser.add_argument("result", type=Path, help="a result.npz written by 'arsmc simulate'")
+    parser.add_argument("--html", type=Path, metavar="FILE", help="write a standalone HTML page")
+    parser.add_argument(
+        "--port", type=int, help="web port of the live viewer (default: the first free from 7000)"
+    )
+    parser.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30)")
+    parser.add_argument(
+        "--no-serve",
+        action="store_true",
+        help="do not start the live viewer; without --html, write RESULT.html",
+    )
+    parser.add_argument(
+        "--geometry",
+        choices=("visual", "collision"),
+        default="visual",
+        help="draw the robot's visual meshes (default) or its simpler collision shapes",
+    )
+    parser.add_argument(
+        "--frame", help="frame whose path is drawn (default: the model's last frame)"
+    )
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    # Imported here: meshcat and the viewer are not needed by the other sub-commands.
+    from ..result import SimulationResult
+    from ..viz import Animation
+
+    result = SimulationResult.load(args.result)
+    animation = Animation.from_result(
+        result, fps=args.fps, trace_frame=args.frame, geometry=args.geometry
+    )
+    html = args.html
+    if html is None and args.no_serve:
+        html = args.result.with_suffix(".html")
+    if html is not None:
+        path = animation.save(html)
+        size = path.stat().st_size / 1e6
+        print(f"wrote {path} ({size:.1f} MB, {animation.frame_count} frames at {args.fps:g} fps)")
+        return 0
+    viewer = animation.serve(port=args.port)
+    try:
+        print(f"{animation.robot.name}: {animation.duration:.1f} s, {animation.frame_count} frames")
+        print(f"open {viewer.url} in a browser; Ctrl-C to stop", flush=True)
+        status = viewer.wait()
+    except KeyboardInterrupt:
+        print("stopped")
+        return 0
+    finally:
+        viewer.close()
+    print(f"the viewer stopped on its own (status {status})")
+    return 1

@@ -1,0 +1,33 @@
+"""See the robot track in the browser: meshcat animations of a run.
+
+A run (times, configurations and optionally the reference) becomes an animation of the
+robot with its URDF visuals, a translucent ghost following the reference, and the
+end-effector paths of both. It is either a standalone HTML page that opens offline
+(:func:`save_html`, :func:`animation_html`) or a live local meshcat server
+(:func:`serve`). :func:`animate` does either from a
+:class:`~arsmc.result.SimulationResult`.
+
+Not imported by ``import arsmc``: ``import arsmc.viz`` when you need it.
+"""
+
+from .animation import Animation, frame_indices
+from .camera import CameraView
+from .html import standalone_html
+from .scene import SceneObject, scene_objects
+from .server import LiveViewer, start_viewer
+from .view import animate, animation_html, save_html, serve
+
+__all__ = [
+    "Animation",
+    "CameraView",
+    "LiveViewer",
+    "SceneObject",
+    "animate",
+    "animation_html",
+    "frame_indices",
+    "save_html",
+    "scene_objects",
+    "serve",
+    "standalone_html",
+    "start_viewer",
+]

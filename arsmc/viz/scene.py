@@ -1,0 +1,383 @@
+"""three.js objects for the geometry of a Pinocchio model: URDF meshes and primitives.
+
+Each :class:`pinocchio.GeometryObject` becomes one three.js object (the JSON that
+meshcat's ``set_object`` takes), hung below the node of its parent joint at its fixed
+placement. Meshes are embedded whole: STL as bytes, DAE and OBJ as text, textures of a
+DAE as data URIs, so that a page built from them opens offline. Primitives (box,
+cylinder, sphere, capsule, cone, ellipsoid) are built by the viewer.
+
+Colours come from the URDF ``<material>`` when it sets one; a DAE without one keeps
+its own materials; anything else is light grey. A ``color`` argument overrides all of
+them (the translucent ghost of the reference).
+"""
+
+from __future__ import annotations
+
+import base64
+import re
+import uuid
+import warnings
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from .commands import float_array, uint8_array, uint32_array
+
+__all__ = [
+    "SceneObject",
+    "bounding_sphere",
+    "line_object",
+    "node_name",
+    "scene_objects",
+    "three_object",
+]
+
+_MESH_FORMATS = {".stl": "stl", ".dae": "dae", ".obj": "obj"}
+_IMAGE_TYPES = {".png": "image/png", ".jpg": "image/jpeg", ".jpeg": "image/jpeg"}
+_DOUBLE_SIDE = 2
+# three.js cylinders and cones run along y; URDF and coal ones along z.
+_Y_TO_Z = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]])
+
+
+@dataclass(frozen=True)
+class SceneObject:
+    """One geometry of a robot, ready for the viewer.
+
+    Attributes:
+        name: Node name, unique within the model and safe in a meshcat path.
+        joint: Index of the parent joint in the Pinocchio model (0 for the base).
+        placement: Fixed pose in the parent joint's frame, 4x4 homogeneous.
+        object: three.js object JSON for meshcat's ``set_object``.
+        source: The mesh file, or the primitive's kind (``"box"``, ...).
+        centre: Centre of a sphere that holds the geometry, in its own frame [m].
+        radius: Radius of that sphere [m] (0 if unknown).
+    """
+
+    name: str
+    joint: int
+    placement: np.ndarray
+    object: dict[str, Any]
+    source: str
+    centre: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    radius: float = 0.0
+
+
+def node_name(name: str) -> str:
+    """A name usable as one element of a meshcat path (no ``/``)."""
+    return re.sub(r"[/\s]+", "_", name) or "_"
+
+
+def scene_objects(
+    geometry_model: pin.GeometryModel,
+    color: tuple[float, float, float] | None = None,
+    opacity: float = 1.0,
+) -> list[SceneObject]:
+    """Viewer objects for every geometry of ``geometry_model`` that can be drawn.
+
+    Args:
+        geometry_model: Visual or collision model, mesh paths resolved.
+        color: RGB in [0, 1] for every object, replacing the model's colours.
+        opacity: Opacity in (0, 1]; below 1 the objects are drawn translucent.
+
+    Geometries of an unsupported kind are skipped with a warning.
+    """
+    objects = []
+    for geometry in geometry_model.geometryObjects:
+        obj = three_object(geometry, color=color, opacity=opacity)
+        if obj is None:
+            warnings.warn(
+                f"geometry '{geometry.name}' ({type(geometry.geometry).__name__}) cannot be "
+                "drawn; left out of the scene",
+                stacklevel=2,
+            )
+            continue
+        centre, radius = bounding_sphere(geometry)
+        objects.append(
+            SceneObject(
+                name=node_name(geometry.name),
+                joint=int(geometry.parentJoint),
+                placement=geometry.placement.homogeneous.copy(),
+                object=obj,
+                source=_source(geometry),
+                centre=centre,
+                radius=radius,
+            )
+        )
+    return objects
+
+
+def three_object(
+    geometry: pin.GeometryObject,
+    color: tuple[float, float, float] | None = None,
+    opacity: float = 1.0,
+) -> dict[str, Any] | None:
+    """three.js object JSON for one geometry, or None if it is of an unsupported kind."""
+    key = f"{geometry.name}:{color}:{opacity}"
+    scale = np.diag([*np.asarray(geometry.meshScale, dtype=float), 1.0])
+    mesh_format = _mesh_format(geometry)
+    if mesh_format is not None:
+        path = Path(geometry.meshPath)
+        if mesh_format == "dae" and color is None and not geometry.overrideMaterial:
+            return _dae_with_own_materials(path, scale, key)
+        return _mesh(
+            _mesh_file_geometry(path, mesh_format, key), scale, geometry, color, opacity, key
+        )
+    primitive = _primitive(geometry.geometry, key)
+    if primitive is None:
+        return None
+    shape, intrinsic = primitive
+    return _mesh(shape, scale @ intrinsic, geometry, color, opacity, key)
+
+
+def bounding_sphere(geometry: pin.GeometryObject) -> tuple[np.ndarray, float]:
+    """Centre (in the geometry's frame) [m] and radius [m] of a sphere holding it."""
+    shape = geometry.geometry
+    if isinstance(shape, coal.BVHModelBase) and shape.num_vertices > 0:
+        vertices = np.asarray(shape.vertices(), dtype=float).reshape(-1, 3)
+        centre = (vertices.min(axis=0) + vertices.max(axis=0)) / 2
+        return centre, float(np.linalg.norm(vertices - centre, axis=1).max())
+    if isinstance(shape, coal.Box):
+        return np.zeros(3), float(np.linalg.norm(shape.halfSide))
+    if isinstance(shape, coal.Ellipsoid):
+        return np.zeros(3), float(np.max(shape.radii))
+    if isinstance(shape, coal.Sphere):
+        return np.zeros(3), float(shape.radius)
+    if isinstance(shape, coal.Capsule):
+        return np.zeros(3), float(shape.halfLength + shape.radius)
+    if isinstance(shape, (coal.Cylinder, coal.Cone)):
+        return np.zeros(3), float(np.hypot(shape.radius, shape.halfLength))
+    return np.zeros(3), 0.0
+
+
+def line_object(points: np.ndarray, color: tuple[float, float, float], key: str) -> dict[str, Any]:
+    """A polyline through ``points`` (M x 3) [m], one pixel wide."""
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    geometry = {
+        "uuid": _uuid(key, "geometry"),
+        "type": "BufferGeometry",
+        "data": {"attributes": {"position": _attribute(points, 3)}},
+    }
+    material = {
+        "uuid": _uuid(key, "material"),
+        "type": "LineBasicMaterial",
+        "color": _hex(color),
+        "linewidth": 2,
+    }
+    return _object_json("Line", geometry, material, np.eye(4), key)
+
+
+# -- meshes -----------------------------------------------------------------------------
+def _mesh_format(geometry: pin.GeometryObject) -> str | None:
+    path = geometry.meshPath
+    if not path:
+        return None
+    mesh_format = _MESH_FORMATS.get(Path(path).suffix.lower())
+    return mesh_format if mesh_format is not None and Path(path).is_file() else None
+
+
+def _mesh_file_geometry(path: Path, mesh_format: str, key: str) -> dict[str, Any]:
+    data: Any = uint8_array(path.read_bytes()) if mesh_format == "stl" else _text(path)
+    return {
+        "uuid": _uuid(key, "geometry"),
+        "type": "_meshfile_geometry",
+        "format": mesh_format,
+        "data": data,
+    }
+
+
+def _dae_with_own_materials(path: Path, scale: np.ndarray, key: str) -> dict[str, Any]:
+    return {
+        "metadata": {"version": 4.5, "type": "Object"},
+        "geometries": [],
+        "materials": [],
+        "object": {
+            "uuid": _uuid(key, "object"),
+            "type": "_meshfile_object",
+            "format": "dae",
+            "data": _text(path),
+            "resources": _dae_images(path),
+            "matrix": _column_major(scale),
+        },
+    }
+
+
+def _dae_images(path: Path) -> dict[str, str]:
+    """Textures a COLLADA file refers to, as data URIs keyed by the reference."""
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError:
+        return {}
+    resources = {}
+    for element in root.iter():
+        if not element.tag.endswith("init_from") or not element.text:
+            continue
+        reference = element.text.strip()
+        mime = _IMAGE_TYPES.get(Path(reference).suffix.lower())
+        image = (path.parent / reference.removeprefix("file://")).resolve()
+        if mime is None or not image.is_file():
+            continue
+        encoded = base64.b64encode(image.read_bytes()).decode("ascii")
+        resources[reference] = f"data:{mime};base64,{encoded}"
+    return resources
+
+
+def _text(path: Path) -> str:
+    return path.read_text(encoding="utf-8", errors="replace")
+
+
+# -- primitives -------------------------------------------------------------------------
+def _primitive(shape: Any, key: str) -> tuple[dict[str, Any], np.ndarray] | None:
+    """three.js geometry JSON and its intrinsic transform for a coal shape."""
+    uid = _uuid(key, "geometry")
+    if isinstance(shape, coal.Box):
+        width, height, depth = (2.0 * np.asarray(shape.halfSide, dtype=float)).tolist()
+        return {
+            "uuid": uid,
+            "type": "BoxGeometry",
+            "width": width,
+            "height": height,
+            "depth": depth,
+        }, np.eye(4)
+    if isinstance(shape, coal.Ellipsoid):
+        radii = np.asarray(shape.radii, dtype=float)
+        return _sphere(uid, 1.0), np.diag([*radii, 1.0])
+    if isinstance(shape, coal.Sphere):
+        return _sphere(uid, float(shape.radius)), np.eye(4)
+    if isinstance(shape, coal.Cylinder):
+        radius, length = float(shape.radius), 2.0 * float(shape.halfLength)
+        cylinder = {
+            "uuid": uid,
+            "type": "CylinderGeometry",
+            "radiusTop": radius,
+            "radiusBottom": radius,
+            "height": length,
+            "radialSegments": 48,
+        }
+        return cylinder, _Y_TO_Z
+    if isinstance(shape, coal.Cone):
+        cone = {
+            "uuid": uid,
+            "type": "ConeGeometry",
+            "radius": float(shape.radius),
+            "height": 2.0 * float(shape.halfLength),
+            "radialSegments": 48,
+        }
+        return cone, _Y_TO_Z
+    if isinstance(shape, coal.Capsule):
+        return _capsule(uid, float(shape.radius), 2.0 * float(shape.halfLength)), np.eye(4)
+    return None
+
+
+def _sphere(uid: str, radius: float) -> dict[str, Any]:
+    return {
+        "uuid": uid,
+        "type": "SphereGeometry",
+        "radius": radius,
+        "widthSegments": 32,
+        "heightSegments": 16,
+    }
+
+
+def _capsule(
+    uid: str, radius: float, length: float, sides: int = 32, rings: int = 8
+) -> dict[str, Any]:
+    """A capsule along z as an indexed triangle mesh (the bundled three.js has none)."""
+    polar = np.linspace(0.0, np.pi / 2, rings + 1)
+    # Profile from the top pole down to the bottom pole: (radial distance, z).
+    top = [(radius * np.sin(a), length / 2 + radius * np.cos(a)) for a in polar]
+    bottom = [(r, -z) for r, z in reversed(top)]
+    profile = np.array(top + bottom)
+    azimuth = np.linspace(0.0, 2 * np.pi, sides, endpoint=False)
+    vertices = np.array(
+        [[r * np.cos(a), r * np.sin(a), z] for r, z in profile for a in azimuth], dtype=np.float32
+    )
+    faces = []
+    for i in range(len(profile) - 1):
+        for j in range(sides):
+            a, b = i * sides + j, i * sides + (j + 1) % sides
+            c, d = a + sides, b + sides
+            faces += [(a, c, b), (b, c, d)]
+    return {
+        "uuid": uid,
+        "type": "BufferGeometry",
+        "data": {
+            "attributes": {"position": _attribute(vertices, 3)},
+            "index": {"itemSize": 1, "type": "Uint32Array", "array": uint32_array(np.array(faces))},
+        },
+    }
+
+
+# -- JSON pieces ------------------------------------------------------------------------
+def _mesh(
+    shape: dict[str, Any],
+    matrix: np.ndarray,
+    geometry: pin.GeometryObject,
+    color: tuple[float, float, float] | None,
+    opacity: float,
+    key: str,
+) -> dict[str, Any]:
+    rgba = np.asarray(geometry.meshColor, dtype=float)
+    rgb = tuple(rgba[:3]) if color is None else color
+    alpha = float(rgba[3]) * opacity if color is None else opacity
+    material = {
+        "uuid": _uuid(key, "material"),
+        "type": "MeshPhongMaterial",
+        "color": _hex(rgb),
+        "side": _DOUBLE_SIDE,
+        "transparent": alpha < 1.0,
+        "opacity": alpha,
+        "depthWrite": alpha >= 1.0,
+        "shininess": 30,
+    }
+    return _object_json("Mesh", shape, material, matrix, key)
+
+
+def _object_json(
+    kind: str, geometry: dict[str, Any], material: dict[str, Any], matrix: np.ndarray, key: str
+) -> dict[str, Any]:
+    return {
+        "metadata": {"version": 4.5, "type": "Object"},
+        "geometries": [geometry],
+        "materials": [material],
+        "object": {
+            "uuid": _uuid(key, "object"),
+            "type": kind,
+            "geometry": geometry["uuid"],
+            "material": material["uuid"],
+            "matrix": _column_major(matrix),
+        },
+    }
+
+
+def _attribute(values: np.ndarray, item_size: int) -> dict[str, Any]:
+    return {
+        "itemSize": item_size,
+        "type": "Float32Array",
+        "array": float_array(values),
+        "normalized": False,
+    }
+
+
+def _hex(rgb: tuple[float, ...]) -> int:
+    r, g, b = (round(255 * min(max(float(c), 0.0), 1.0)) for c in rgb[:3])
+    return (r << 16) + (g << 8) + b
+
+
+def _column_major(matrix: np.ndarray) -> list[float]:
+    return [float(x) for x in np.asarray(matrix, dtype=float).flatten(order="F")]
+
+
+def _uuid(key: str, role: str) -> str:
+    # Deterministic, so that the same run gives the same page byte for byte.
+    return str(uuid.uuid5(uuid.NAMESPACE_URL, f"arsmc:{key}:{role}"))
+
+
+def _source(geometry: pin.GeometryObject) -> str:
+    if _mesh_format(geometry) is not None:
+        return str(geometry.meshPath)
+    return type(geometry.geometry).__name__.lower()

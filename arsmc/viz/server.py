@@ -1,0 +1,205 @@
+"""A live viewer: a local meshcat server in a child process, fed over ZMQ.
+
+:func:`start_viewer` starts meshcat's server (its bundled viewer, served on 127.0.0.1;
+nothing is fetched from the network) and waits, at most ``timeout`` seconds, for it to
+announce its addresses. Without a port it takes the first free one from 7000, as
+meshcat does; a port that was asked for and is taken is an error, never a hang. The
+:class:`LiveViewer` it returns sends viewer commands with a reply timeout and stops the
+server on :meth:`~LiveViewer.close`, at exit, or when it is garbage-collected.
+
+Any :class:`meshcat.Visualizer` can drive the same scene:
+``meshcat.Visualizer(zmq_url=viewer.zmq_url)``.
+"""
+
+from __future__ import annotations
+
+import queue
+import subprocess
+import sys
+import threading
+import time
+import weakref
+from collections.abc import Iterable
+from types import TracebackType
+
+import zmq
+
+from ..errors import ConfigError, ViewerError
+from .commands import Command, pack
+
+__all__ = ["LiveViewer", "start_viewer"]
+
+_STOP_GRACE = 5.0  # seconds a server gets to exit on SIGTERM before it is killed
+
+
+class LiveViewer:
+    """A running meshcat server and a connection to it.
+
+    Attributes:
+        url: Address of the viewer page (``http://127.0.0.1:PORT/static/``).
+        zmq_url: Address of the server's command socket.
+        port: The web port.
+        timeout: How long a command may wait for the server's reply [s].
+    """
+
+    def __init__(
+        self, process: subprocess.Popen[bytes], url: str, zmq_url: str, timeout: float
+    ) -> None:
+        self.url = url
+        self.zmq_url = zmq_url
+        self.port = int(url.rsplit(":", 1)[1].split("/", 1)[0])
+        self.timeout = timeout
+        self._process = process
+        self._context = zmq.Context.instance()
+        self._socket: zmq.Socket | None = None
+        self._finalizer = weakref.finalize(self, _stop, process)
+
+    def __repr__(self) -> str:
+        state = "running" if self.running else "stopped"
+        return f"<LiveViewer {self.url} ({state})>"
+
+    @property
+    def running(self) -> bool:
+        """Whether the server process is alive."""
+        return self._process.poll() is None
+
+    def send(self, commands: Iterable[Command]) -> None:
+        """Send viewer commands, in order, each acknowledged by the server.
+
+        Raises:
+            ViewerError: The server stopped, or did not answer within :attr:`timeout`.
+        """
+        for command in commands:
+            if not self.running:
+                raise ViewerError(f"the meshcat server at {self.url} has stopped", self.port)
+            socket = self._connection()
+            socket.send_multipart(
+                [command["type"].encode(), command.get("path", "").encode(), pack(command)]
+            )
+            try:
+                socket.recv()
+            except zmq.Again:
+                self._drop_connection()  # a REQ socket without its reply cannot be reused
+                raise ViewerError(
+                    f"the meshcat server at {self.url} did not answer within {self.timeout:g} s",
+                    self.port,
+                ) from None
+
+    def wait(self) -> int:
+        """Block until the server exits (or Ctrl-C, raised as KeyboardInterrupt); its status."""
+        while True:
+            try:
+                return self._process.wait(timeout=0.5)
+            except subprocess.TimeoutExpired:
+                continue
+
+    def close(self) -> None:
+        """Stop the server and drop the connection; calling it again does nothing."""
+        self._drop_connection()
+        self._finalizer()
+
+    def __enter__(self) -> LiveViewer:
+        return self
+
+    def __exit__(
+        self,
+        kind: type[BaseException] | None,
+        value: BaseException | None,
+        traceback: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    def _connection(self) -> zmq.Socket:
+        if self._socket is None:
+            socket = self._context.socket(zmq.REQ)
+            milliseconds = int(self.timeout * 1000)
+            socket.setsockopt(zmq.RCVTIMEO, milliseconds)
+            socket.setsockopt(zmq.SNDTIMEO, milliseconds)
+            socket.setsockopt(zmq.LINGER, 0)
+            socket.connect(self.zmq_url)
+            self._socket = socket
+        return self._socket
+
+    def _drop_connection(self) -> None:
+        if self._socket is not None:
+            self._socket.close(linger=0)
+            self._socket = None
+
+
+def start_viewer(port: int | None = None, timeout: float = 20.0) -> LiveViewer:
+    """Start a meshcat server on 127.0.0.1 and connect to it.
+
+    Args:
+        port: Web port; None for the first free one from 7000.
+        timeout: Longest wait for the server to start, and for each reply [s].
+
+    Raises:
+        ConfigError: A port outside 1..65535 or a timeout that is not positive.
+        ViewerError: The port is taken, or the server did not start in time.
+    """
+    if port is not None and not (isinstance(port, int) and 0 < port < 65536):
+        raise ConfigError("port", f"expected an integer in 1..65535, got {port!r}")
+    if not timeout > 0:
+        raise ConfigError("timeout", f"expected a positive number of seconds, got {timeout!r}")
+    command = [sys.executable, "-u", "-m", "arsmc.viz._bridge"]
+    if port is not None:
+        command += ["--port", str(port)]
+    process = subprocess.Popen(
+        command,
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,  # Ctrl-C reaches us, and we stop the server
+    )
+    try:
+        announced = _read_announcement(process, timeout)
+    except BaseException:
+        _stop(process)
+        raise
+    if "error" in announced:
+        _stop(process)
+        raise ViewerError(announced["error"], port)
+    return LiveViewer(process, announced["web_url"], announced["zmq_url"], timeout)
+
+
+def _read_announcement(process: subprocess.Popen[bytes], timeout: float) -> dict[str, str]:
+    """The ``key=value`` lines the server prints on start, read with a deadline."""
+    lines: queue.Queue[str | None] = queue.Queue()
+    stream = process.stdout
+
+    def reader() -> None:
+        if stream is None:
+            return
+        with stream:  # the server stops writing once announced: this ends soon
+            for raw in stream:
+                lines.put(raw.decode("utf-8", "replace").strip())
+        lines.put(None)
+
+    threading.Thread(target=reader, daemon=True, name="arsmc-viewer-start").start()
+    announced: dict[str, str] = {}
+    deadline = time.monotonic() + timeout
+    while not ("error" in announced or {"zmq_url", "web_url"} <= announced.keys()):
+        try:
+            line = lines.get(timeout=max(deadline - time.monotonic(), 0.001))
+        except queue.Empty:
+            raise ViewerError(f"the meshcat server did not start within {timeout:g} s") from None
+        if line is None:
+            try:
+                status: int | str = process.wait(timeout=_STOP_GRACE)
+            except subprocess.TimeoutExpired:
+                status = "unknown"
+            raise ViewerError(f"the meshcat server exited on start (status {status})")
+        key, sep, value = line.partition("=")
+        if sep and key in ("zmq_url", "web_url", "error"):
+            announced[key] = value
+    return announced
+
+
+def _stop(process: subprocess.Popen[bytes]) -> None:
+    if process.poll() is None:
+        process.terminate()
+        try:
+            process.wait(timeout=_STOP_GRACE)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
