@@ -88,7 +88,10 @@ def _package_dirs(erd: Path) -> tuple[Path, ...]:
 
 
 def _shipped_dir() -> Path:
-    return Path(str(importlib.resources.files("arsmc._robots"))) / "urdf"
+    try:  # installed: robots/ is mapped into the package as arsmc._robots
+        return Path(str(importlib.resources.files("arsmc._robots"))) / "urdf"
+    except ModuleNotFoundError:  # run from a checkout without installing (python cli.py)
+        return Path(__file__).resolve().parents[1] / "robots" / "urdf"
 
 
 def known_robots() -> dict[str, RobotEntry]:

@@ -42,6 +42,13 @@ class Disturbance(ABC):
         self.value_into(t, out)
         return out
 
+    def values(self, times: np.ndarray) -> np.ndarray:
+        """τ_d at each of ``times``, shape (len(times), nv)."""
+        out = np.zeros((len(times), self.nv))
+        for i, t in enumerate(times):
+            self.value_into(float(t), out[i])
+        return out
+
     @property
     def is_zero(self) -> bool:
         """True when the disturbance is identically zero (the plant can skip it)."""
@@ -74,6 +81,10 @@ class Step(Disturbance):
         else:
             out[:] = 0.0
 
+    def values(self, times: np.ndarray) -> np.ndarray:
+        on = np.asarray(times, dtype=float)[:, None] >= self.onset
+        return np.where(on, self.amplitude[None], 0.0)
+
 
 class SumOfSines(Disturbance):
     """τ_d,j(t) = offset_j + Σ_k A_jk sin(ω_jk t + φ_jk).
@@ -101,6 +112,10 @@ class SumOfSines(Disturbance):
     def value_into(self, t: float, out: np.ndarray) -> None:
         _sines(t, self.offset, self.amplitude, self.omega, self.phase, self._scratch)
         out[:] = self._scratch[0]
+
+    def values(self, times: np.ndarray) -> np.ndarray:
+        arg = self.omega[None] * np.asarray(times, dtype=float)[:, None, None] + self.phase[None]
+        return self.offset + np.sum(self.amplitude * np.sin(arg), axis=2)
 
 
 def paper_disturbance() -> SumOfSines:

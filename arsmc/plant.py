@@ -25,6 +25,7 @@ import pinocchio as pin
 
 from .disturbances import Disturbance, NoDisturbance
 from .errors import ConfigError
+from .references import TimeTable
 
 __all__ = ["Plant"]
 
@@ -32,9 +33,10 @@ _PERTURBATIONS = ("lumped", "disturbance")
 
 
 @numba.njit(cache=True)
-def _forces(dq, tau_d, coefficients, smoothing, lumped, out):  # pragma: no cover
-    """out rows: friction, perturbation F̃, external torque τ_d - friction (each (B, nv)).
+def _forces(dq, tau_d, scale, coefficients, smoothing, lumped, out):  # pragma: no cover
+    """out rows: friction, perturbation F̃, external torque τ_d - friction, τ_d (each (B, nv)).
 
+    ``tau_d`` is the unscaled disturbance (nv,), ``scale`` its factor per run (B,);
     ``coefficients`` rows: viscous damping, Coulomb level.
     """
     B, n = dq.shape
@@ -44,9 +46,11 @@ def _forces(dq, tau_d, coefficients, smoothing, lumped, out):  # pragma: no cove
             shape = np.tanh(v / smoothing) if smoothing > 0.0 else (v > 0.0) - (v < 0.0)
             coulomb_torque = coefficients[1, j] * shape
             friction = coefficients[0, j] * v + coulomb_torque
+            d = scale[b] * tau_d[j]
             out[0, b, j] = friction
-            out[1, b, j] = tau_d[b, j] - coulomb_torque if lumped else tau_d[b, j]
-            out[2, b, j] = tau_d[b, j] - friction
+            out[1, b, j] = d - coulomb_torque if lumped else d
+            out[2, b, j] = d - friction
+            out[3, b, j] = d
 
 
 class Plant:
@@ -55,6 +59,7 @@ class Plant:
     Args:
         robot: The arm; its model gives the true parameters.
         batch: Number of runs advanced together.
+        damping: Viscous friction per joint [N m s/rad]; None takes the URDF's.
         coulomb: Coulomb friction per joint [N m]; None takes the URDF's.
         coulomb_smoothing: Velocity scale of a tanh Coulomb law [rad/s]; 0 for sign.
         disturbance: External torque τ_d(t); none by default.
@@ -69,6 +74,7 @@ class Plant:
         robot,
         *,
         batch: int = 1,
+        damping=None,
         coulomb=None,
         coulomb_smoothing: float = 0.0,
         disturbance: Disturbance | None = None,
@@ -89,7 +95,9 @@ class Plant:
         self._loop_model = self.model
         self._loop_data = self.data
         self.feedback_gain = np.zeros(nv)
-        self.damping = np.array(robot.damping, dtype=float)
+        self.damping = (
+            np.array(robot.damping, dtype=float) if damping is None else _per_joint(damping, nv)
+        )
         self.coulomb = (
             np.array(robot.coulomb, dtype=float) if coulomb is None else _per_joint(coulomb, nv)
         )
@@ -110,13 +118,12 @@ class Plant:
         self.perturbation_kind = perturbation
         self.supplies_perturbation = True
         # Filled by forces(), read by the simulator (and by an oracle estimator).
-        self.disturbance_torque = np.zeros((self.batch, nv))
-        self._forces = np.zeros((3, self.batch, nv))
-        self.friction, self.perturbation, self._external = self._forces
+        self._forces = np.zeros((4, self.batch, nv))
+        self.friction, self.perturbation, self._external, self.disturbance_torque = self._forces
         self._coefficients = np.stack([self.damping, self.coulomb])
         self._lumped = perturbation == "lumped"
-        self._unscaled = bool(np.all(self.disturbance_scale == 1.0))
-        self._tau_d = self.disturbance_torque[0] if self.batch == 1 else np.zeros(nv)
+        self._tau_d = np.zeros(nv)
+        self._table = None
         self._drive = np.zeros(nv)
         self._tau = np.zeros((self.batch, nv))
         self._pool = None
@@ -139,18 +146,26 @@ class Plant:
             self._q_columns = np.zeros((self.nq, self.batch))
 
     # -- evaluation --------------------------------------------------------------------
-    def forces(self, t: float, dq: np.ndarray) -> None:
-        """Disturbance, friction and reported perturbation at (t, dq), into the buffers."""
-        if self.disturbance.is_zero:
-            self.disturbance_torque[:] = 0.0
-        elif self.batch == 1 and self._unscaled:
-            self.disturbance.value_into(t, self._tau_d)
+    def use_time_grid(self, h: float) -> None:
+        """Tabulate τ_d on the half-step grid t_k = k h / 2 (see :class:`TimeTable`)."""
+        if not self.disturbance.is_zero:
+            self._table = TimeTable(self.disturbance.values, h)
+
+    def forces(self, t: float, dq: np.ndarray, k: int | None = None) -> None:
+        """Disturbance, friction and reported perturbation at (t, dq), into the buffers.
+
+        ``k``: the index of t on the grid of :meth:`use_time_grid`, if t is on it.
+        """
+        if k is not None and self._table is not None:
+            tau_d = self._table[k]
         else:
-            self.disturbance.value_into(t, self._tau_d)
-            np.multiply(self.disturbance_scale[:, None], self._tau_d, out=self.disturbance_torque)
+            tau_d = self._tau_d
+            if not self.disturbance.is_zero:
+                self.disturbance.value_into(t, tau_d)
         _forces(
             dq,
-            self.disturbance_torque,
+            tau_d,
+            self.disturbance_scale,
             self._coefficients,
             self.coulomb_smoothing,
             self._lumped,

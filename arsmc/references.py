@@ -93,6 +93,15 @@ class Sinusoid(Reference):
     def sample_into(self, t: float, out: np.ndarray) -> None:
         _sines(t, self.offset, self.amplitude, self.omega, self.phase, out)
 
+    def sample_many(self, times: np.ndarray) -> np.ndarray:
+        arg = self.omega[None] * np.asarray(times, dtype=float)[:, None, None] + self.phase[None]
+        s, c = np.sin(arg), np.cos(arg)
+        out = np.empty((len(times), 3, self.nv))
+        out[:, 0] = self.offset + np.sum(self.amplitude * s, axis=2)
+        out[:, 1] = np.sum(self.amplitude * self.omega * c, axis=2)
+        out[:, 2] = -np.sum(self.amplitude * self.omega**2 * s, axis=2)
+        return out
+
 
 def _per_term(value, shape: tuple[int, int]) -> np.ndarray:
     """Broadcast a scalar, a per-joint vector or a full (nv, K) array to (nv, K)."""
@@ -223,3 +232,33 @@ class Waypoints(Reference):
         else:
             out[1] = 0.0
             out[2] = 0.0
+
+
+class TimeTable:
+    """Values of a function of time on the half-step grid t_k = k h / 2, filled in blocks.
+
+    A fixed-step integrator evaluates time-only signals (reference, disturbance) at
+    t_n, t_n + h/2 and t_n + h. Filling a block of them in one vectorized call and
+    indexing it afterwards costs a fraction of one call per stage.
+
+    Args:
+        fill: ``fill(times) -> array (len(times), ...)``, vectorized over times.
+        h: Integration step [s].
+        block: Grid points per block.
+    """
+
+    def __init__(self, fill, h: float, block: int = 8192) -> None:
+        self.fill = fill
+        self.half = 0.5 * float(h)
+        self.block = int(block)
+        self.start = 0
+        self.values = fill(np.arange(self.block) * self.half)
+
+    def __getitem__(self, k: int) -> np.ndarray:
+        """The value at grid point k (time k h / 2); a view into the table."""
+        i = k - self.start
+        if not 0 <= i < self.block:
+            self.start = k
+            self.values = self.fill((k + np.arange(self.block)) * self.half)
+            i = 0
+        return self.values[i]

@@ -34,7 +34,7 @@ import pinocchio as pin
 from .controllers.base import Controller
 from .errors import ConfigError, RealizabilityError
 from .plant import Plant
-from .references import Reference
+from .references import Reference, TimeTable
 
 __all__ = ["SimulatorSettings", "Trajectory", "run_batch"]
 
@@ -209,13 +209,15 @@ class _Dynamics:
         self.nq, self.nv = nq, nv
         self.euclidean = nq == nv
         self.model = plant.model
-        self.ref = np.zeros((3, nv))
+        self._ref_buffer = np.zeros((3, nv))
+        self.ref = self._ref_buffer
         self.w = np.zeros((B, nv))
         self.u = np.zeros((B, nv))
         self.x = np.zeros((B, nv))
         self.nx = nq + nv + controller.state_size
         self.nk = 2 * nv + controller.state_size
         self._cache: dict = {}
+        self.table: TimeTable | None = None
         self.worst = np.zeros(B)
         self.always_torque = controller.needs_applied_torque or plant.saturate
 
@@ -246,16 +248,28 @@ class _Dynamics:
             self._cache[key] = views
         return views
 
-    def __call__(self, t: float, X: np.ndarray, K: np.ndarray, torque: bool = True) -> None:
+    def use_time_grid(self, h: float) -> None:
+        """Tabulate the reference (and the plant its disturbance) on the half-step grid."""
+        self.table = TimeTable(self.reference.sample_many, h)
+        self.plant.use_time_grid(h)
+
+    def __call__(
+        self, t: float, X: np.ndarray, K: np.ndarray, torque: bool = True, k: int | None = None
+    ) -> None:
         """Write dX/dt (tangent: dq, ddq, dz) of the state X into K.
 
         ``torque``: also compute the applied torque ``self.u`` (needed for records,
-        observers and saturation; skipped on the other RK4 stages).
+        observers and saturation; skipped on the other RK4 stages). ``k``: the index of
+        t on the half-step grid, if :meth:`use_time_grid` was called.
         """
         _, _, q, dq, z, dq_out, ddq, dz = self._views(X, K)
         plant, controller = self.plant, self.controller
-        self.reference.sample_into(t, self.ref)
-        plant.forces(t, dq)
+        if k is not None and self.table is not None:
+            self.ref = self.table[k]
+        else:
+            self.reference.sample_into(t, self._ref_buffer)
+            self.ref = self._ref_buffer
+        plant.forces(t, dq, k)
         controller.evaluate(
             t,
             q,
@@ -422,29 +436,30 @@ def _step_configuration(f: _Dynamics, out, X, h, K) -> None:
     out[:, nq:] = X[:, nq:] + h * K[:, nv:]
 
 
-def _rk4(f: _Dynamics, func, t, X, h, k, Xs) -> np.ndarray:
+def _rk4(f: _Dynamics, func, t, X, h, k, Xs, g: int) -> np.ndarray:
     """One RK4 step of X in place, k1 = k[0] already evaluated at (t, X).
 
-    Returns the largest |dq| per run (NaN where the state is not finite).
+    ``g`` is the half-step grid index of t (2n). Returns the largest |dq| per run
+    (NaN where the state is not finite).
     """
     k1, k2, k3, k4 = k
     nq, nv = f.nq, f.nv
     if f.euclidean:
         _axpy(Xs, X, 0.5 * h, k1)
-        func(t + 0.5 * h, Xs, k2, False)
+        func(t + 0.5 * h, Xs, k2, False, g + 1)
         _axpy(Xs, X, 0.5 * h, k2)
-        func(t + 0.5 * h, Xs, k3, False)
+        func(t + 0.5 * h, Xs, k3, False, g + 1)
         _axpy(Xs, X, h, k3)
-        func(t + h, Xs, k4, False)
+        func(t + h, Xs, k4, False, g + 2)
         worst = f.worst
         _rk4_finish(X, h, k1, k2, k3, k4, nq, nv, worst)
         return worst
     _step_configuration(f, Xs, X, 0.5 * h, k1)
-    func(t + 0.5 * h, Xs, k2)
+    func(t + 0.5 * h, Xs, k2, False, g + 1)
     _step_configuration(f, Xs, X, 0.5 * h, k2)
-    func(t + 0.5 * h, Xs, k3)
+    func(t + 0.5 * h, Xs, k3, False, g + 1)
     _step_configuration(f, Xs, X, h, k3)
-    func(t + h, Xs, k4)
+    func(t + h, Xs, k4, False, g + 2)
     _step_configuration(f, Xs, X, h, (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0)
     X[:] = Xs
     return _worst(X, nq, nv)
@@ -459,15 +474,16 @@ def _continuous(f: _Dynamics, X, settings: SimulatorSettings, rec: _Recorder, pr
     Xs = np.empty_like(X)
     rk4 = settings.integrator == "rk4"
     report = max(1, steps // 100)
+    f.use_time_grid(h)
     for n in range(steps + 1):
         t = n * h
-        f(t, X, k[0])
+        f(t, X, k[0], True, 2 * n)
         if n % every == 0:
             rec.record(t, X, k[0][:, nv : 2 * nv], f)
         if n == steps:
             break
         if rk4:
-            worst = _rk4(f, f, t, X, h, k, Xs)
+            worst = _rk4(f, f, t, X, h, k, Xs, 2 * n)
         else:
             _semi_implicit(f, X, h, k[0])
             worst = _worst(X, f.nq, nv)
@@ -506,11 +522,11 @@ class _PlantOnly:
         self.command = np.zeros_like(f.w)
         self.u = np.zeros_like(f.w)
 
-    def __call__(self, t, X, K, torque: bool = True) -> None:
+    def __call__(self, t, X, K, torque: bool = True, k: int | None = None) -> None:
         f = self.f
         nq, nv = f.nq, f.nv
         q, dq = X[:, :nq], X[:, nq : nq + nv]
-        f.plant.forces(t, dq)
+        f.plant.forces(t, dq, k)
         f.plant.acceleration(q, dq, self.command, K[:, nv : 2 * nv], self.u)
         K[:, :nv] = dq
 
@@ -538,6 +554,7 @@ def _sampled(f: _Dynamics, X, settings: SimulatorSettings, rec: _Recorder, progr
     rk4 = settings.integrator == "rk4"
     report = max(1, steps // 100)
     Xview = np.empty_like(X)
+    f.use_time_grid(h)
     for n in range(steps + 1):
         t = n * h
         if n % period == 0:
@@ -545,8 +562,8 @@ def _sampled(f: _Dynamics, X, settings: SimulatorSettings, rec: _Recorder, progr
             if n > 0:
                 accel += alpha * ((dq - dq_previous) / T - accel)
             dq_previous[:] = dq
-            f.reference.sample_into(t, f.ref)
-            plant.forces(t, dq)
+            f.ref = f.table[2 * n]
+            plant.forces(t, dq, 2 * n)
             controller.evaluate(
                 t,
                 q,
@@ -559,7 +576,7 @@ def _sampled(f: _Dynamics, X, settings: SimulatorSettings, rec: _Recorder, progr
                 dz,
             )
             np.subtract(f.w, gain * accel, out=plant_only.command)
-        plant_only(t, P, k[0])
+        plant_only(t, P, k[0], True, 2 * n)
         f.u[:] = plant_only.u
         if n % period == 0 and controller.needs_applied_torque:
             controller.complete(P[:, :nq], P[:, nq:], z, f.u, dz)
@@ -571,7 +588,7 @@ def _sampled(f: _Dynamics, X, settings: SimulatorSettings, rec: _Recorder, progr
         if n % period == 0:
             z += T * dz
         if rk4:
-            worst = _rk4(f, plant_only, t, P, h, k, Ps)
+            worst = _rk4(f, plant_only, t, P, h, k, Ps, 2 * n)
         else:
             _semi_implicit(f, P, h, k[0])
             worst = _worst(P, nq, nv)

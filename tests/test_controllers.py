@@ -1,0 +1,231 @@
+"""One contract checker over every registered controller and robot, plus the laws'
+own equations and the rule that a controller never reads the plant's true parameters."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from arsmc import paper
+from arsmc.basis_regressor import BasisRegressor, kinematic_model
+from arsmc.controllers import CONTROLLERS, ArsmcController
+from arsmc.experiment import build, simulate
+from arsmc.parameters import base_parameters
+from arsmc.robot import Robot
+from arsmc.scenario import resolve
+
+ROBOTS = ("kelly_2dof", "panda", "ur5")
+
+
+def _experiment(robots, robot_name, controller, batch=1, **extra):
+    robot = robots.get(robot_name)
+    scenario = resolve(
+        {"robot": {"source": robot_name}, "controller": {"name": controller, **extra}}
+    )
+    return build(scenario, batch=batch, robot=robot)
+
+
+def _evaluate(experiment, q, dq, z, t=0.3):
+    c = experiment.controller
+    B = q.shape[0]
+    ref = np.stack(experiment.reference.sample(t))
+    x = np.array([experiment.robot.coordinates(row) for row in q])
+    w = np.zeros((B, experiment.robot.nv))
+    dz = np.zeros((B, c.state_size))
+    perturbation = np.ones((B, experiment.robot.nv)) if c.needs_perturbation else None
+    c.evaluate(t, q, x, dq, ref, z, perturbation, w, dz)
+    if c.needs_applied_torque:
+        c.complete(q, dq, z, w, dz)
+    return w, dz
+
+
+@pytest.mark.parametrize("robot_name", ROBOTS)
+@pytest.mark.parametrize("name", sorted(CONTROLLERS))
+def test_controller_contract(robots, robot_name, name):
+    """Sizes from the model, finite outputs, batch = loop of single runs, determinism."""
+    B = 3
+    single = _experiment(robots, robot_name, name)
+    batch = _experiment(robots, robot_name, name, batch=B)
+    robot, c = single.robot, single.controller
+    assert c.name == name
+    assert c.acceleration_gain.shape == (robot.nv,)
+    rng = np.random.default_rng(7)
+    q = np.array([robot.configuration(rng.uniform(-1, 1, robot.nv)) for _ in range(B)])
+    dq = rng.normal(size=(B, robot.nv))
+    z0 = batch.controller.initial_state(q, dq)
+    assert z0.shape == (B, c.state_size)
+    z = z0 + 0.01 * rng.normal(size=z0.shape)
+    w, dz = _evaluate(batch, q, dq, z)
+    assert np.all(np.isfinite(w)) and np.all(np.isfinite(dz))
+    for b in range(B):
+        w1, dz1 = _evaluate(single, q[b : b + 1], dq[b : b + 1], z[b : b + 1])
+        np.testing.assert_allclose(w[b], w1[0], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(dz[b], dz1[0], rtol=1e-12, atol=1e-12)
+    again, dz_again = _evaluate(batch, q, dq, z)
+    assert np.array_equal(w, again) and np.array_equal(dz, dz_again)
+    parts = c.parts(z[:1])
+    assert sum(v.shape[-1] for v in parts.values()) == c.state_size
+
+
+@pytest.mark.parametrize("name", ["arsmc", "compared", "slotine-li"])
+def test_simulation_is_bit_identical_when_repeated(name):
+    scenario = {"controller": {"name": name}, "simulator": {"duration": 0.3, "dt": 1e-4}}
+    first = simulate(scenario)
+    second = simulate(scenario)
+    for field in ("q", "dq", "tau", "theta_hat", "F_est"):
+        assert np.array_equal(getattr(first, field), getattr(second, field)), field
+
+
+def _poisoned(robot: Robot) -> Robot:
+    """The same kinematics with every inertia, damping and friction value made NaN."""
+    model = robot.model.copy()
+    for i in range(1, model.njoints):
+        model.inertias[i] = pin.Inertia.FromDynamicParameters(np.full(10, np.nan))
+    model.damping[:] = np.nan
+    model.friction[:] = np.nan
+    assert np.isnan(model.inertias[1].mass) and np.isnan(model.inertias[1].inertia).all()
+    clone = Robot(
+        name=robot.name,
+        path=robot.path,
+        model=model,
+        package_dirs=robot.package_dirs,
+        joint_names=robot.joint_names,
+        locked_joints=robot.locked_joints,
+        position_lower=robot.position_lower,
+        position_upper=robot.position_upper,
+        velocity_limit=robot.velocity_limit,
+        effort_limit=robot.effort_limit,
+        damping=np.full(robot.nv, np.nan),
+        coulomb=np.full(robot.nv, np.nan),
+    )
+    return clone
+
+
+@pytest.mark.parametrize("estimator", ["oracle", "observer"])
+def test_controller_never_reads_the_true_parameters(robots, estimator):
+    """Built on a robot whose true parameters are all NaN, the law gives the same torques."""
+    robot = robots.get("kelly_2dof")
+    basis = paper.paper_basis(robot)
+    gains = dict(paper.GAINS, lambda_min=1.0, estimator=estimator)
+    honest = ArsmcController(robot, basis, paper.THETA0, **gains)
+    blind = ArsmcController(_poisoned(robot), basis, paper.THETA0, **gains)
+    rng = np.random.default_rng(3)
+    q, dq = rng.normal(size=(1, 2)), rng.normal(size=(1, 2))
+    ref = np.stack(paper_reference_sample(0.7))
+    outputs = []
+    for c in (honest, blind):
+        z = c.initial_state(q, dq) + 0.1
+        w, dz = np.zeros((1, 2)), np.zeros((1, c.state_size))
+        c.evaluate(0.7, q, q, dq, ref, z, np.ones((1, 2)), w, dz)
+        c.complete(q, dq, z, w, dz)
+        outputs.append((w, dz))
+    assert np.all(np.isfinite(outputs[1][0])) and np.all(np.isfinite(outputs[1][1]))
+    np.testing.assert_array_equal(outputs[0][0], outputs[1][0])
+    np.testing.assert_array_equal(outputs[0][1], outputs[1][1])
+
+
+def paper_reference_sample(t):
+    from arsmc.references import paper_reference
+
+    return paper_reference(1.0).sample(t)
+
+
+def test_kinematic_model_keeps_the_regressor(robots):
+    robot = robots.get("ur5")
+    blind = kinematic_model(robot.model)
+    assert all(blind.inertias[i].mass == 0.0 for i in range(blind.njoints))
+    q, dq, _, a = (x[0] for x in robot.random_states(1, seed=5))
+    Y = pin.computeJointTorqueRegressor(robot.model, robot.data, q, dq, a)
+    Y_blind = pin.computeJointTorqueRegressor(blind, blind.createData(), q, dq, a)
+    np.testing.assert_array_equal(Y, Y_blind)
+
+
+@pytest.mark.parametrize("robot_name", ["kelly_2dof", "panda", "kinova"])
+@pytest.mark.parametrize("split", [False, True])
+def test_basis_regressor_matches_the_full_regressor(robots, robot_name, split):
+    robot = robots.get(robot_name, friction=True)
+    basis = base_parameters(robot, split_gravity=split)
+    states = robot.random_states(4, seed=11)
+    full = robot.regressor_function(split_gravity=split)
+    for B in (1, 4):
+        evaluator = BasisRegressor(robot.model, basis, batch=B)
+        q, dq, dq_r, ddq_r = (x[:B] for x in states)
+        Y = evaluator.evaluate(q, dq, dq_r, ddq_r)
+        for b in range(B):
+            expected = basis.project(full(q[b], dq[b], dq_r[b], ddq_r[b]))
+            np.testing.assert_allclose(Y[b], expected, rtol=1e-12, atol=1e-12)
+            tau = robot.mass_matrix(q[b]) @ ddq_r[b] + robot.coriolis_matrix(q[b], dq[b]) @ dq_r[b]
+            tau += robot.gravity(q[b]) + robot.friction_torque(dq[b])
+            np.testing.assert_allclose(Y[b] @ basis.values, tau, rtol=1e-10, atol=1e-10)
+
+
+def test_paper_basis_regressor_is_the_papers_closed_form(robots):
+    robot = robots.get("kelly_2dof")
+    evaluator = BasisRegressor(robot.model, paper.paper_basis(robot))
+    for q, dq, dq_r, ddq_r in zip(*robot.random_states(20, seed=2), strict=True):
+        Y = evaluator.evaluate(q[None], dq[None], dq_r[None], ddq_r[None])[0]
+        np.testing.assert_allclose(
+            Y, paper.closed_form_regressor(q, dq, dq_r, ddq_r), rtol=1e-12, atol=1e-12
+        )
+
+
+def test_arsmc_law_equations(robots):
+    """u, dθ̂ and dF_est against eqs. (10)-(11) written out with numpy."""
+    robot = robots.get("kelly_2dof")
+    basis = paper.paper_basis(robot)
+    gains = dict(paper.GAINS)
+    lam = 3.0
+    c = ArsmcController(robot, basis, paper.THETA0, **gains, lambda_min=lam)
+    rng = np.random.default_rng(9)
+    q, dq = rng.normal(size=(1, 2)), rng.normal(size=(1, 2))
+    z = c.initial_state(q, dq)
+    sl = c.layout.slices
+    z[:, sl["integral"]] = rng.normal(size=2)
+    z[:, sl["F_est"]] = rng.normal(size=2) * 10
+    F_true = rng.normal(size=(1, 2)) * 10
+    qd, dqd, ddqd = paper_reference_sample(1.1)
+    ref = np.stack([qd, dqd, ddqd])
+    w, dz = np.zeros((1, 2)), np.zeros((1, c.state_size))
+    c.evaluate(1.1, q, q, dq, ref, z, F_true, w, dz)
+    L, beta = gains["Lambda"], gains["beta"]
+    e, de, ie = q[0] - qd, dq[0] - dqd, z[0, sl["integral"]]
+    S = de + L * e + beta * ie
+    dq_r, ddq_r = dqd - L * e - beta * ie, ddqd - L * de - beta * e
+    Y = paper.closed_form_regressor(q[0], dq[0], dq_r, ddq_r)
+    theta, F = z[0, sl["theta_hat"]], z[0, sl["F_est"]]
+    u_without_KD_ddq = Y @ theta - gains["Kp"] * S + gains["KD"] * ddq_r - F
+    np.testing.assert_allclose(w[0], u_without_KD_ddq, rtol=1e-12)
+    np.testing.assert_allclose(c.acceleration_gain, gains["KD"])
+    dtheta = -(gains["gamma"] / lam) * (Y.T @ (np.sign(Y @ theta) * np.abs(S)))
+    dF = -(gains["Gamma"] / lam) * np.sign(F - F_true[0]) * np.abs(S)
+    np.testing.assert_allclose(dz[0, sl["theta_hat"]], dtheta, rtol=1e-12)
+    np.testing.assert_allclose(dz[0, sl["F_est"]], dF, rtol=1e-12)
+    np.testing.assert_allclose(dz[0, sl["integral"]], e, rtol=1e-12)
+
+
+def test_observer_recovers_a_constant_disturbance(robots):
+    """With the exact model and no adaptation, r converges to τ_d - F_c within 1 %."""
+    robot = robots.get("kelly_2dof")
+    basis = paper.paper_basis(robot)
+    scenario = {
+        "plant": {"disturbance": "step", "disturbance_amplitude": [40.0, 10.0], "coulomb": [0, 0]},
+        "controller": {
+            "estimator": "observer",
+            "theta0": basis.values.tolist(),
+            "gamma": [0.0] * 7,
+            "observer_gain": 100.0,
+        },
+        "simulator": {"duration": 3.0},
+    }
+    result = simulate(scenario)
+    experiment = build(resolve(scenario), robot=robot)
+    layout = experiment.controller.layout
+    integral = layout.get(result.controller_state, "observer_integral")
+    p0 = layout.get(result.controller_state, "observer_p0")
+    # r = K_O (p̂ - p̂(0) - ∫): recompute p̂ from the record with the true model
+    M = np.array([robot.mass_matrix(q) for q in result.q])
+    momentum = np.einsum("nij,nj->ni", M, result.dq)
+    residual = 100.0 * (momentum - p0 - integral)
+    tail = result.t > 2.0
+    np.testing.assert_allclose(residual[tail], result.perturbation[tail], rtol=0.01, atol=0.2)

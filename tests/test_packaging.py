@@ -1,0 +1,36 @@
+"""The wheel ships every subpackage and the robots, and the tests run against it."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import arsmc
+from arsmc.catalog import known_robots
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_every_subpackage_is_listed_in_pyproject():
+    listed = set(
+        tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
+    )
+    found = {"arsmc"} | {
+        "arsmc." + ".".join(p.parent.relative_to(ROOT / "arsmc").parts)
+        for p in (ROOT / "arsmc").rglob("__init__.py")
+        if p.parent != ROOT / "arsmc"
+    }
+    missing = found - listed
+    assert not missing, f"add {sorted(missing)} to [tool.setuptools] packages"
+    assert "arsmc._robots" in listed
+
+
+def test_the_shipped_arm_is_found():
+    entry = known_robots()["kelly_2dof"]
+    assert entry.path.is_file() and entry.path.name == "kelly_2dof.urdf"
+    assert Path(arsmc.__file__).is_file()

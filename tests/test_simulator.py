@@ -1,0 +1,220 @@
+"""The simulator: scenarios and their errors, divergence, sampled mode, results and metrics."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from arsmc.cli import main
+from arsmc.errors import (
+    ConfigError,
+    OracleUnavailableError,
+    RealizabilityError,
+    SimulationDiverged,
+)
+from arsmc.experiment import build, simulate
+from arsmc.metrics import compute_metrics
+from arsmc.result import SimulationResult
+from arsmc.scenario import load_scenario, paper_scenario, parse_override, resolve
+from arsmc.simulator import SimulatorSettings
+
+
+@pytest.mark.parametrize(
+    ("data", "key", "message"),
+    [
+        ({"controler": {}}, "controler", "unknown section"),
+        ({"controller": {"kp": 1}}, "controller.kp", "unknown key"),
+        ({"controller": {"Kp": [1.0, 2.0, 3.0]}}, "controller.Kp", "expected 2 values, got 3"),
+        ({"controller": {"Kp": [400.0, -1.0]}}, "controller.Kp", "positive definite"),
+        ({"controller": {"lambda_min": 0}}, "controller.lambda_min", "positive"),
+        ({"controller": {"gamma": [1.0] * 6}}, "controller.gamma", "expected 7 values"),
+        ({"controller": {"name": "pid"}}, "controller.name", "expected one of"),
+        ({"controller": {"estimator": "kalman"}}, "controller.estimator", "oracle"),
+        ({"simulator": {"dt": 0.0}}, "simulator.dt", "positive"),
+        ({"simulator": {"dt": -1e-3}}, "simulator.dt", "positive"),
+        ({"simulator": {"duration": float("nan")}}, "simulator.duration", "finite"),
+        (
+            {"simulator": {"mode": "sampled", "control_dt": 1.5e-3}},
+            "simulator.control_dt",
+            "multiple of dt",
+        ),
+        ({"simulator": {"dt": "fast"}}, "simulator.dt", "expected int or float"),
+        ({"plant": {"q0": [0.0]}}, "plant.q0", "expected 2 values"),
+        ({"plant": {"disturbance": "wind"}}, "plant.disturbance", "expected none, paper"),
+        ({"plant": {"disturbance": "step"}}, "plant.disturbance_amplitude", "needs its torques"),
+        ({"reference": {"kind": "circle"}}, "reference.kind", "expected paper, sinusoid"),
+        (
+            {"robot": {"source": "panda"}, "reference": {"kind": "paper"}},
+            "reference.kind",
+            "for 2 joints",
+        ),
+    ],
+)
+def test_bad_scenarios_name_their_key(data, key, message):
+    with pytest.raises(ConfigError) as info:
+        build(resolve(data))
+    assert info.value.key == key
+    assert message in str(info.value)
+
+
+def test_oracle_needs_a_plant_that_reports_the_perturbation():
+    with pytest.raises(OracleUnavailableError, match="observer"):
+        build(resolve({"plant": {"report_perturbation": False}}))
+    experiment = build(
+        resolve({"plant": {"report_perturbation": False}, "controller": {"estimator": "observer"}})
+    )
+    assert experiment.controller.needs_perturbation is False
+
+
+def test_overrides_and_files(tmp_path):
+    assert parse_override("controller.lambda_min=70") == ("controller", "lambda_min", 70)
+    assert parse_override("plant.q0=[4, 5]") == ("plant", "q0", [4, 5])
+    assert parse_override("controller.estimator=observer")[2] == "observer"
+    path = tmp_path / "s.toml"
+    path.write_text("[controller]\nlambda_min = 70\n[plant]\nq0 = [4.0, 5.0]\n")
+    scenario = load_scenario(path, ["simulator.duration=3"])
+    assert scenario["controller"]["lambda_min"] == 70
+    assert scenario["plant"]["q0"] == [4.0, 5.0]
+    assert scenario["simulator"]["duration"] == 3
+    assert scenario["plant"]["coulomb"] == [50.0, 30.0]  # the paper's case (a) underneath
+    path.write_text("[controller\n")
+    with pytest.raises(ConfigError, match="malformed TOML"):
+        load_scenario(path)
+    with pytest.raises(ConfigError, match="no such file"):
+        load_scenario(tmp_path / "missing.toml")
+
+
+def test_settings_steps():
+    s = SimulatorSettings(dt=1e-4, duration=2.0, mode="sampled", control_dt=1e-3)
+    assert s.steps == 20000 and s.control_every == 10 and s.output_every == 10
+
+
+def test_divergence_is_reported_with_the_partial_result():
+    # The compared method is stiff: RK4 at 1 ms diverges (NOTES 2.12).
+    scenario = paper_scenario("c")
+    scenario["simulator"].update(dt=1e-3, duration=5.0)
+    scenario["simulator"].pop("output_dt")
+    with pytest.raises(SimulationDiverged) as info:
+        simulate(scenario)
+    result = info.value.result
+    assert result.status == "diverged"
+    assert 0.0 < info.value.time < 5.0
+    finite = np.isfinite(result.t) & np.all(np.isfinite(result.q), axis=1)
+    assert finite.sum() > 10  # what was computed before is kept
+    assert not finite[-1]
+    assert "diverged at t =" in str(info.value)
+
+
+def test_sampled_mode_refuses_an_unrealizable_kd_and_names_the_bound():
+    with pytest.raises(RealizabilityError) as info:
+        simulate({"simulator": {"mode": "sampled", "control_dt": 1e-3, "duration": 1.0}})
+    assert info.value.key == "controller.KD"
+    assert info.value.bound > 100  # the paper's K_D is two orders beyond M (NOTES 2.4)
+    assert "max|eig(M⁻¹K_D)|" in str(info.value)
+    with pytest.warns(UserWarning, match="cannot realize"):
+        result = simulate(
+            {
+                "simulator": {
+                    "mode": "sampled",
+                    "control_dt": 1e-3,
+                    "duration": 1.0,
+                    "realizability": "warn",
+                }
+            },
+            raise_on_divergence=False,
+        )
+    assert result.status == "diverged"  # as the bound predicts
+
+
+def test_sampled_panda_tracks_like_continuous():
+    scenario = {"robot": {"source": "panda"}, "simulator": {"duration": 6.0}}
+    continuous = simulate(scenario)
+    sampled = simulate(
+        {**scenario, "simulator": {"duration": 6.0, "mode": "sampled", "control_dt": 1e-3}}
+    )
+    e_c = np.array(continuous.metrics["max_abs_error_tail"])
+    e_s = np.array(sampled.metrics["max_abs_error_tail"])
+    assert np.all(e_c < 0.05) and np.all(e_s < 0.05)
+    np.testing.assert_allclose(e_s, e_c, rtol=0.2, atol=2e-3)
+
+
+@pytest.mark.parametrize("robot_name", ["panda", "ur5"])
+def test_derived_gains_track_a_smooth_reference(robot_name):
+    """Default gains scaled from the arm: max |e| over the second half below 0.05 rad."""
+    result = simulate({"robot": {"source": robot_name}, "simulator": {"duration": 6.0}})
+    assert result.status == "ok"
+    assert max(result.metrics["max_abs_error_tail"]) < 0.05
+    assert max(result.metrics["max_abs_error"]) < 0.2
+
+
+def test_result_roundtrip(tmp_path):
+    result = simulate({"simulator": {"duration": 0.5}})
+    path = result.save(tmp_path / "run" / "result.npz")
+    assert not [p for p in path.parent.iterdir() if p.name.startswith(".")]  # no temp left
+    loaded = SimulationResult.load(path)
+    for name in ("t", "q", "tau", "q_d", "theta_hat", "F_est", "S"):
+        np.testing.assert_array_equal(getattr(loaded, name), getattr(result, name))
+    assert loaded.scenario == json.loads(json.dumps(result.scenario))
+    assert loaded.metrics["max_abs_error_tail"] == result.metrics["max_abs_error_tail"]
+    assert loaded.joint_names == ["shoulder", "elbow"]
+    with pytest.raises(ConfigError, match="not an arsmc result"):
+        bad = tmp_path / "bad.npz"
+        np.savez(bad, x=np.zeros(3))
+        SimulationResult.load(bad)
+
+
+def test_metrics_on_known_signals():
+    t = np.linspace(0.0, 10.0, 10001)
+    error = np.stack([0.1 * np.sin(t), np.where(t >= 5, 0.01, 1.0)], axis=1)
+    tau = np.stack([300.0 * np.sin(2 * np.pi * t), np.full_like(t, 5.0)], axis=1)
+    m = compute_metrics(t, error, tau, error, np.array([200.0, np.inf]), tail=0.5)
+    assert m["tail_start"] == pytest.approx(5.0)
+    assert m["max_abs_error_tail"][0] == pytest.approx(0.1, rel=1e-4)
+    assert m["max_abs_error_tail"][1] == pytest.approx(0.01)
+    assert m["max_abs_error"][1] == pytest.approx(1.0)
+    assert m["rms_error_tail"][1] == pytest.approx(0.01)
+    # |300 sin| > 200 for a fraction 1 - (2/π) asin(2/3) of each period
+    fraction = 1 - 2 / np.pi * np.arcsin(2 / 3)
+    # counted in 1 ms samples: each of the 20 crossings may be off by one sample
+    assert m["time_over_limit"][0] == pytest.approx(10 * fraction, abs=0.02)
+    assert m["time_over_limit"][1] == 0
+    assert m["torque_variation_per_s"][0] == pytest.approx(4 * 300.0, rel=1e-3)
+    assert m["torque_limit"] == [200.0, None]
+
+
+def test_cli_simulate_writes_results_and_speaks_errors(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["simulate", "--set", "simulator.duration=0.5", "--out", str(out), "--quiet"]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    for key in ("max_abs_error_tail", "rms_error_tail", "peak_torque"):
+        assert len(metrics[key]) == 2
+    with np.load(out / "result.npz") as data:
+        for name in ("t", "q", "dq", "tau", "q_d"):
+            assert name in data.files
+    capsys.readouterr()
+    assert main(["simulate", "--set", "controller.Kp=[1, 2, 3]", "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "controller.Kp" in err[0] and "expected 2 values, got 3" in err[0]
+    assert not (tmp_path / "x").exists()
+
+
+def test_cli_diverged_run_exits_1_and_saves_the_partial_result(tmp_path, capsys):
+    out = tmp_path / "div"
+    code = main(
+        [
+            "simulate",
+            "--set",
+            "controller.name=compared",
+            "--set",
+            "simulator.duration=3",
+            "--out",
+            str(out),
+            "--quiet",
+        ]
+    )
+    assert code == 1
+    assert (out / "result.npz").is_file()
+    assert json.loads((out / "metrics.json").read_text())["status"] == "diverged"
+    assert "diverged" in capsys.readouterr().err
