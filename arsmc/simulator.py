@@ -304,6 +304,20 @@ def _realizability(robot, controller: Controller, reference: Reference, settings
     return worst
 
 
+_RK4_REAL_LIMIT = 2.785  # RK4 is stable for h λ in [-2.785, 0] on the real axis
+
+
+def _friction_stiffness(robot, plant: Plant, q0: np.ndarray) -> float:
+    """The fastest decay rate of the plant's viscous friction, max eig(M⁻¹ diag(b)) [1/s]."""
+    if not np.any(plant.damping):
+        return 0.0
+    rates = [
+        np.linalg.eigvals(np.linalg.solve(robot.mass_matrix(q), np.diag(plant.damping)))
+        for q in q0[:1]
+    ]
+    return float(np.max(np.real(rates)))
+
+
 def run_batch(
     robot,
     plant: Plant,
@@ -342,6 +356,14 @@ def run_batch(
     X[:, :nq], X[:, nq : nq + nv] = q0, dq0
     X[:, nq + nv :] = controller.initial_state(q0, dq0)
 
+    rate = _friction_stiffness(robot, plant, q0)
+    if settings.integrator == "rk4" and rate * settings.dt > _RK4_REAL_LIMIT:
+        warnings.warn(
+            f"dt = {settings.dt:g} s is beyond the RK4 stability limit of the plant's viscous "
+            f"friction: its fastest mode decays at {rate:.3g} 1/s and needs dt < "
+            f"{_RK4_REAL_LIMIT / rate:.2g} s (a light link with a large URDF damping)",
+            stacklevel=2,
+        )
     if settings.mode == "continuous":
         plant.close_loop(controller.acceleration_gain)
     else:

@@ -218,3 +218,15 @@ def test_cli_diverged_run_exits_1_and_saves_the_partial_result(tmp_path, capsys)
     assert (out / "result.npz").is_file()
     assert json.loads((out / "metrics.json").read_text())["status"] == "diverged"
     assert "diverged" in capsys.readouterr().err
+
+
+def test_stiff_urdf_damping_is_warned_about():
+    """xarm7's 10 N m s damping on light links decays at ~1.5e4 1/s: RK4 at 1 ms cannot."""
+    with pytest.warns(UserWarning, match="beyond the RK4 stability limit") as record:
+        result = simulate(
+            {"robot": {"source": "xarm7"}, "simulator": {"duration": 0.3}},
+            raise_on_divergence=False,
+        )
+    message = str(record[0].message)
+    assert "needs dt < 0.0002 s" in message
+    assert result.status == "diverged"  # as warned

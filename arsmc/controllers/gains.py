@@ -12,9 +12,12 @@ arm they are scaled by its inertia at the home posture, m_j = M(q_home)_jj (floo
         near 0.3 and a sampled 1 kHz loop can realize the K_D dS term, NOTES 2.4),
     K_p,j = 50 (m_j + K_D,j) (S decays at about 50 1/s),
     Γ_j = 5000 m_j (the paper's Γ is about 6000 times its arm's inertia),
-    γ_i = 0.5 max(|θ̂_i(0)|, 1e-3 max_k |θ̂_k(0)|): each parameter adapts at a rate in
-        proportion to its own size (a uniform γ lets the light wrist links' estimates
-        run away: kinova diverges in 0.8 s with γ = 1), λ_min = 1,
+    γ_i = 0.02 max(|θ̂_i(0)|, 1e-3 max_k |θ̂_k(0)|): each parameter adapts at a rate in
+        proportion to its own size. A uniform γ = 1 lets the light wrist links'
+        estimates run away (kinova diverges in 0.8 s); with 0.5 |θ̂(0)| kinova drifts
+        off after 4 s (the published θ̂ law does not identify, NOTES 2.11); 0.02 gave
+        max|e| over the second half of 10 s of 0.006 (panda), 0.002 (ur5), 0.02
+        (kinova) rad. λ_min = 1,
     computed torque: ω_n = 10 rad/s, critically damped (K_p = 100, K_d = 20 per joint),
     PD + gravity: K_p,j = ω_n² m_j, K_d,j = 2 ω_n m_j with ω_n = 15 rad/s.
 """
@@ -97,7 +100,7 @@ def default_gains(robot, controller: str, theta0=None) -> dict[str, object]:
         "Kp": 50.0 * (m + KD),
         "KD": KD,
         "Gamma": 5000.0 * m,
-        "gamma": 0.5 * np.maximum(theta, floor),
+        "gamma": 0.02 * np.maximum(theta, floor),
         "lambda_min": 1.0,
     }
     if controller in ("arsmc", "compared", "slotine-li"):
