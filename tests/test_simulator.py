@@ -228,5 +228,5 @@ def test_stiff_urdf_damping_is_warned_about():
             raise_on_divergence=False,
         )
     message = str(record[0].message)
-    assert "needs dt < 0.0002 s" in message
+    assert "decays at 1.46e+04 1/s and needs dt < 0.00019 s" in message
     assert result.status == "diverged"  # as warned
