@@ -229,3 +229,21 @@ def test_observer_recovers_a_constant_disturbance(robots):
     residual = 100.0 * (momentum - p0 - integral)
     tail = result.t > 2.0
     np.testing.assert_allclose(residual[tail], result.perturbation[tail], rtol=0.01, atol=0.2)
+
+
+def test_computed_torque_with_the_exact_model_follows_its_error_dynamics():
+    """With M̂ = M, ĥ = h: ë + K_d ė + K_p e = 0, so e(t) is the closed form of that ODE."""
+    scenario = {
+        "robot": {"source": "panda"},
+        "plant": {"q0": [0.05, 0.0, 0.0, -0.4, 0.0, 0.3, 0.0]},  # 0.05 rad off on joint 1
+        "reference": {"offset": [0.0, 0.0, 0.0, -0.4, 0.0, 0.3, 0.0]},
+        "controller": {"name": "computed-torque", "model_error": 1.0, "Kp": 100.0, "Kd": 20.0},
+        "simulator": {"duration": 1.0},
+    }
+    result = simulate(scenario)
+    t = result.t
+    # critically damped at 10 rad/s from e(0) = (0.05, 0, ...), de(0) = -dq_d(0) = -0.3
+    e0 = np.array([0.05, 0, 0, 0, 0, 0, 0])[None]
+    de0 = -0.3
+    expected = (e0 + (de0 + 10 * e0) * t[:, None]) * np.exp(-10 * t)[:, None]
+    np.testing.assert_allclose(result.error, expected, atol=1e-7)

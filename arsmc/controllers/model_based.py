@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from typing import ClassVar
 
+import numba
 import numpy as np
 import pinocchio as pin
 
@@ -30,21 +31,36 @@ def scaled_model(model: pin.Model, factor: float) -> pin.Model:
     return copy
 
 
+@numba.njit(cache=True)
+def _pd(x, dq, ref, gains, out):  # pragma: no cover
+    """out[0] = ddq_d - K_d de - K_p e (computed torque), out[1] = -K_p e - K_d de (PD);
+    out[2] = F̂_v dq. ``gains`` rows: K_p, K_d, F̂_v."""
+    B, n = dq.shape
+    for b in range(B):
+        for j in range(n):
+            e = x[b, j] - ref[0, j]
+            de = dq[b, j] - ref[1, j]
+            feedback = -gains[0, j] * e - gains[1, j] * de
+            out[0, b, j] = ref[2, j] + feedback
+            out[1, b, j] = feedback
+            out[2, b, j] = gains[2, j] * dq[b, j]
+
+
 class _ModelBased(Controller):
     def __init__(self, robot, nominal: pin.Model, batch: int = 1) -> None:
         super().__init__(robot.nq, robot.nv, batch)
         self.nominal = nominal
         self.data = nominal.createData()
         self.damping = np.asarray(nominal.damping, dtype=float).copy()
-        self._e = np.zeros((self.batch, robot.nv))
-        self._de = np.zeros((self.batch, robot.nv))
+        self._terms = np.zeros((3, self.batch, robot.nv))
 
     def initial_state(self, q0, dq0):
         return np.zeros((self.batch, 0))
 
-    def _errors(self, x, dq, reference) -> None:
-        np.subtract(x, reference[0], out=self._e)
-        np.subtract(dq, reference[1], out=self._de)
+    def _feedback(self, x, dq, reference) -> np.ndarray:
+        """Rows: commanded acceleration, PD torque, model viscous torque (each (B, nv))."""
+        _pd(x, dq, reference, self._gains, self._terms)
+        return self._terms
 
 
 class ComputedTorque(_ModelBased):
@@ -62,13 +78,13 @@ class ComputedTorque(_ModelBased):
         super().__init__(robot, nominal, batch)
         self.Kp = diagonal("controller.Kp", Kp, robot.nv)
         self.Kd = diagonal("controller.Kd", Kd, robot.nv, allow_zero=True)
-        self._a = np.zeros(robot.nv)
+        self._gains = np.stack([self.Kp, self.Kd, self.damping])
 
     def evaluate(self, t, q, x, dq, reference, z, perturbation, w, dz) -> None:
-        self._errors(x, dq, reference)
+        acceleration, _, viscous = self._feedback(x, dq, reference)
+        nominal, data = self.nominal, self.data
         for b in range(self.batch):
-            a = reference[2] - self.Kd * self._de[b] - self.Kp * self._e[b]
-            w[b] = pin.rnea(self.nominal, self.data, q[b], dq[b], a) + self.damping * dq[b]
+            np.add(pin.rnea(nominal, data, q[b], dq[b], acceleration[b]), viscous[b], out=w[b])
 
 
 class PdGravity(_ModelBased):
@@ -80,12 +96,13 @@ class PdGravity(_ModelBased):
         super().__init__(robot, nominal, batch)
         self.Kp = diagonal("controller.Kp", Kp, robot.nv)
         self.Kd = diagonal("controller.Kd", Kd, robot.nv, allow_zero=True)
+        self._gains = np.stack([self.Kp, self.Kd, np.zeros(robot.nv)])
 
     def evaluate(self, t, q, x, dq, reference, z, perturbation, w, dz) -> None:
-        self._errors(x, dq, reference)
+        _, feedback, _ = self._feedback(x, dq, reference)
+        nominal, data = self.nominal, self.data
         for b in range(self.batch):
-            gravity = pin.computeGeneralizedGravity(self.nominal, self.data, q[b])
-            w[b] = gravity - self.Kp * self._e[b] - self.Kd * self._de[b]
+            np.add(pin.computeGeneralizedGravity(nominal, data, q[b]), feedback[b], out=w[b])
 
 
 class PassiveController(Controller):
