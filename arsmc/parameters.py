@@ -24,6 +24,7 @@ gives a friction level.
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -74,30 +75,64 @@ def _stacked_regressor(robot, split_gravity: bool, samples: int, seed: int) -> n
     return np.vstack([Y(*state) for state in zip(q, dq, dq_r, ddq_r, strict=True)])
 
 
+_CACHE: dict[tuple, ParameterBasis] = {}
+
+
+def _fingerprint(robot) -> bytes:
+    """What the basis depends on: joint types and placements, inertias, friction."""
+    model = robot.model
+    digest = hashlib.sha1()
+    for i in range(1, model.njoints):
+        digest.update(model.joints[i].shortname().encode())
+        digest.update(np.asarray(model.jointPlacements[i].homogeneous).tobytes())
+        digest.update(np.asarray(model.inertias[i].toDynamicParameters()).tobytes())
+    digest.update(np.asarray(robot.damping, float).tobytes())
+    digest.update(np.asarray(robot.coulomb, float).tobytes())
+    digest.update(np.asarray(model.gravity.linear).tobytes())
+    return digest.digest()
+
+
 def base_parameters(
     robot,
     *,
     split_gravity: bool = False,
     known_zeros: bool = True,
-    samples: int = 200,
+    samples: int | None = None,
     seed: int = 0,
     tol: float = 1e-9,
 ) -> ParameterBasis:
     """A minimal identifiable parameter set of a robot plus its friction terms.
 
+    The result is cached by the robot's content (kinematics, inertias, friction) and the
+    arguments, so loading the same arm again does not repeat the reduction; its arrays
+    are read-only.
+
     Args:
         robot: The :class:`~arsmc.robot.Robot`.
         split_gravity: Give gravity its own parameters (see the module docstring).
         known_zeros: Leave out standard inertial parameters that are zero in the URDF.
-        samples: Number of random states stacked.
+        samples: Number of random states stacked; by default enough for four rows per
+            column of the full regressor (and at least 20).
         seed: Seed of the random states; the same seed gives the same basis.
         tol: Relative threshold on |R_ii| / |R_00| below which a column is dependent.
     """
+    key = (_fingerprint(robot), split_gravity, known_zeros, samples, seed, tol)
+    if key not in _CACHE:
+        basis = _reduce(robot, split_gravity, known_zeros, samples, seed, tol)
+        for array in (basis.selection, basis.to_basis, basis.values):
+            array.setflags(write=False)
+        _CACHE[key] = basis
+    return _CACHE[key]
+
+
+def _reduce(robot, split_gravity, known_zeros, samples, seed, tol) -> ParameterBasis:
     nv = robot.nv
     names_full = standard_parameter_names(robot.model, split_gravity)
     values_full = standard_parameters(robot.model, robot.damping, robot.coulomb, split_gravity)
     n_full = len(names_full)
     n_rigid = n_full - 2 * nv
+    if samples is None:
+        samples = max(20, -(-4 * n_full // nv))
     W = _stacked_regressor(robot, split_gravity, samples, seed)
 
     candidates = np.arange(n_rigid)
