@@ -1,31 +1,74 @@
-"""Helpers the sub-commands share: writing files atomically, printing metrics."""
+"""Helpers the sub-commands share: writing files atomically, describing and printing runs."""
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
+from ..atomic import write_text
+from ..progress import ProgressBar, progress_enabled
 from ..result import SimulationResult
 
-__all__ = ["format_metrics", "write_json", "write_text"]
+__all__ = [
+    "add_common_options",
+    "describe",
+    "format_metrics",
+    "progress_bar",
+    "write_json",
+    "write_text",
+]
 
 
-def write_text(path: Path, text: str) -> Path:
-    """Write ``text`` to ``path`` atomically (a temporary name in the same folder, then rename)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as handle:
-            handle.write(text)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
+def add_common_options(
+    parser: argparse.ArgumentParser,
+    *,
+    out_help: str = "output folder",
+    overrides: bool = True,
+    plots: bool = True,
+) -> None:
+    """``--set``, ``--out``, ``--no-plots`` and ``--quiet``, worded alike everywhere."""
+    if overrides:
+        parser.add_argument(
+            "--set",
+            dest="overrides",
+            action="append",
+            default=[],
+            metavar="KEY=VALUE",
+            help="override one scenario key, e.g. controller.lambda_min=70 (repeatable)",
+        )
+    parser.add_argument("--out", type=Path, default=None, metavar="DIR", help=out_help)
+    if plots:
+        parser.add_argument(
+            "--no-plots", dest="plots", action="store_false", help="write no PNG plots"
+        )
+    parser.add_argument(
+        "--quiet", action="store_true", help="print nothing but errors, no progress bar"
+    )
+
+
+def progress_bar(label: str, quiet: bool) -> ProgressBar:
+    """A progress bar on stderr for runs over about a second; silent if quiet or not a tty."""
+    return ProgressBar(label, progress_enabled(quiet))
+
+
+def describe(result: SimulationResult) -> str:
+    """One line: robot, controller, estimator, λ_min, integration."""
+    info = result.info
+    scenario = result.scenario
+    parts = [f"robot {scenario['robot']['source']}", f"controller {info['controller']}"]
+    if info.get("estimator"):
+        parts.append(f"estimator {info['estimator']}")
+    if info.get("lambda_min") is not None:
+        parts.append(f"lambda_min = {info['lambda_min']:g}")
+    sim = scenario["simulator"]
+    parts.append(
+        f"{sim.get('mode', 'continuous')} {sim.get('integrator', 'rk4')}, "
+        f"dt = {sim.get('dt', 1e-3):g} s, {sim.get('duration'):g} s"
+    )
+    return ", ".join(parts)
 
 
 def write_json(path: Path, data: Any) -> Path:

@@ -1,67 +1,50 @@
-"""``arsmc simulate``: one run of a scenario, saved with its metrics."""
+"""``arsmc simulate``: one run of a scenario, saved with its metrics and plots."""
 
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from ..errors import SimulationDiverged
 from ..experiment import simulate
-from .common import format_metrics, write_json
+from ..plots import plot_result
+from .common import add_common_options, describe, format_metrics, progress_bar, write_json
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser(
         "simulate",
         help="run a scenario (default: the paper's case (a), worst condition)",
-        description="Run one scenario and write DIR/result.npz and DIR/metrics.json.",
-    )
-    parser.add_argument("scenario", nargs="?", help="scenario TOML file (default: paper case a)")
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override one key, e.g. controller.lambda_min=70",
+        description=(
+            "Run one scenario and write DIR/result.npz, DIR/metrics.json and PNG plots "
+            "(tracking errors, sliding variables, torques against their limits, phase "
+            "portraits, end effector, θ̂ and F_est against the true perturbation)."
+        ),
     )
     parser.add_argument(
-        "--out", type=Path, default=None, help="output folder (default: out/<scenario name>)"
+        "scenario", nargs="?", help="scenario TOML file (default: the paper's case a)"
     )
-    parser.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    add_common_options(parser, out_help="output folder (default: out/<scenario name>)")
     parser.set_defaults(func=run)
-
-
-def _describe(result) -> str:
-    info = result.info
-    scenario = result.scenario
-    parts = [f"robot {scenario['robot']['source']}", f"controller {info['controller']}"]
-    if info.get("estimator"):
-        parts.append(f"estimator {info['estimator']}")
-    if info.get("lambda_min") is not None:
-        parts.append(f"lambda_min = {info['lambda_min']:g}")
-    sim = scenario["simulator"]
-    parts.append(
-        f"{sim.get('mode', 'continuous')} {sim.get('integrator', 'rk4')}, "
-        f"dt = {sim.get('dt', 1e-3):g} s, {sim.get('duration'):g} s"
-    )
-    return ", ".join(parts)
 
 
 def run(args: argparse.Namespace) -> int:
     out = args.out or Path("out") / (Path(args.scenario).stem if args.scenario else "paper_case_a")
     status = 0
-    try:
-        result = simulate(args.scenario, overrides=args.overrides)
-    except SimulationDiverged as exc:
-        result = exc.result
-        status = 1
-        if result is None:
-            raise
+    with progress_bar("simulate", args.quiet) as bar:
+        try:
+            result = simulate(args.scenario, overrides=args.overrides, progress=bar)
+        except SimulationDiverged as exc:
+            result = exc.result
+            status = 1
+            if result is None:
+                raise
     result.save(out / "result.npz")
     write_json(out / "metrics.json", result.metrics)
+    plots = plot_result(result, out) if args.plots else []
     if not args.quiet:
-        print(_describe(result))
+        print(describe(result))
         if args.scenario is None and not args.overrides:
             print(
                 "the paper's case (a): eq. (21) disturbance plus Coulomb 50 / 30 N m; "
@@ -69,9 +52,11 @@ def run(args: argparse.Namespace) -> int:
                 "|e1| <= 0.06, |e2| <= 0.03 rad (NOTES 2.2)"
             )
         print(format_metrics(result))
-        print(f"wrote {out / 'result.npz'} and {out / 'metrics.json'}")
+        written = ", ".join(p.name for p in plots)
+        print(
+            f"wrote {out / 'result.npz'}, {out / 'metrics.json'}"
+            + (f" and plots {written}" if plots else "")
+        )
     if status:
-        import sys
-
         print(f"arsmc simulate: {result.message}; partial result saved in {out}", file=sys.stderr)
     return status

@@ -1,0 +1,48 @@
+"""``arsmc show``: the metrics and plots of a saved run."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..plots import plot_result
+from ..result import SimulationResult
+from .common import describe, format_metrics
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    parser = sub.add_parser(
+        "show",
+        help="print the metrics of a saved run and write its plots",
+        description=(
+            "Read RESULT.npz (written by arsmc simulate or arsmc compare --save-results), "
+            "print its settings and metrics and write its PNG plots into DIR."
+        ),
+    )
+    parser.add_argument("result", type=Path, metavar="RESULT.npz", help="a saved result")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="folder of the plots (default: the result's folder)",
+    )
+    parser.add_argument(
+        "--no-plots", dest="plots", action="store_false", help="print the metrics only"
+    )
+    parser.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    result = SimulationResult.load(args.result)
+    out = args.out or args.result.parent
+    plots = plot_result(result, out) if args.plots else []
+    if not args.quiet:
+        print(describe(result))
+        if result.status != "ok":
+            print(f"status: {result.status}: {result.message}")
+        print(format_metrics(result))
+        if plots:
+            print(f"wrote {', '.join(p.name for p in plots)} into {out}")
+    return 0

@@ -1,0 +1,273 @@
+"""Several controllers (or scenarios) on the same task, run and tabulated.
+
+:func:`plan_comparison` turns scenario files and controller names into the runs to
+make, checking every one of them before anything runs (a bad key fails at once, not
+after minutes of simulation). :func:`run_comparison` runs them; a run that diverges is
+kept, marked, not raised.
+
+Step size per controller. The compared method with the paper's Γ is stiff: fixed-step
+RK4 diverges at dt = 1e-3 s and needs 1e-4 s (NOTES 2.12). So does any sliding law whose
+gain K_p on S is large against the inertia it acts on without the K_D armature (the
+Slotine-Li law with the paper's K_p diverges at 1e-3 s on the paper's arm). Unless the
+user set ``simulator.dt`` (in the file or with ``--set``), each run's dt is the smallest
+of the scenario's, :data:`STIFF_STEPS` for its controller, and 1.4 / λ with λ from
+:func:`velocity_rate`, rounded down to 1, 2 or 5 times a power of ten; samples are
+recorded at the scenario's spacing, so every run shares one time grid. Each run's
+:attr:`PlannedRun.note` says what was chosen and why.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .controllers import ADAPTIVE, CONTROLLERS
+from .errors import ConfigError
+from .experiment import Experiment, build, simulate
+from .result import SimulationResult
+from .scenario import apply_overrides, load_scenario, resolve
+from .simulator import SimulatorSettings
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = [
+    "STIFF_STEPS",
+    "Comparison",
+    "PlannedRun",
+    "parse_controllers",
+    "plan_comparison",
+    "run_comparison",
+    "velocity_rate",
+]
+
+STIFF_STEPS: dict[str, float] = {"compared": 1e-4}
+"""Integration step [s] of the controllers that need a smaller one than the scenario's."""
+
+_SETTINGS = {f.name for f in fields(SimulatorSettings)}
+
+_RK4_MARGIN = 1.4
+"""dt <= this / λ: half of RK4's real-axis stability limit 2.79 / λ."""
+
+
+@dataclass(frozen=True)
+class PlannedRun:
+    """One run of a comparison, fully resolved.
+
+    Attributes:
+        label: Name in tables and legends.
+        controller: The controller's registry name.
+        scenario: The resolved scenario (what is run).
+        source: The scenario file, or None for the paper's case (a).
+        note: How the step size was chosen, when it differs from the scenario's.
+    """
+
+    label: str
+    controller: str
+    scenario: dict[str, Any]
+    source: str | None
+    note: str = ""
+
+
+@dataclass
+class Comparison:
+    """Planned runs and their results (same order).
+
+    Attributes:
+        runs: What was run.
+        results: The result of each run (diverged runs marked by ``status``).
+        runtimes: Wall-clock time of each run [s].
+    """
+
+    runs: list[PlannedRun]
+    results: list[SimulationResult]
+    runtimes: list[float]
+
+    def labelled(self) -> dict[str, SimulationResult]:
+        """Results by label, in run order."""
+        return {run.label: result for run, result in zip(self.runs, self.results, strict=True)}
+
+    @property
+    def diverged(self) -> list[str]:
+        """Labels of the runs that diverged."""
+        return [
+            run.label
+            for run, result in zip(self.runs, self.results, strict=True)
+            if result.status == "diverged"
+        ]
+
+
+def parse_controllers(text: str | Sequence[str] | None) -> list[str] | None:
+    """``"arsmc,compared"`` -> ["arsmc", "compared"], each checked against the registry.
+
+    Raises:
+        ConfigError: An empty list or an unknown name (key ``--controllers``).
+    """
+    if text is None:
+        return None
+    names = [n.strip() for n in (text.split(",") if isinstance(text, str) else text)]
+    names = [n for n in names if n]
+    if not names:
+        raise ConfigError("--controllers", "expected a comma-separated list of controllers")
+    for name in names:
+        if name not in CONTROLLERS:
+            raise ConfigError(
+                "--controllers", f"unknown controller '{name}'; expected {', '.join(CONTROLLERS)}"
+            )
+    return names
+
+
+def _raw(path: str | None, overrides: Sequence[str]) -> dict[str, Any]:
+    """What the user wrote (file plus overrides), before defaults are merged in."""
+    data: dict[str, Any] = {}
+    if path is not None:
+        data = tomllib.loads(Path(path).read_text())
+    return apply_overrides(data, list(overrides))
+
+
+def velocity_rate(experiment: Experiment, samples: int = 16) -> float | None:
+    """Fastest rate of a sliding law's velocity feedback, max |eig((M + K_a)⁻¹ K)| [1/s].
+
+    K is the gain on S (``Kp``), K_a the acceleration feedback (K_D of the proposed law,
+    zero otherwise), M the true inertia at q(0) and along the reference. Fixed-step RK4
+    is stable on a real eigenvalue -λ only for dt < 2.79/λ. None for laws without S.
+    """
+    controller = experiment.controller
+    if controller.name not in ADAPTIVE:
+        return None
+    gain = getattr(controller, "Kp", getattr(controller, "K", None))
+    if gain is None:
+        return None
+    robot = experiment.robot
+    duration = experiment.settings.duration
+    postures = [experiment.q0[0]] + [
+        robot.configuration(experiment.reference.sample(t)[0])
+        for t in np.linspace(0.0, duration, samples)
+    ]
+    armature = np.diag(np.asarray(controller.acceleration_gain, dtype=float))
+    rate = 0.0
+    for q in postures:
+        M = robot.mass_matrix(q) + armature
+        eig = np.linalg.eigvals(np.linalg.solve(M, np.diag(gain)))
+        rate = max(rate, float(np.abs(eig).max()))
+    return rate
+
+
+def _ladder(bound: float, output: float) -> float:
+    """The largest 1-2-5 step not above ``bound`` that divides ``output`` [s]."""
+    exponent = int(np.floor(np.log10(bound)))
+    for power in range(exponent, exponent - 6, -1):
+        for mantissa in (5.0, 2.0, 1.0):
+            dt = mantissa * 10.0**power
+            ratio = output / dt
+            if dt <= bound * (1 + 1e-9) and abs(ratio - round(ratio)) < 1e-6:
+                return dt
+    return bound
+
+
+def _step(experiment: Experiment, raw: dict[str, Any]) -> tuple[dict, str]:
+    controller = experiment.controller.name
+    simulator = dict(experiment.scenario["simulator"])
+    if "dt" in raw.get("simulator", {}):
+        return simulator, ""
+    base = float(simulator.get("dt", 1e-3))
+    output = float(simulator.get("output_dt") or base)
+    reasons, bound = [], base
+    if controller in STIFF_STEPS and STIFF_STEPS[controller] < bound:
+        bound = STIFF_STEPS[controller]
+        reasons.append("stiff with its Γ, NOTES 2.12")
+    rate = velocity_rate(experiment)
+    if rate and _RK4_MARGIN / rate < bound:
+        bound = _RK4_MARGIN / rate
+        reasons.append(
+            f"max |eig((M + K_D)⁻¹ K_p)| = {rate:.0f} 1/s, RK4 needs dt below {_RK4_MARGIN:g}/that"
+        )
+    if bound >= base:
+        return simulator, ""
+    dt = _ladder(bound, output)
+    simulator["dt"] = dt
+    if "output_dt" not in raw.get("simulator", {}):
+        simulator["output_dt"] = output
+    note = (
+        f"{controller}: dt = {dt:g} s instead of {base:g} s ({'; '.join(reasons)}; "
+        f"set simulator.dt to choose), samples every {simulator['output_dt']:g} s"
+    )
+    return simulator, note
+
+
+def plan_comparison(
+    scenarios: Sequence[str | Path | None] = (None,),
+    controllers: str | Sequence[str] | None = None,
+    overrides: Sequence[str] = (),
+) -> list[PlannedRun]:
+    """The runs of a comparison, each resolved and built once to check it.
+
+    Args:
+        scenarios: Scenario files (None: the paper's case (a)).
+        controllers: Controller names (a list or ``"a,b"``); each scenario runs under
+            each. None runs each scenario with its own controller.
+        overrides: ``SECTION.KEY=VALUE`` strings applied to every run.
+
+    Raises:
+        ConfigError: Any bad file, key or controller name, before anything runs.
+    """
+    scenarios = list(scenarios) or [None]
+    if controllers is not None:
+        controllers = parse_controllers(controllers)
+    planned = []
+    for path in scenarios:
+        source = None if path is None else str(path)
+        base = load_scenario(source, list(overrides))
+        raw = _raw(source, overrides)
+        names = controllers or [base["controller"].get("name", "arsmc")]
+        stem = Path(source).stem if source else "paper_case_a"
+        for name in names:
+            scenario = resolve({**base, "controller": {**base["controller"], "name": name}})
+            simulator, note = _step(build(scenario), raw)  # build: bad keys fail now
+            scenario["simulator"] = simulator
+            if len(scenarios) > 1 and controllers is not None and len(controllers) > 1:
+                label = f"{stem} {name}"
+            else:
+                label = stem if len(scenarios) > 1 else name
+            SimulatorSettings(**{k: v for k, v in simulator.items() if k in _SETTINGS})
+            planned.append(PlannedRun(label, name, scenario, source, note))
+    seen: dict[str, int] = {}
+    unique = []
+    for run in planned:
+        count = seen[run.label] = seen.get(run.label, 0) + 1
+        label = run.label if count == 1 else f"{run.label} ({count})"
+        unique.append(PlannedRun(label, run.controller, run.scenario, run.source, run.note))
+    return unique
+
+
+def run_comparison(
+    runs: Sequence[PlannedRun],
+    progress: Callable[[PlannedRun], Callable[[int, int], None] | None] | None = None,
+) -> Comparison:
+    """Run every planned run; divergence is recorded in the result, not raised.
+
+    Args:
+        runs: From :func:`plan_comparison`.
+        progress: Gives the ``progress(step, steps)`` callback of each run (or None).
+            If the callback has a ``close()``, it is called when the run ends.
+    """
+    results, runtimes = [], []
+    for run in runs:
+        callback = progress(run) if progress is not None else None
+        start = time.perf_counter()
+        try:
+            results.append(simulate(run.scenario, progress=callback, raise_on_divergence=False))
+        finally:
+            close = getattr(callback, "close", None)
+            if close is not None:
+                close()
+        runtimes.append(time.perf_counter() - start)
+    return Comparison(list(runs), results, runtimes)

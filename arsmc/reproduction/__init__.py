@@ -1,0 +1,61 @@
+"""Reproducing the paper's §5-6: the runs, the claims, the verdicts, the report.
+
+- :mod:`.study`: the runs (the paper's cases, the step disturbance, table 2's initial
+  positions, λ_min = 70, the observer) and :func:`run_study`.
+- :mod:`.verdicts`: verdict functions on measured numbers.
+- :mod:`.claims`: the paper's claims, each tied to its runs and check.
+- :mod:`.figures`: the paper's figures 1-7 and two extra ones, with captions.
+- :mod:`.report`: the markdown report.
+
+Example::
+
+    from arsmc.reproduction import reproduce
+
+    report = reproduce("out/reproduction")       # about a minute
+    for item in report.claims:
+        print(item.claim.key, item.verdict.status, item.verdict.measured)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+from .claims import CLAIMS, PAPER_BOUND, Claim, ClaimResult, evaluate_claims
+from .figures import FIGURES, write_figures
+from .report import Report, render_report, write_report
+from .study import QUICK_DURATION, RUNS, Study, StudyRun, run_study
+from .verdicts import CAVEAT, NOT_REPRODUCED, REPRODUCED, Verdict
+
+__all__ = [
+    "CAVEAT",
+    "CLAIMS",
+    "FIGURES",
+    "NOT_REPRODUCED",
+    "PAPER_BOUND",
+    "QUICK_DURATION",
+    "REPRODUCED",
+    "RUNS",
+    "Claim",
+    "ClaimResult",
+    "Report",
+    "Study",
+    "StudyRun",
+    "Verdict",
+    "evaluate_claims",
+    "render_report",
+    "reproduce",
+    "run_study",
+    "write_figures",
+    "write_report",
+]
+
+
+def reproduce(
+    out: str | Path,
+    *,
+    quick: bool = False,
+    progress: Callable[[StudyRun], Callable[[int, int], None] | None] | None = None,
+) -> Report:
+    """Run the study and write ``out/reproduction.md`` with ``out/figures/``."""
+    return write_report(run_study(quick, progress), out)

@@ -1,0 +1,180 @@
+"""The runs of the paper's §5-6, as scenarios, and running them.
+
+Each :class:`StudyRun` is one of the paper's cases (:func:`~arsmc.scenario.paper_scenario`)
+plus overrides. The shipped file ``scenarios/<file>`` holds the same scenario (a test
+checks that they resolve identically), and :attr:`StudyRun.command` is the one command
+that reruns it alone.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..experiment import simulate
+from ..result import SimulationResult
+from ..scenario import apply_overrides, paper_scenario, resolve
+
+__all__ = ["QUICK_DURATION", "RUNS", "Study", "StudyRun", "extra_metrics", "run_study"]
+
+QUICK_DURATION = 1.0
+"""Simulated time of every run with ``quick`` [s] (for tests: verdicts mean little)."""
+
+
+@dataclass(frozen=True)
+class StudyRun:
+    """One run of the reproduction.
+
+    Attributes:
+        name: Key of the run (claims and figures refer to it).
+        title: What it is, for the report.
+        case: The paper's case it starts from: ``a``, ``b`` or ``c``.
+        file: The shipped scenario file (under ``scenarios/``) holding ``case`` plus
+            ``file_overrides``.
+        file_overrides: What that file changes from the case.
+        extra_overrides: ``--set`` overrides on top of the file.
+    """
+
+    name: str
+    title: str
+    case: str
+    file: str
+    file_overrides: tuple[str, ...] = ()
+    extra_overrides: tuple[str, ...] = ()
+
+    def scenario(self, quick: bool = False) -> dict[str, Any]:
+        """The resolved scenario of this run (``quick``: :data:`QUICK_DURATION` long)."""
+        overrides = list(self.file_overrides + self.extra_overrides)
+        if quick:
+            overrides.append(f"simulator.duration={QUICK_DURATION}")
+        return resolve(apply_overrides(paper_scenario(self.case), overrides))
+
+    @property
+    def command(self) -> str:
+        """The command that reruns this scenario alone."""
+        sets = "".join(f" --set {o.replace(' ', '')}" for o in self.extra_overrides)
+        return f"arsmc simulate scenarios/{self.file}{sets}"
+
+
+RUNS: tuple[StudyRun, ...] = (
+    StudyRun(
+        "case_a", "case (a): proposed law, Coulomb friction compensated", "a", "paper_case_a.toml"
+    ),
+    StudyRun(
+        "case_b",
+        "case (b): proposed law, Coulomb friction not compensated",
+        "b",
+        "paper_case_b.toml",
+    ),
+    StudyRun("case_c", "case (c): compared method (Table 1, new)", "c", "paper_case_c.toml"),
+    StudyRun(
+        "step",
+        "step disturbance (400, 200) N m, case (a) law",
+        "a",
+        "paper_step.toml",
+        ("plant.disturbance='step'", "plant.disturbance_amplitude=[400.0, 200.0]"),
+    ),
+    StudyRun(
+        "initial_positions",
+        "new initial positions q(0) = (4, 5) rad (table 2)",
+        "a",
+        "paper_initial_positions.toml",
+        ("plant.q0=[4.0, 5.0]",),
+    ),
+    StudyRun(
+        "lambda_min_70",
+        "case (a) with λ_min = 70 (the paper's definition)",
+        "a",
+        "paper_lambda_min_70.toml",
+        ("controller.lambda_min=70.0",),
+    ),
+    StudyRun(
+        "observer",
+        "case (a) with the momentum observer instead of the oracle",
+        "a",
+        "paper_observer.toml",
+        ("controller.estimator='observer'", "controller.observer_gain=100.0"),
+    ),
+)
+"""The runs of the reproduction, in report order."""
+
+
+def extra_metrics(result: SimulationResult, threshold: float = 10.0) -> dict[str, list]:
+    """What explains two verdicts, added to the study's metrics.
+
+    ``max_torque_step`` [N m]: the largest change of τ between two samples, and
+    ``torque_steps_over_10`` [-]: how often it changes by more than ``threshold`` N m
+    from one sample to the next (discontinuities; the smoothness verdict itself uses
+    ``torque_variation_per_s``). ``peak_disturbance`` [N m]: max |τ_d| per joint, what a
+    controller must at least supply to reject it.
+    """
+    finite = np.all(np.isfinite(result.tau), axis=1)
+    tau = result.tau[finite]
+    steps = np.abs(np.diff(tau, axis=0)) if len(tau) > 1 else np.zeros((1, tau.shape[1]))
+    return {
+        "max_torque_step": steps.max(axis=0).tolist(),
+        "torque_steps_over_10": (steps > threshold).sum(axis=0).astype(int).tolist(),
+        "peak_disturbance": np.abs(result.disturbance[finite]).max(axis=0).tolist(),
+    }
+
+
+@dataclass
+class Study:
+    """The results of a reproduction.
+
+    Attributes:
+        runs: What was run, by name.
+        results: The result of each run, by name.
+        runtimes: Wall-clock time of each run [s].
+        quick: Whether the runs were shortened.
+        total_time: Wall-clock time of all runs [s].
+    """
+
+    runs: dict[str, StudyRun]
+    results: dict[str, SimulationResult]
+    runtimes: dict[str, float]
+    quick: bool = False
+    total_time: float = 0.0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def metrics(self) -> dict[str, dict[str, Any]]:
+        """Metrics by run name (what the claims read)."""
+        return {name: result.metrics for name, result in self.results.items()}
+
+
+def run_study(
+    quick: bool = False,
+    progress: Callable[[StudyRun], Callable[[int, int], None] | None] | None = None,
+    runs: Sequence[StudyRun] = RUNS,
+) -> Study:
+    """Run every study run in order; a diverged run is kept, marked, not raised.
+
+    Args:
+        quick: Shorten every run to :data:`QUICK_DURATION`.
+        progress: Gives each run's ``progress(step, steps)`` callback (or None); its
+            ``close()``, if any, is called when the run ends.
+        runs: The runs (default: all of :data:`RUNS`).
+    """
+    scenarios = {run.name: run.scenario(quick) for run in runs}  # check all before running
+    results, runtimes = {}, {}
+    start = time.perf_counter()
+    for run in runs:
+        callback = progress(run) if progress is not None else None
+        begin = time.perf_counter()
+        try:
+            results[run.name] = simulate(
+                scenarios[run.name], progress=callback, raise_on_divergence=False
+            )
+        finally:
+            close = getattr(callback, "close", None)
+            if close is not None:
+                close()
+        runtimes[run.name] = time.perf_counter() - begin
+        results[run.name].metrics.update(extra_metrics(results[run.name]))
+    return Study(
+        {run.name: run for run in runs}, results, runtimes, quick, time.perf_counter() - start
+    )

@@ -1,0 +1,113 @@
+"""``arsmc simulate`` and ``arsmc show``: files, plots, progress bars, errors."""
+
+from __future__ import annotations
+
+import io
+import json
+
+import pytest
+from png_files import assert_figure, leftovers
+
+from arsmc.cli import main
+from arsmc.plots import STANDARD_PLOTS
+from arsmc.progress import ProgressBar, progress_enabled
+from arsmc.result import SimulationResult
+
+SHORT = ["--set", "simulator.duration=0.2"]
+
+
+@pytest.fixture(scope="module")
+def simulated(tmp_path_factory):
+    out = tmp_path_factory.mktemp("simulate")
+    return main(["simulate", *SHORT, "--out", str(out)]), out
+
+
+def test_simulate_writes_result_metrics_and_plots(simulated, capsys):
+    status, out = simulated
+    assert status == 0
+    for name in STANDARD_PLOTS:
+        assert_figure(out / name)
+    metrics = json.loads((out / "metrics.json").read_text())
+    result = SimulationResult.load(out / "result.npz")
+    assert metrics["max_abs_error_tail"] == pytest.approx(result.metrics["max_abs_error_tail"])
+    assert leftovers(out) == []
+
+
+def test_no_plots(tmp_path):
+    assert main(["simulate", *SHORT, "--out", str(tmp_path), "--no-plots", "--quiet"]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["metrics.json", "result.npz"]
+
+
+def test_show_prints_and_plots_a_saved_run(simulated, tmp_path, capsys):
+    _, out = simulated
+    assert main(["show", str(out / "result.npz"), "--out", str(tmp_path)]) == 0
+    printed = capsys.readouterr().out
+    assert "controller arsmc" in printed and "shoulder" in printed and "elbow" in printed
+    result = SimulationResult.load(out / "result.npz")
+    assert f"{result.metrics['max_abs_error_tail'][0]:.4g}" in printed
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(STANDARD_PLOTS)
+
+
+def test_a_diverged_run_is_saved_and_exit_1(tmp_path, capsys):
+    status = main(
+        [
+            "simulate",
+            *SHORT,
+            "--set",
+            "simulator.divergence_limit=0.01",
+            "--out",
+            str(tmp_path),
+            "--quiet",
+        ]
+    )
+    assert status == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "diverged at t = " in err[0] and "partial result saved" in err[0]
+    assert SimulationResult.load(tmp_path / "result.npz").status == "diverged"
+
+
+@pytest.mark.parametrize(
+    ("arguments", "expected"),
+    [
+        (["simulate", "missing.toml"], "scenario: no such file: missing.toml"),
+        (["simulate", "--set", "plant.nonsense=1"], "--set: plant.nonsense: unknown key"),
+        (["simulate", "--set", "noequals"], "--set: expected SECTION.KEY=VALUE"),
+        (["show", "missing.npz"], "result: no such file: missing.npz"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch, arguments, expected):
+    monkeypatch.chdir(tmp_path)
+    assert main(arguments) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and expected in err[0], err
+    assert list(tmp_path.iterdir()) == []  # nothing written
+
+
+def test_show_refuses_a_file_that_is_not_a_result(tmp_path, capsys):
+    fake = tmp_path / "fake.npz"
+    fake.write_bytes(b"not a zip file")
+    assert main(["show", str(fake), "--no-plots"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"{fake} is not an arsmc result" in err[0]
+
+
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_progress_only_on_a_terminal_and_never_when_quiet():
+    assert progress_enabled(stream=_Terminal())
+    assert not progress_enabled(quiet=True, stream=_Terminal())
+    assert not progress_enabled(stream=io.StringIO())
+
+
+def test_progress_bar_draws_steps_and_closes(capsys):
+    with ProgressBar("case (a)", enabled=True, delay=0.0) as bar:
+        for step in range(0, 101, 10):
+            bar(step, 100)
+    err = capsys.readouterr().err
+    assert "case (a)" in err and "/100 " in err and "step/s" in err
+    with ProgressBar("silent", enabled=False) as bar:
+        bar(50, 100)
+    assert capsys.readouterr().err == ""

@@ -1,0 +1,218 @@
+"""The documentation cannot drift from the code: each page is checked against it."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import importlib
+import inspect
+import re
+from pathlib import Path
+
+import pytest
+from png_files import assert_figure
+
+from arsmc.cli import COMMANDS, build_parser
+from arsmc.controllers import ArsmcController
+from arsmc.reproduction import CLAIMS
+from arsmc.scenario import SCHEMA, defaults_for
+from arsmc.simulator import SimulatorSettings
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = ROOT / "docs"
+
+
+def _cells(line: str) -> list[str]:
+    return [c.strip().replace("\\|", "|") for c in re.split(r"(?<!\\)\|", line.strip())[1:-1]]
+
+
+def _toml(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return f'"{value}"'
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    return repr(value)
+
+
+def _type_name(types: tuple[type, ...]) -> str:
+    words = {"str": "string", "list": "list", "int": "number", "float": "number", "bool": "boolean"}
+    order = ["number", "string", "boolean", "list"]
+    names = {words[t.__name__] for t in types}
+    return " or ".join(sorted(names, key=order.index))
+
+
+# -- scenario.md --------------------------------------------------------------------------
+def _scenario_rows() -> dict[str, list[str]]:
+    rows = {}
+    for line in (DOCS / "scenario.md").read_text().splitlines():
+        match = re.match(r"\| `(\w+)\.(\w+)` \|", line)
+        if match:
+            rows[f"{match[1]}.{match[2]}"] = _cells(line)
+    return rows
+
+
+def test_scenario_md_lists_every_key_of_the_schema():
+    rows = _scenario_rows()
+    expected = [f"{s}.{k}" for s, keys in SCHEMA.items() for k in keys]
+    assert sorted(rows) == sorted(expected)
+
+
+@pytest.mark.parametrize("dotted", [f"{s}.{k}" for s, keys in SCHEMA.items() for k in keys])
+def test_scenario_md_row_matches_the_schema_and_defaults(dotted):
+    section, key = dotted.split(".")
+    _, kind, unit, paper, other, description = _scenario_rows()[dotted]
+    types, text = SCHEMA[section][key]
+    assert description == text
+    assert kind == _type_name(types)
+    bracket = re.search(r"\[([^\]]+)\]", text)
+    assert unit == (bracket[1] if bracket else "-")
+    for cell, source in ((paper, "kelly_2dof"), (other, "panda")):
+        defaults = defaults_for(source).get(section, {})
+        if key in defaults and dotted != "robot.source":
+            assert cell == f"`{_toml(defaults[key])}`", (dotted, source)
+        elif dotted != "robot.source":
+            assert not cell.startswith("`"), (dotted, source, "no default sets it")
+            assert cell == "—" or cell.endswith("(built-in)"), (dotted, cell)
+
+
+def test_scenario_md_built_in_values_are_the_codes():
+    rows = _scenario_rows()
+    for field in dataclasses.fields(SimulatorSettings):
+        cell = rows[f"simulator.{field.name}"][3]
+        if field.default is None:
+            assert cell == "dt (built-in)"
+        else:
+            assert cell in (f"`{_toml(field.default)}`", f"{_toml(field.default)} (built-in)")
+    signature = inspect.signature(ArsmcController.__init__).parameters
+    for key in ("observer_gain", "F0", "lambda_min"):
+        cell = rows[f"controller.{key}"][4]  # other arms: nothing in the defaults
+        assert cell == f"{_toml(float(signature[key].default))} (built-in)"
+
+
+# -- cli.md -------------------------------------------------------------------------------
+def _subcommands() -> dict[str, argparse.ArgumentParser]:
+    parser = build_parser()
+    action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return dict(action.choices)
+
+
+def _options(parser: argparse.ArgumentParser) -> set[str]:
+    names = set()
+    for action in parser._actions:
+        if isinstance(action, argparse._HelpAction):
+            continue
+        long = [o for o in action.option_strings if o.startswith("--")]
+        names.add(long[0] if long else action.dest)
+    return names
+
+
+def _cli_sections() -> dict[str, str]:
+    text = (DOCS / "cli.md").read_text()
+    parts = re.split(r"^## arsmc (\S+)\s*$", text, flags=re.M)
+    return dict(zip(parts[1::2], parts[2::2], strict=True))
+
+
+def test_cli_md_has_a_section_per_command():
+    assert set(_cli_sections()) == set(_subcommands()) == set(COMMANDS)
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_cli_md_lists_exactly_the_options(command):
+    section = _cli_sections()[command]
+    documented = set(re.findall(r"^\| `([\w-]+)` \|", section, flags=re.M))
+    assert documented == _options(_subcommands()[command]), command
+    if not documented:
+        assert "No options." in section
+
+
+# -- method.md ----------------------------------------------------------------------------
+def _resolve(dotted: str):
+    parts = dotted.split(".")
+    for split in range(len(parts), 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:split]))
+        except ModuleNotFoundError:
+            continue
+        for name in parts[split:]:
+            obj = getattr(obj, name)
+        return obj
+    raise ImportError(dotted)
+
+
+def test_method_md_cites_only_what_exists():
+    text = (DOCS / "method.md").read_text()
+    names = set(re.findall(r"`(arsmc(?:\.\w+)+)`", text))
+    assert len(names) > 25
+    for dotted in names:
+        assert _resolve(dotted) is not None, dotted
+    for path in set(re.findall(r"`((?:arsmc|robots)/[\w/]+\.\w+)`", text)):
+        assert (ROOT / path).exists(), path
+
+
+def test_method_md_covers_the_modules_of_the_law():
+    text = (DOCS / "method.md").read_text()
+    for module in (
+        "controllers/arsmc_law.py",
+        "controllers/sliding.py",
+        "controllers/observer.py",
+        "plant.py",
+        "simulator.py",
+        "parameters.py",
+        "paper.py",
+    ):
+        assert f"`arsmc/{module}`" in text, module
+    cited = {
+        n for group in re.findall(r"NOTES ((?:2\.\d+(?:, )?)+)", text) for n in group.split(", ")
+    }
+    assert {
+        "2.1",
+        "2.2",
+        "2.3",
+        "2.4",
+        "2.5",
+        "2.6",
+        "2.7",
+        "2.8",
+        "2.9",
+        "2.10",
+        "2.11",
+        "2.12",
+    } <= cited
+
+
+# -- quickstart.md, README ----------------------------------------------------------------
+def _first_bash_block(path: Path) -> str:
+    return re.search(r"```bash\n(.*?)```", path.read_text(), flags=re.S)[1]
+
+
+def test_quickstart_starts_with_the_readmes_two_commands():
+    readme = _first_bash_block(ROOT / "README.md")
+    assert len(readme.strip().splitlines()) == 2
+    assert _first_bash_block(DOCS / "quickstart.md") == readme
+
+
+def test_quickstart_commands_exist():
+    text = (DOCS / "quickstart.md").read_text()
+    for command in set(re.findall(r"^arsmc (\w+)", text, flags=re.M)):
+        assert command in COMMANDS
+    for scenario in re.findall(r"scenarios/([\w.]+\.toml)", text):
+        assert (ROOT / "scenarios" / scenario).is_file()
+
+
+# -- reproduction.md ----------------------------------------------------------------------
+def test_committed_reproduction_is_a_full_generated_report():
+    text = (DOCS / "reproduction.md").read_text()
+    assert "<!-- Generated by `arsmc reproduce`" in text
+    assert "**Quick run**" not in text
+    lines = text.splitlines()
+    start = lines.index("| # | claim | paper | measured | verdict | why | settings |")
+    rows = [_cells(line) for line in lines[start + 2 :] if line.startswith("| ")]
+    assert len(rows[: len(CLAIMS)]) == len(CLAIMS)
+    total = 0
+    for image in re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", text):
+        path = DOCS / image
+        assert_figure(path)
+        total += path.stat().st_size
+    assert 0 < total < 2_000_000  # small enough to commit
