@@ -111,3 +111,19 @@ def test_progress_bar_draws_steps_and_closes(capsys):
     with ProgressBar("silent", enabled=False) as bar:
         bar(50, 100)
     assert capsys.readouterr().err == ""
+
+
+@pytest.mark.parametrize(
+    "command",
+    [["simulate", *SHORT], ["compare", *SHORT], ["reproduce", "--quick"], ["show", "RESULT"]],
+    ids=lambda c: c[0],
+)
+def test_an_output_that_is_a_file_is_bad_input(simulated, tmp_path, capsys, command):
+    _, out = simulated
+    command = [str(out / "result.npz") if c == "RESULT" else c for c in command]
+    target = tmp_path / "taken"
+    target.write_text("a file, not a folder")
+    assert main([*command, "--out", str(target)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"--out: {target} exists and is not a folder" in err[0]
+    assert target.read_text() == "a file, not a folder"

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from ..atomic import write_text
+from ..errors import ConfigError
 from ..progress import ProgressBar, progress_enabled
 from ..result import SimulationResult
 
@@ -16,6 +17,7 @@ __all__ = [
     "add_common_options",
     "describe",
     "format_metrics",
+    "output_folder",
     "progress_bar",
     "write_json",
     "write_text",
@@ -47,6 +49,21 @@ def add_common_options(
     parser.add_argument(
         "--quiet", action="store_true", help="print nothing but errors, no progress bar"
     )
+
+
+def output_folder(path: Path) -> Path:
+    """Create the output folder now, before anything runs, or fail naming ``--out``.
+
+    Raises:
+        ConfigError: The path is a file, or the folder cannot be created.
+    """
+    if path.exists() and not path.is_dir():
+        raise ConfigError("--out", f"{path} exists and is not a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError("--out", f"cannot create {path}: {exc.strerror or exc}") from None
+    return path
 
 
 def progress_bar(label: str, quiet: bool) -> ProgressBar:

@@ -9,7 +9,7 @@ from ..compare import Comparison, plan_comparison, run_comparison
 from ..plots import plot_comparison
 from ..reproduction.claims import PAPER_BOUND
 from ..tables import metrics_table
-from .common import add_common_options, progress_bar, write_text
+from .common import add_common_options, output_folder, progress_bar, write_text
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -75,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
     if controllers is None and len(scenarios) <= 1:
         controllers = "arsmc,compared"
     plan = plan_comparison(scenarios or [None], controllers, args.overrides)
-    out = args.out or _default_out(scenarios)
+    out = output_folder(args.out or _default_out(scenarios))
     if not args.quiet:
         for run_ in plan:
             if run_.note:

@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 
 from ..reproduction import run_study, write_report
-from .common import progress_bar
+from .common import output_folder, progress_bar
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -41,6 +41,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    output_folder(args.out)
     start = time.perf_counter()
     study = run_study(args.quick, lambda r: progress_bar(r.name, args.quiet))
     report = write_report(study, args.out)

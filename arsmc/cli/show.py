@@ -7,7 +7,7 @@ from pathlib import Path
 
 from ..plots import plot_result
 from ..result import SimulationResult
-from .common import describe, format_metrics
+from .common import describe, format_metrics, output_folder
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -37,6 +37,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     result = SimulationResult.load(args.result)
     out = args.out or args.result.parent
+    if args.plots:
+        output_folder(out)
     plots = plot_result(result, out) if args.plots else []
     if not args.quiet:
         print(describe(result))

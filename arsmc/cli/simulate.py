@@ -6,10 +6,17 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..errors import SimulationDiverged
 from ..experiment import simulate
 from ..plots import plot_result
-from .common import add_common_options, describe, format_metrics, progress_bar, write_json
+from ..scenario import load_scenario
+from .common import (
+    add_common_options,
+    describe,
+    format_metrics,
+    output_folder,
+    progress_bar,
+    write_json,
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -31,15 +38,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     out = args.out or Path("out") / (Path(args.scenario).stem if args.scenario else "paper_case_a")
-    status = 0
+    scenario = load_scenario(args.scenario, args.overrides)  # bad input fails before any file
+    output_folder(out)
     with progress_bar("simulate", args.quiet) as bar:
-        try:
-            result = simulate(args.scenario, overrides=args.overrides, progress=bar)
-        except SimulationDiverged as exc:
-            result = exc.result
-            status = 1
-            if result is None:
-                raise
+        result = simulate(scenario, progress=bar, raise_on_divergence=False)
+    status = 1 if result.status == "diverged" else 0
     result.save(out / "result.npz")
     write_json(out / "metrics.json", result.metrics)
     plots = plot_result(result, out) if args.plots else []

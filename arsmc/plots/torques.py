@@ -35,7 +35,7 @@ def plot_torques(
     limits = first.info.get("effort_limit") or [np.inf] * len(names)
     fig, axes = joint_axes(len(names))
     for index, (label, result) in enumerate(runs.items()):
-        keep = slice(None)
+        keep = np.ones(len(result.t), dtype=bool)
         if window is not None:
             keep = (result.t >= window[0]) & (result.t <= window[1])
         for j, ax in enumerate(axes):

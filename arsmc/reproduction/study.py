@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -139,7 +139,6 @@ class Study:
     runtimes: dict[str, float]
     quick: bool = False
     total_time: float = 0.0
-    extra: dict[str, Any] = field(default_factory=dict)
 
     def metrics(self) -> dict[str, dict[str, Any]]:
         """Metrics by run name (what the claims read)."""
