@@ -127,3 +127,18 @@ def test_an_output_that_is_a_file_is_bad_input(simulated, tmp_path, capsys, comm
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and f"--out: {target} exists and is not a folder" in err[0]
     assert target.read_text() == "a file, not a folder"
+
+
+def test_an_output_inside_a_file_is_bad_input(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert main(["simulate", *SHORT, "--out", str(blocker / "sub")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"--out: cannot create {blocker / 'sub'}: " in err[0]
+
+
+def test_a_bad_gain_leaves_no_output_folder(tmp_path, capsys):
+    out = tmp_path / "never"
+    assert main(["simulate", "--set", "controller.Kp=[1, 2, 3]", "--out", str(out)]) == 2
+    assert "controller.Kp" in capsys.readouterr().err
+    assert not out.exists()

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -52,17 +53,21 @@ def add_common_options(
 
 
 def output_folder(path: Path) -> Path:
-    """Create the output folder now, before anything runs, or fail naming ``--out``.
+    """Check, before anything runs, that the output folder can be written, or fail naming
+    ``--out``. Nothing is created: a run that fails on bad input leaves no empty folder.
 
     Raises:
-        ConfigError: The path is a file, or the folder cannot be created.
+        ConfigError: The path is a file, or sits in a place that cannot be written.
     """
     if path.exists() and not path.is_dir():
         raise ConfigError("--out", f"{path} exists and is not a folder")
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ConfigError("--out", f"cannot create {path}: {exc.strerror or exc}") from None
+    ancestor = path.absolute()
+    while not ancestor.exists():
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise ConfigError("--out", f"cannot create {path}: {ancestor} is not a folder")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise ConfigError("--out", f"cannot create {path}: {ancestor} is not writable")
     return path
 
 
