@@ -8,14 +8,13 @@ the metrics travel inside it as JSON.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .atomic import atomic_path
 from .errors import ConfigError
 
 __all__ = ["SimulationResult"]
@@ -113,7 +112,6 @@ class SimulationResult:
     def save(self, path: str | Path) -> Path:
         """Write the result to ``path`` (``.npz``), atomically: a temporary name, then rename."""
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         arrays = {name: np.asarray(getattr(self, name)) for name in _ARRAYS}
         meta = {
             "scenario": self.scenario,
@@ -125,14 +123,8 @@ class SimulationResult:
         if "q_coordinates" in self.info:
             arrays["q_coordinates"] = np.asarray(self.info["q_coordinates"])
         arrays["meta"] = np.array(json.dumps(meta, default=_jsonable))
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".npz", dir=path.parent)
-        os.close(fd)
-        try:
-            np.savez_compressed(tmp, **arrays)
-            os.replace(tmp, path)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
+        with atomic_path(path) as tmp, tmp.open("wb") as handle:
+            np.savez_compressed(handle, **arrays)
         return path
 
     @classmethod

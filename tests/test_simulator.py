@@ -230,3 +230,14 @@ def test_stiff_urdf_damping_is_warned_about():
     message = str(record[0].message)
     assert "decays at 1.46e+04 1/s and needs dt < 0.00019 s" in message
     assert result.status == "diverged"  # as warned
+
+
+def test_cli_simulate_html_writes_a_standalone_animation(tmp_path, capsys):
+    out, page = tmp_path / "run", tmp_path / "run.html"
+    code = main(["simulate", "--set", "simulator.duration=1", "--out", str(out), "--quiet",
+                 "--no-plots", "--html", str(page)])
+    assert code == 0
+    text = page.read_text()
+    assert text.startswith("<!DOCTYPE html>") and len(text) > 100_000  # viewer + scene inside
+    assert "31 frames" in capsys.readouterr().out  # 1 s at 30 fps, both ends
+    assert (out / "result.npz").stat().st_mode & 0o044  # readable by others, like any file

@@ -33,6 +33,20 @@ def register(sub: argparse._SubParsersAction) -> None:
         "scenario", nargs="?", help="scenario TOML file (default: the paper's case a)"
     )
     add_common_options(parser, out_help="output folder (default: out/<scenario name>)")
+    parser.add_argument(
+        "--view",
+        action="store_true",
+        help="after the run, animate it in a live local meshcat viewer until Ctrl-C",
+    )
+    parser.add_argument(
+        "--html",
+        type=Path,
+        metavar="FILE",
+        help="after the run, write a standalone HTML animation that opens offline",
+    )
+    parser.add_argument(
+        "--port", type=int, help="web port of the live viewer (default: the first free from 7000)"
+    )
     parser.set_defaults(func=run)
 
 
@@ -62,4 +76,9 @@ def run(args: argparse.Namespace) -> int:
         )
     if status:
         print(f"arsmc simulate: {result.message}; partial result saved in {out}", file=sys.stderr)
+    if args.view or args.html is not None:
+        from .view import present
+
+        shown = present(result, html=args.html, serve=args.view, port=args.port)
+        status = status or shown
     return status

@@ -40,23 +40,48 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    # Imported here: meshcat and the viewer are not needed by the other sub-commands.
     from ..result import SimulationResult
-    from ..viz import Animation
 
     result = SimulationResult.load(args.result)
-    animation = Animation.from_result(
-        result, fps=args.fps, trace_frame=args.frame, geometry=args.geometry
-    )
     html = args.html
     if html is None and args.no_serve:
         html = args.result.with_suffix(".html")
+    return present(
+        result,
+        html=html,
+        serve=html is None,
+        port=args.port,
+        fps=args.fps,
+        geometry=args.geometry,
+        frame=args.frame,
+    )
+
+
+def present(
+    result,
+    *,
+    html: Path | None = None,
+    serve: bool = False,
+    port: int | None = None,
+    fps: float = 30.0,
+    geometry: str = "visual",
+    frame: str | None = None,
+) -> int:
+    """Write the run's standalone page (``html``) and/or serve it live until Ctrl-C.
+
+    Shared by ``arsmc view`` and ``arsmc simulate --view/--html``.
+    """
+    # Imported here: meshcat and the viewer are not needed by the other sub-commands.
+    from ..viz import Animation
+
+    animation = Animation.from_result(result, fps=fps, trace_frame=frame, geometry=geometry)
     if html is not None:
         path = animation.save(html)
         size = path.stat().st_size / 1e6
-        print(f"wrote {path} ({size:.1f} MB, {animation.frame_count} frames at {args.fps:g} fps)")
+        print(f"wrote {path} ({size:.1f} MB, {animation.frame_count} frames at {fps:g} fps)")
+    if not serve:
         return 0
-    viewer = animation.serve(port=args.port)
+    viewer = animation.serve(port=port)
     try:
         print(f"{animation.robot.name}: {animation.duration:.1f} s, {animation.frame_count} frames")
         print(f"open {viewer.url} in a browser; Ctrl-C to stop", flush=True)

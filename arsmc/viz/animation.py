@@ -266,9 +266,9 @@ class Animation:
 
     def save(self, path: str | Path, play: bool = True) -> Path:
         """Write :meth:`html` to ``path`` atomically (a temporary name, then rename)."""
-        from .html import write_atomic
+        from ..atomic import write_text
 
-        return write_atomic(path, self.html(play=play))
+        return write_text(path, self.html(play=play))
 
     def serve(self, port: int | None = None, timeout: float = 20.0) -> LiveViewer:
         """Start a local meshcat server showing the animation; see :func:`arsmc.viz.serve`."""

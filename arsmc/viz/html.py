@@ -15,9 +15,7 @@ from __future__ import annotations
 import base64
 import gzip
 import html
-import os
 import struct
-import tempfile
 from collections.abc import Sequence
 from functools import cache
 from pathlib import Path
@@ -26,7 +24,7 @@ import meshcat
 
 from .commands import Command, pack
 
-__all__ = ["pack_commands", "standalone_html", "viewer_script", "write_atomic"]
+__all__ = ["pack_commands", "standalone_html", "viewer_script"]
 
 _TEMPLATE = """<!DOCTYPE html>
 <html>
@@ -124,22 +122,6 @@ def standalone_html(
     return _TEMPLATE.format(
         title=html.escape(title), legend=items, viewer=viewer_script(), scene=scene
     )
-
-
-def write_atomic(path: str | Path, text: str) -> Path:
-    """Write ``text`` to ``path`` through a temporary file in the same folder, then rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
-        os.chmod(tmp, 0o644)  # mkstemp makes it private; a page is for sharing
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
 
 
 def _css(color: tuple[float, float, float]) -> str:
