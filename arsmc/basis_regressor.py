@@ -202,6 +202,48 @@ class BasisRegressor:
                 raw[b, 0] = regressor(model, data, qb, v_plus[b], ddq_r[b])
         return self.project(raw, dq, self.Y)
 
+    def bind(self, q, dq, v_plus, v_minus, ddq_r):
+        """``regress()``: :meth:`evaluate` into ``self.Y`` for fixed buffers (views that
+        stay valid); for one run, every row view and constant is taken once."""
+        if self.batch != 1:
+            return lambda: self.evaluate(q, dq, None, ddq_r, v_plus, v_minus)
+        regressor = pin.computeJointTorqueRegressor
+        free, free_data, model, data = self._free, self._free_data, self.model, self.data
+        zero, zero_block = self._zero, self._zero_block
+        q0, dq0, plus0, minus0, ddq_r0 = q[0], dq[0], v_plus[0], v_minus[0], ddq_r[0]
+        spec, options, transform = self._spec, self._options, self._transform
+        selected, Y0 = self._selected0, self._Y0
+        if self.basis.split_gravity:
+
+            def regress():
+                _project_run(
+                    regressor(free, free_data, q0, plus0, ddq_r0),
+                    regressor(free, free_data, q0, minus0, zero),
+                    regressor(model, data, q0, zero, zero),
+                    dq0,
+                    spec,
+                    options,
+                    transform,
+                    selected,
+                    Y0,
+                )
+        else:
+
+            def regress():
+                _project_run(
+                    regressor(model, data, q0, plus0, ddq_r0),
+                    regressor(free, free_data, q0, minus0, zero),
+                    zero_block,
+                    dq0,
+                    spec,
+                    options,
+                    transform,
+                    selected,
+                    Y0,
+                )
+
+        return regress
+
     def project(self, raw: np.ndarray, dq: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Basis columns of raw regressor triples (B, 3, nv, 10 n_bodies) into ``out``.
 

@@ -209,6 +209,44 @@ class Plant:
             for b in np.nonzero(np.any(np.abs(tau) > limit, axis=1))[0]:
                 self._saturated(q[b], dq[b], command[b], external[b], ddq[b], tau[b])
 
+    def bind(self, q, dq, ddq):
+        """``(forces(t, k), accelerate(command, tau))`` for fixed state buffers.
+
+        The same as :meth:`forces` and :meth:`acceleration`, with the buffers (views of
+        the integrator's state) and every constant taken once; for one run the ABA call
+        gets its row views directly.
+        """
+        out, scale, coefficients = self._forces, self.disturbance_scale, self._coefficients
+        smoothing, lumped = self.coulomb_smoothing, self._lumped
+
+        def forces(t, k=None):
+            table = self._table
+            if k is not None and table is not None and 0 <= k - table.start < table.block:
+                tau_d = table.values[k - table.start]
+            else:
+                self.forces(t, dq, k)
+                return
+            _forces(dq, tau_d, scale, coefficients, smoothing, lumped, out)
+
+        if self.batch != 1 or self.saturate:
+
+            def accelerate(command, tau=None):
+                self.acceleration(q, dq, command, ddq, tau)
+
+            return forces, accelerate
+        model, data, gain = self._loop_model, self._loop_data, self.feedback_gain
+        q0, dq0, ddq0, external0, drive = q[0], dq[0], ddq[0], self._external[0], self._drive
+        aba, add, multiply, subtract = pin.aba, np.add, np.multiply, np.subtract
+
+        def accelerate(command, tau=None):
+            add(command[0], external0, out=drive)
+            ddq0[:] = aba(model, data, q0, dq0, drive)
+            if tau is not None:
+                multiply(gain, ddq, out=tau)
+                subtract(command, tau, out=tau)
+
+        return forces, accelerate
+
     def _saturated(self, q, dq, command, external, ddq, tau) -> None:
         limit = self.effort_limit
         gain = self.feedback_gain

@@ -187,17 +187,30 @@ def _over(worst, limit):  # pragma: no cover
 
 
 @numba.njit(cache=True)
-def _record(i, X, signals, alive, out_state, out_signals):  # pragma: no cover
-    """Copy the state (B, nx) and the signals (S, B, nv) of the runs still alive into row i."""
-    B = X.shape[0]
+def _record(
+    i, t, ref, X, ddq, u, S, forces, alive, out_t, out_ref, out_state, out_signals
+):  # pragma: no cover
+    """Copy the state (B, nx) and the signals of the runs still alive into row i.
+
+    Signals, in the order of ``_Recorder.SIGNALS``: ddq, u, S, and from the plant's
+    force rows (friction, F̃, external, τ_d) the perturbation F̃ and τ_d.
+    """
+    B, n = ddq.shape
+    out_t[i] = t
+    for r in range(3):
+        for j in range(n):
+            out_ref[i, r, j] = ref[r, j]
     for b in range(B):
         if not alive[b]:
             continue
         for k in range(X.shape[1]):
             out_state[b, i, k] = X[b, k]
-        for s in range(signals.shape[0]):
-            for j in range(signals.shape[2]):
-                out_signals[b, i, s, j] = signals[s, b, j]
+        for j in range(n):
+            out_signals[b, i, 0, j] = ddq[b, j]
+            out_signals[b, i, 1, j] = u[b, j]
+            out_signals[b, i, 2, j] = S[b, j]
+            out_signals[b, i, 3, j] = forces[1, b, j]
+            out_signals[b, i, 4, j] = forces[3, b, j]
 
 
 class _Dynamics:
@@ -217,6 +230,7 @@ class _Dynamics:
         self.nx = nq + nv + controller.state_size
         self.nk = 2 * nv + controller.state_size
         self._cache: dict = {}
+        self._stages: dict = {}
         self.table: TimeTable | None = None
         self.worst = np.zeros(B)
         self.always_torque = controller.needs_applied_torque or plant.saturate
@@ -253,6 +267,43 @@ class _Dynamics:
         self.table = TimeTable(self.reference.sample_many, h)
         self.plant.use_time_grid(h)
 
+    def _stage(self, X: np.ndarray, K: np.ndarray):
+        """f for one (state, derivative) buffer pair, with plant and controller bound."""
+        key = (id(X), id(K))
+        stage = self._stages.get(key)
+        if stage is not None:
+            return stage
+        _, _, q, dq, z, dq_out, ddq, dz = self._views(X, K)
+        plant, controller = self.plant, self.controller
+        x = q if self.euclidean else self.x
+        forces, accelerate = plant.bind(q, dq, ddq)
+        control = controller.bind(q, x, dq, z, dz, self.w)
+        w, u = self.w, self.u
+        perturbation = plant.perturbation if controller.needs_perturbation else None
+        always = self.always_torque
+        complete = controller.complete if controller.needs_applied_torque else None
+        coordinates = None if self.euclidean else self.coordinates
+
+        def stage(t, torque, k):
+            table = self.table
+            if k is not None and table is not None:
+                i = k - table.start
+                self.ref = table.values[i] if 0 <= i < table.block else table[k]
+            else:
+                self.reference.sample_into(t, self._ref_buffer)
+                self.ref = self._ref_buffer
+            forces(t, k)
+            if coordinates is not None:
+                coordinates(q)
+            control(t, self.ref, perturbation)
+            accelerate(w, u if torque or always else None)
+            if complete is not None:
+                complete(q, dq, z, u, dz)
+            dq_out[:] = dq
+
+        self._stages[key] = stage
+        return stage
+
     def __call__(
         self, t: float, X: np.ndarray, K: np.ndarray, torque: bool = True, k: int | None = None
     ) -> None:
@@ -262,6 +313,12 @@ class _Dynamics:
         observers and saturation; skipped on the other RK4 stages). ``k``: the index of
         t on the half-step grid, if :meth:`use_time_grid` was called.
         """
+        self._stage(X, K)(t, torque, k)
+
+    def evaluate(
+        self, t: float, X: np.ndarray, K: np.ndarray, torque: bool = True, k: int | None = None
+    ) -> None:
+        """The same as calling f, through every object's general method (no binding)."""
         _, _, q, dq, z, dq_out, ddq, dz = self._views(X, K)
         plant, controller = self.plant, self.controller
         if k is not None and self.table is not None:
@@ -398,7 +455,6 @@ class _Recorder:
         self.nq, self.nv = nq, nv
         self.state = np.full((B, n, nq + nv + nz), np.nan)
         self.signals = np.full((B, n, len(self.SIGNALS), nv), np.nan)
-        self._scratch = np.zeros((len(self.SIGNALS), B, nv))
         self.reference = np.full((n, 3, nv), np.nan)
         self.t = np.full(n, np.nan)
         self.diverged_at = np.full(B, np.nan)
@@ -409,15 +465,21 @@ class _Recorder:
         i = self.i
         if i >= self.t.shape[0]:
             return
-        self.t[i] = t
-        self.reference[i] = f.ref
-        scratch = self._scratch
-        scratch[0] = ddq
-        scratch[1] = f.u
-        scratch[2] = f.controller.sliding
-        scratch[3] = f.plant.perturbation
-        scratch[4] = f.plant.disturbance_torque
-        _record(i, X, scratch, self.alive, self.state, self.signals)
+        _record(
+            i,
+            t,
+            f.ref,
+            X,
+            ddq,
+            f.u,
+            f.controller.sliding,
+            f.plant._forces,
+            self.alive,
+            self.t,
+            self.reference,
+            self.state,
+            self.signals,
+        )
         self.i += 1
 
     def check(self, t, worst, limit, X, X0, joint_names=None) -> None:
@@ -543,14 +605,20 @@ class _PlantOnly:
         self.f = f
         self.command = np.zeros_like(f.w)
         self.u = np.zeros_like(f.w)
+        self._bound: dict = {}
 
     def __call__(self, t, X, K, torque: bool = True, k: int | None = None) -> None:
-        f = self.f
-        nq, nv = f.nq, f.nv
-        q, dq = X[:, :nq], X[:, nq : nq + nv]
-        f.plant.forces(t, dq, k)
-        f.plant.acceleration(q, dq, self.command, K[:, nv : 2 * nv], self.u)
-        K[:, :nv] = dq
+        key = (id(X), id(K))
+        bound = self._bound.get(key)
+        if bound is None:
+            nq, nv = self.f.nq, self.f.nv
+            q, dq = X[:, :nq], X[:, nq : nq + nv]
+            bound = (*self.f.plant.bind(q, dq, K[:, nv : 2 * nv]), dq, K[:, :nv])
+            self._bound[key] = bound
+        forces, accelerate, dq, dq_out = bound
+        forces(t, k)
+        accelerate(self.command, self.u)
+        dq_out[:] = dq
 
 
 def _sampled(f: _Dynamics, X, settings: SimulatorSettings, rec: _Recorder, progress) -> None:
@@ -577,31 +645,25 @@ def _sampled(f: _Dynamics, X, settings: SimulatorSettings, rec: _Recorder, progr
     report = max(1, steps // 100)
     Xview = np.empty_like(X)
     f.use_time_grid(h)
+    q, dq = P[:, :nq], P[:, nq:]
+    control = controller.bind(q, q if f.euclidean else f.x, dq, z, dz, f.w)
+    perturbation = plant.perturbation if controller.needs_perturbation else None
     for n in range(steps + 1):
         t = n * h
         if n % period == 0:
-            q, dq = P[:, :nq], P[:, nq:]
             if n > 0:
                 accel += alpha * ((dq - dq_previous) / T - accel)
             dq_previous[:] = dq
             f.ref = f.table[2 * n]
             plant.forces(t, dq, 2 * n)
-            controller.evaluate(
-                t,
-                q,
-                f.coordinates(q),
-                dq,
-                f.ref,
-                z,
-                plant.perturbation if controller.needs_perturbation else None,
-                f.w,
-                dz,
-            )
+            if not f.euclidean:
+                f.coordinates(q)
+            control(t, f.ref, perturbation)
             np.subtract(f.w, gain * accel, out=plant_only.command)
         plant_only(t, P, k[0], True, 2 * n)
         f.u[:] = plant_only.u
         if n % period == 0 and controller.needs_applied_torque:
-            controller.complete(P[:, :nq], P[:, nq:], z, f.u, dz)
+            controller.complete(q, dq, z, f.u, dz)
         if n % every == 0:
             Xview[:, : nq + nv], Xview[:, nq + nv :] = P, z
             rec.record(t, Xview, k[0][:, nv:], f)

@@ -247,3 +247,38 @@ def test_computed_torque_with_the_exact_model_follows_its_error_dynamics():
     de0 = -0.3
     expected = (e0 + (de0 + 10 * e0) * t[:, None]) * np.exp(-10 * t)[:, None]
     np.testing.assert_allclose(result.error, expected, atol=1e-7)
+
+
+@pytest.mark.parametrize(
+    ("robot_name", "extra"),
+    [("kelly_2dof", {"name": n}) for n in sorted(CONTROLLERS)]
+    + [("kelly_2dof", {"estimator": "observer"}), ("kinova", {}), ("panda", {})],
+)
+@pytest.mark.parametrize("batch", [1, 3])
+def test_bound_stage_equals_the_general_path(robots, robot_name, extra, batch):
+    """The integrators' bound closures compute exactly what evaluate() does."""
+    from arsmc.simulator import _Dynamics
+
+    ex = _experiment(
+        robots,
+        robot_name,
+        extra.get("name", "arsmc"),
+        batch=batch,
+        **{k: v for k, v in extra.items() if k != "name"},
+    )
+    ex.plant.close_loop(ex.controller.acceleration_gain)
+    f = _Dynamics(ex.plant, ex.controller, ex.reference)
+    f.use_time_grid(1e-3)
+    rng = np.random.default_rng(5)
+    robot = ex.robot
+    X = np.zeros((batch, f.nx))
+    X[:, : robot.nq] = [robot.configuration(rng.uniform(-1, 1, robot.nv)) for _ in range(batch)]
+    X[:, robot.nq : robot.nq + robot.nv] = rng.normal(size=(batch, robot.nv))
+    q, dq = X[:, : robot.nq], X[:, robot.nq : robot.nq + robot.nv]
+    X[:, robot.nq + robot.nv :] = ex.controller.initial_state(q, dq)
+    bound, general = np.zeros((batch, f.nk)), np.zeros((batch, f.nk))
+    f(0.0123, X, bound, True, 7)
+    u_bound = f.u.copy()
+    f.evaluate(0.0123, X, general, True, 7)
+    np.testing.assert_array_equal(bound, general)
+    np.testing.assert_array_equal(u_bound, f.u)

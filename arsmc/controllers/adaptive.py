@@ -55,6 +55,52 @@ class AdaptiveSliding(Controller):
             raise ConfigError("controller.theta0", "values must be finite")
         self.theta0 = np.broadcast_to(theta0, (self.batch, basis.size)).copy()
         self.sliding = self.surface.S
+        self.uses_estimate = False  # True where _target computes an estimate (observer)
+        self._integral = slice(0, robot.nv)  # every layout starts with ∫e
+
+    def _target(self, q, dq, z, perturbation):
+        """What sign(E) compares F_est with: the oracle's F̃, unless ``uses_estimate``."""
+        return perturbation
+
+    def _law(self, Y, z, dz, target, w) -> None:
+        """w and dz from the regressor Y and the surface's current buffers."""
+        self._bind_law(Y, z, dz, w)(target)
+
+    def _bind_law(self, Y, z, dz, w):
+        """``law(target)``: the law's compiled kernel with every argument but the target
+        bound (the target may change per call: the oracle's F̃ buffer or an observer's r)."""
+        raise NotImplementedError
+
+    def evaluate(self, t, q, x, dq, reference, z, perturbation, w, dz) -> None:
+        surface = self.surface
+        surface.evaluate(x, dq, z[:, self._integral], reference)
+        Y = self.regressor.evaluate(
+            q, dq, surface.dq_r, surface.ddq_r, surface.v_plus, surface.v_minus
+        )
+        target = self._target(q, dq, z, perturbation) if self.uses_estimate else perturbation
+        self._law(Y, z, dz, target, w)
+
+    def bind(self, q, x, dq, z, dz, w):
+        surface = self.surface
+        slide = surface.bind(x, dq, z[:, self._integral])
+        regress = self.regressor.bind(q, dq, surface.v_plus, surface.v_minus, surface.ddq_r)
+        law = self._bind_law(self.regressor.Y, z, dz, w)
+        if not self.uses_estimate:  # the target is the oracle's F̃ buffer itself
+
+            def step(t, reference, perturbation):
+                slide(reference)
+                regress()
+                law(perturbation)
+
+            return step
+        target = self._target
+
+        def observed_step(t, reference, perturbation):
+            slide(reference)
+            regress()
+            law(target(q, dq, z, perturbation))
+
+        return observed_step
 
     def _zero_state_with_theta0(self) -> np.ndarray:
         """z(0) with ∫e = 0, θ̂ = θ̂(0) and every other part zero."""

@@ -129,11 +129,11 @@ class ArsmcController(AdaptiveSliding):
             )
             parts += [("observer_integral", nv), ("observer_p0", nv)]
             self.needs_applied_torque = True
+            self.uses_estimate = True
         else:
             self.observer = None
             self.needs_perturbation = True
         self.layout = StateLayout(tuple(parts))
-        self._integral = self.layout.slices["integral"]
         self._offsets = np.array(
             [self.layout.slices[k].start for k in ("integral", "theta_hat", "F_est")]
         )
@@ -148,36 +148,21 @@ class ArsmcController(AdaptiveSliding):
             )
         return z
 
-    def evaluate(self, t, q, x, dq, reference, z, perturbation, w, dz) -> None:
-        surface = self.surface
-        surface.evaluate(x, dq, z[:, self._integral], reference)
-        Y = self.regressor.evaluate(
-            q, dq, surface.dq_r, surface.ddq_r, surface.v_plus, surface.v_minus
+    def _target(self, q, dq, z, perturbation):
+        sl = self.layout.slices
+        return self.observer.evaluate(
+            q, dq, z[:, sl["theta_hat"]], z[:, sl["observer_integral"]], z[:, sl["observer_p0"]]
         )
-        if self.observer is not None:
-            sl = self.layout.slices
-            target = self.observer.evaluate(
-                q,
-                dq,
-                z[:, sl["theta_hat"]],
-                z[:, sl["observer_integral"]],
-                z[:, sl["observer_p0"]],
-            )
-        else:
-            target = perturbation
-        _arsmc_law(
-            Y,
-            z,
-            dz,
-            self._offsets,
-            surface.e,
-            surface.S,
-            surface.ddq_r,
-            target,
-            self._joint_gains,
-            self._rate_theta,
-            w,
-        )
+
+    def _bind_law(self, Y, z, dz, w):
+        s = self.surface
+        e, S, ddq_r = s.e, s.S, s.ddq_r
+        offsets, joint, rate = self._offsets, self._joint_gains, self._rate_theta
+
+        def law(target):
+            _arsmc_law(Y, z, dz, offsets, e, S, ddq_r, target, joint, rate, w)
+
+        return law
 
     def complete(self, q, dq, z, u, dz) -> None:
         if self.observer is not None:

@@ -115,6 +115,21 @@ class Controller(ABC):
             dz: Output, dz/dt (B, nz).
         """
 
+    def bind(self, q, x, dq, z, dz, w):
+        """A callable ``step(t, reference, perturbation)`` for fixed state buffers.
+
+        The integrators hand the controller the same few buffers (views of their state
+        arrays) at every stage; binding them once spares the per-call handling of
+        :meth:`evaluate`'s nine arguments. ``step`` writes w and dz exactly as
+        :meth:`evaluate` would for the buffers' current contents.
+        """
+        evaluate = self.evaluate
+
+        def step(t, reference, perturbation):
+            evaluate(t, q, x, dq, reference, z, perturbation, w, dz)
+
+        return step
+
     def complete(  # noqa: B027 (optional hook; most controllers need nothing here)
         self, q: np.ndarray, dq: np.ndarray, z: np.ndarray, u: np.ndarray, dz: np.ndarray
     ) -> None:

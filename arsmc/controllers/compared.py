@@ -92,12 +92,11 @@ class ComparedController(AdaptiveSliding):
         z[:, self.layout.slices["F_est"]] = self.F0
         return z
 
-    def evaluate(self, t, q, x, dq, reference, z, perturbation, w, dz) -> None:
-        surface = self.surface
-        surface.evaluate(x, dq, z[:, self.layout.slices["integral"]], reference)
-        Y = self.regressor.evaluate(
-            q, dq, surface.dq_r, surface.ddq_r, surface.v_plus, surface.v_minus
-        )
-        _compared_law(
-            Y, z, dz, self._offsets, surface.e, surface.S, self.Kp, self.Gamma, self.gamma, w
-        )
+    def _bind_law(self, Y, z, dz, w):
+        s = self.surface
+        e, S, offsets, Kp, Gamma, gamma = s.e, s.S, self._offsets, self.Kp, self.Gamma, self.gamma
+
+        def law(target):
+            _compared_law(Y, z, dz, offsets, e, S, Kp, Gamma, gamma, w)
+
+        return law

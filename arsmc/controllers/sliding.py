@@ -48,6 +48,15 @@ class SlidingSurface:
         self._out = np.zeros((6, batch, nv))
         self.e, self.S, self.dq_r, self.ddq_r, self.v_plus, self.v_minus = self._out
 
+    def bind(self, x, dq, integral):
+        """``slide(reference)``: :meth:`evaluate` for fixed state buffers."""
+        gains, out = self._gains, self._out
+
+        def slide(reference):
+            _sliding(x, dq, integral, reference, gains, out)
+
+        return slide
+
     def evaluate(self, x, dq, integral, reference) -> None:
         """Fill e, S, dq_r, ddq_r (and the polarization velocities) from x, dq and ∫e (B, nv)."""
         _sliding(x, dq, integral, reference, self._gains, self._out)

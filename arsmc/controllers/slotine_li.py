@@ -74,10 +74,11 @@ class SlotineLiController(AdaptiveSliding):
     def initial_state(self, q0, dq0):
         return self._zero_state_with_theta0()
 
-    def evaluate(self, t, q, x, dq, reference, z, perturbation, w, dz) -> None:
-        surface = self.surface
-        surface.evaluate(x, dq, z[:, self.layout.slices["integral"]], reference)
-        Y = self.regressor.evaluate(
-            q, dq, surface.dq_r, surface.ddq_r, surface.v_plus, surface.v_minus
-        )
-        _slotine_li_law(Y, z, dz, self._offsets, surface.e, surface.S, self.K, self.gamma, w)
+    def _bind_law(self, Y, z, dz, w):
+        s = self.surface
+        e, S, offsets, K, gamma = s.e, s.S, self._offsets, self.K, self.gamma
+
+        def law(target):
+            _slotine_li_law(Y, z, dz, offsets, e, S, K, gamma, w)
+
+        return law
