@@ -69,6 +69,19 @@ class Experiment:
     basis: ParameterBasis | None = None
     info: dict[str, Any] = field(default_factory=dict)
 
+    def run(self, progress: Callable[[int, int], None] | None = None) -> Trajectory:
+        """Integrate the batch (:func:`~arsmc.simulator.run_batch`)."""
+        return run_batch(
+            self.robot,
+            self.plant,
+            self.controller,
+            self.reference,
+            self.settings,
+            self.q0,
+            self.dq0,
+            progress,
+        )
+
 
 def _vector(key: str, value, nv: int) -> np.ndarray:
     array = np.asarray(value, dtype=float)
@@ -395,16 +408,7 @@ def simulate(
 
         resolved = resolve(apply_overrides(scenario, overrides or []))
     experiment = build(resolved)
-    trajectory = run_batch(
-        experiment.robot,
-        experiment.plant,
-        experiment.controller,
-        experiment.reference,
-        experiment.settings,
-        experiment.q0,
-        experiment.dq0,
-        progress,
-    )
+    trajectory = experiment.run(progress)
     result = to_result(experiment, trajectory)
     if result.status == "diverged" and raise_on_divergence:
         t_div = float(trajectory.diverged_at[0])

@@ -7,7 +7,7 @@ import numpy as np
 from ..basis_regressor import BasisRegressor
 from ..errors import ConfigError
 from ..parameters import ParameterBasis
-from .base import Controller
+from .base import Controller, StateLayout
 from .gains import diagonal
 from .sliding import SlidingSurface
 
@@ -57,6 +57,12 @@ class AdaptiveSliding(Controller):
         self.sliding = self.surface.S
         self.uses_estimate = False  # True where _target computes an estimate (observer)
         self._integral = slice(0, robot.nv)  # every layout starts with ∫e
+
+    def _set_layout(self, *extra: tuple[str, int]) -> None:
+        """State ∫e, θ̂, then ``extra`` parts; ``_offsets``: where each part starts (the
+        compiled laws index z by them)."""
+        self.layout = StateLayout((("integral", self.nv), ("theta_hat", self.basis.size), *extra))
+        self._offsets = np.array([start.start for start in self.layout.slices.values()])
 
     def _target(self, q, dq, z, perturbation):
         """What sign(E) compares F_est with: the oracle's F̃, unless ``uses_estimate``."""

@@ -24,7 +24,6 @@ import numpy as np
 
 from ..errors import ConfigError
 from .adaptive import AdaptiveSliding
-from .base import StateLayout
 from .gains import diagonal, positive_scalar
 from .observer import MomentumObserver
 
@@ -122,7 +121,7 @@ class ArsmcController(AdaptiveSliding):
         self.acceleration_gain = self.KD
         self._rate_theta = self.gamma / self.lambda_min
         self._rate_F = self.Gamma / self.lambda_min
-        parts = [("integral", nv), ("theta_hat", p), ("F_est", nv)]
+        parts = [("F_est", nv)]
         if estimator == "observer":
             self.observer = MomentumObserver(
                 self.regressor, diagonal("controller.observer_gain", observer_gain, nv)
@@ -133,10 +132,7 @@ class ArsmcController(AdaptiveSliding):
         else:
             self.observer = None
             self.needs_perturbation = True
-        self.layout = StateLayout(tuple(parts))
-        self._offsets = np.array(
-            [self.layout.slices[k].start for k in ("integral", "theta_hat", "F_est")]
-        )
+        self._set_layout(*parts)
         self._joint_gains = np.stack([self.Kp, self.KD, self._rate_F])
 
     def initial_state(self, q0: np.ndarray, dq0: np.ndarray) -> np.ndarray:

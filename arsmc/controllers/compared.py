@@ -14,7 +14,6 @@ import numba
 import numpy as np
 
 from .adaptive import AdaptiveSliding
-from .base import StateLayout
 from .gains import diagonal
 
 __all__ = ["ComparedController"]
@@ -82,10 +81,7 @@ class ComparedController(AdaptiveSliding):
         self.Gamma = diagonal("controller.Gamma", Gamma, nv)
         self.gamma = diagonal("controller.gamma", gamma, p, allow_zero=True)
         self.F0 = np.broadcast_to(np.asarray(F0, dtype=float), (self.batch, nv)).copy()
-        self.layout = StateLayout((("integral", nv), ("theta_hat", p), ("F_est", nv)))
-        self._offsets = np.array(
-            [self.layout.slices[k].start for k in ("integral", "theta_hat", "F_est")]
-        )
+        self._set_layout(("F_est", nv))
 
     def initial_state(self, q0, dq0):
         z = self._zero_state_with_theta0()

@@ -11,10 +11,8 @@ from __future__ import annotations
 from typing import ClassVar
 
 import numba
-import numpy as np
 
 from .adaptive import AdaptiveSliding
-from .base import StateLayout
 from .gains import diagonal
 
 __all__ = ["SlotineLiController"]
@@ -68,8 +66,7 @@ class SlotineLiController(AdaptiveSliding):
         nv, p = robot.nv, basis.size
         self.K = diagonal("controller.Kp", Kp, nv)
         self.gamma = diagonal("controller.gamma", gamma, p, allow_zero=True)
-        self.layout = StateLayout((("integral", nv), ("theta_hat", p)))
-        self._offsets = np.array([self.layout.slices[k].start for k in ("integral", "theta_hat")])
+        self._set_layout()
 
     def initial_state(self, q0, dq0):
         return self._zero_state_with_theta0()
