@@ -142,3 +142,28 @@ class ViewerError(ArsmcError, RuntimeError):
         self.reason = reason
         self.port = port
         super().__init__(f"viewer: {reason}")
+
+
+class StudyError(ConfigError):
+    """A study file (``arsmc sweep``) that is malformed: unknown key, bad axis, bad value.
+
+    Attributes:
+        key: Dotted path of the offending key (``axis.2.num``, ``study.samples``).
+        reason: What was expected and what was got.
+        source: The study file, if any.
+    """
+
+
+class SweepError(ArsmcError, RuntimeError):
+    """A sweep that cannot go on: a folder made by another study, an executor that fails.
+
+    Attributes:
+        reason: What went wrong.
+        path: The sweep folder concerned, if any.
+    """
+
+    def __init__(self, reason: str, path: str | None = None) -> None:
+        self.reason = reason
+        self.path = None if path is None else str(path)
+        where = f"{self.path}: " if self.path else ""
+        super().__init__(f"{where}{reason}")

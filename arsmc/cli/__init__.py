@@ -17,7 +17,7 @@ from ..errors import ArsmcError, SimulationDiverged
 
 __all__ = ["build_parser", "main"]
 
-COMMANDS = ("robots", "simulate", "view", "compare", "reproduce", "show")
+COMMANDS = ("robots", "simulate", "view", "sweep", "compare", "reproduce", "show")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,124 @@
+"""``arsmc sweep``: run a study (a grid or random samples of a scenario) into a folder."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from ..sweep import EXECUTORS, load_study, run_sweep
+from .common import add_common_options, output_folder
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    parser = sub.add_parser(
+        "sweep",
+        help="run a study: many runs over a grid or random samples, resumable",
+        description=(
+            "Run the runs of STUDY.toml that DIR does not hold yet and write DIR/runs.csv, "
+            "summary.json, basin.png and histograms.png. Running again into the same DIR "
+            "resumes; a DIR made by another study is refused. See docs/sweeps.md."
+        ),
+    )
+    parser.add_argument("study", type=Path, help="study TOML file")
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a base-scenario key (SECTION.KEY=VALUE), a study key (study.KEY=VALUE) "
+        "or an axis key (axis.N.KEY=VALUE, N from 1); repeatable; changes the study's hash",
+    )
+    parser.add_argument(
+        "--limit",
+        type=int,
+        default=None,
+        metavar="N",
+        help="run the first N runs of the study only",
+    )
+    parser.add_argument(
+        "--executor",
+        choices=EXECUTORS,
+        default="local",
+        help="local processes (default), a Dask cluster, or this process",
+    )
+    parser.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="address of a running Dask scheduler (with --executor dask)",
+    )
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="worker processes (local, Dask LocalCluster); default: all cores",
+    )
+    parser.add_argument(
+        "--batch",
+        type=int,
+        default=None,
+        metavar="B",
+        help="runs per batch (default: the study's, else 64)",
+    )
+    parser.add_argument(
+        "--retry-errors", action="store_true", help="run again the runs stored as 'error'"
+    )
+    add_common_options(parser, out_help="sweep folder (default: out/<study name>)", overrides=False)
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    study = load_study(args.study, args.overrides)
+    out = output_folder(args.out or Path("out") / study.name)
+    started = time.perf_counter()
+
+    def progress(done: int, total: int, batch_id: str, counts: dict[str, int]) -> None:
+        rate = done / max(time.perf_counter() - started, 1e-9)
+        tally = ", ".join(f"{n} {s}" for s, n in counts.items() if n)
+        print(f"[{done}/{total}] batch {batch_id}: {tally} ({rate:.2f} runs/s)", flush=True)
+
+    if not args.quiet:
+        print(f"study {study.name}: {study.size} runs, hash {study.hash[:12]}, into {out}")
+    report = run_sweep(
+        study,
+        out,
+        executor=args.executor,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        batch=args.batch,
+        limit=args.limit,
+        retry_errors=args.retry_errors,
+        plots=args.plots,
+        progress=None if args.quiet else progress,
+    )
+    if args.quiet:
+        return 0
+    counts = report.summary["counts"]
+    finished = report.summary["runs_finished"]
+    if report.ran:
+        print(
+            f"ran {report.ran} runs in {report.batches} batches on {report.executor} "
+            f"in {report.elapsed:.1f} s ({report.throughput:.2f} runs/s); "
+            f"{report.skipped} already stored"
+        )
+    else:
+        print(f"nothing to run: the {report.skipped} runs asked for are stored already")
+    print(
+        f"{finished} of {report.runs_in_study} runs stored: "
+        + ", ".join(f"{n} {s}" for s, n in counts.items())
+        + f"; converged = tail max|e| < {report.summary['converged_below']} rad"
+    )
+    if finished:
+        print(f"fraction converged: {counts['converged'] / finished:.3f}")
+    if counts.get("error"):
+        print(
+            f"{counts['error']} runs failed with an error (see the reason column); "
+            "--retry-errors runs them again",
+            file=sys.stderr,
+        )
+    print("wrote " + ", ".join(str(p) for p in report.files.values()))
+    return 0

@@ -1,0 +1,52 @@
+"""Studies at scale: many runs of a scenario over a grid or random samples of axes.
+
+A study (TOML) is a base scenario and the axes to vary (:mod:`.study`, :mod:`.axes`);
+it expands into numbered runs grouped into batches that advance in lock-step
+(:mod:`.runs`); each batch becomes rows (:mod:`.execute`, :mod:`.rows`) on an executor
+(:mod:`.executors`: in-process, local processes or Dask); rows are stored per chunk
+so a sweep resumes where it stopped (:mod:`.storage`), then summarized and plotted
+(:mod:`.summary`, :mod:`.plots`). :func:`run_sweep` (:mod:`.runner`) does it all.
+"""
+
+from .axes import PER_RUN, Axis
+from .execute import execute_batch
+from .executors import (
+    EXECUTORS,
+    DaskExecutor,
+    Executor,
+    InlineExecutor,
+    LocalExecutor,
+    make_executor,
+)
+from .rows import STATUSES, columns
+from .runner import SweepReport, run_sweep
+from .runs import Batch, Run, expand, make_batches
+from .storage import SweepStore, read_table
+from .study import Study, load_study, parse_study
+from .summary import summarize
+
+__all__ = [
+    "EXECUTORS",
+    "PER_RUN",
+    "STATUSES",
+    "Axis",
+    "Batch",
+    "DaskExecutor",
+    "Executor",
+    "InlineExecutor",
+    "LocalExecutor",
+    "Run",
+    "Study",
+    "SweepReport",
+    "SweepStore",
+    "columns",
+    "execute_batch",
+    "expand",
+    "load_study",
+    "make_batches",
+    "make_executor",
+    "parse_study",
+    "read_table",
+    "run_sweep",
+    "summarize",
+]

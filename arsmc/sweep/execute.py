@@ -1,0 +1,150 @@
+"""Simulate one batch of a study and turn it into rows: the unit of work of every executor.
+
+:func:`execute_batch` builds the batch's scenario once for all its runs (the per-run
+axes become the per-run arrays of :func:`arsmc.experiment.build`), advances them in
+lock-step, and returns one row per run. It never raises for a failing run: an
+exception while building or simulating turns every run of the batch into an
+``error`` row carrying the message, an exception while computing one run's metrics
+turns that run only, and runs the simulator stopped become ``diverged`` rows.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..experiment import build, to_result
+from ..robot import Robot, load_robot
+from ..simulator import run_batch
+from .rows import error_row, metric_row
+from .runs import Batch, Run
+from .study import Study
+
+__all__ = ["PerRun", "execute_batch", "per_run_arrays"]
+
+_ROBOTS: dict[tuple, Robot] = {}
+
+
+def _robot(scenario: dict[str, Any]) -> Robot:
+    """The scenario's robot, loaded once per worker process."""
+    section = scenario.get("robot", {})
+    lock = section.get("lock_joints")
+    key = (section.get("source", "kelly_2dof"), None if lock is None else tuple(lock))
+    if key not in _ROBOTS:
+        _ROBOTS[key] = load_robot(key[0], key[1])
+    return _ROBOTS[key]
+
+
+@dataclass(frozen=True)
+class PerRun:
+    """The per-run arrays of a batch.
+
+    Attributes:
+        q0: Initial joint coordinates (B, nv) [rad].
+        dq0: Initial joint velocities (B, nv) [rad/s].
+        theta0: θ̂(0) (B, p), or None for a controller without θ̂.
+        disturbance_scale: Factors on τ_d (B,).
+    """
+
+    q0: np.ndarray
+    dq0: np.ndarray
+    theta0: np.ndarray | None
+    disturbance_scale: np.ndarray
+
+
+def per_run_arrays(
+    study: Study, runs: tuple[Run, ...], scenario: dict[str, Any], robot: Robot
+) -> PerRun:
+    """q0, dq0, θ̂(0) and the disturbance factors of each run, from the base and the axes.
+
+    Joints and parameters that no axis varies keep the base scenario's values; the
+    factors of several ``theta0_scale`` axes multiply.
+    """
+    base = build(scenario, batch=1, robot=robot)
+    B = len(runs)
+    q0 = np.tile(robot.coordinates(base.q0[0]) if robot.nq != robot.nv else base.q0[0], (B, 1))
+    dq0 = np.tile(base.dq0[0], (B, 1))
+    parts = base.controller.parts(base.controller.initial_state(base.q0, base.dq0))
+    start = parts.get("theta_hat")
+    names = list(base.info.get("parameter_names", ()))
+    theta0 = None if start is None or start.shape[-1] == 0 else np.tile(start[0], (B, 1))
+    disturbance = np.ones(B)
+    joints = list(robot.joint_names)
+    for axis in study.axes:
+        if not axis.per_run:
+            continue
+        column = np.array([float(run.values[axis.label]) for run in runs])
+        if axis.vary in ("q0", "dq0"):
+            target = q0 if axis.vary == "q0" else dq0
+            target[:, joints.index(str(axis.target))] = column
+        elif axis.vary == "disturbance_scale":
+            disturbance *= column
+        elif theta0 is not None:
+            if axis.target is None:
+                theta0 *= column[:, None]
+            elif axis.target in names:
+                theta0[:, names.index(axis.target)] *= column
+            else:
+                raise ValueError(
+                    f"the controller has no parameter '{axis.target}' "
+                    f"(its parameters: {', '.join(names)})"
+                )
+    return PerRun(q0, dq0, theta0, disturbance)
+
+
+def _error(study: Study, runs, exc: BaseException) -> list[dict[str, Any]]:
+    message = f"{type(exc).__name__}: {exc}".replace("\n", " ")
+    return [error_row(study, run.id, run.values, message) for run in runs]
+
+
+def execute_batch(study: Study, batch: Batch) -> list[dict[str, Any]]:
+    """Simulate the runs of ``batch`` in lock-step; one row per run, in run order."""
+    runs = batch.runs
+    lanes = runs + (runs[-1],) * max(0, batch.lanes - len(runs))
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            robot = _robot(batch.scenario)
+            arrays = per_run_arrays(study, lanes, batch.scenario, robot)
+            experiment = build(
+                batch.scenario,
+                batch=len(lanes),
+                robot=robot,
+                q0=arrays.q0,
+                theta0=arrays.theta0,
+                disturbance_scale=arrays.disturbance_scale,
+            )
+            experiment.dq0 = arrays.dq0
+            trajectory = run_batch(
+                experiment.robot,
+                experiment.plant,
+                experiment.controller,
+                experiment.reference,
+                experiment.settings,
+                experiment.q0,
+                experiment.dq0,
+            )
+    except Exception as exc:  # isolation: a failing batch is data, not a crash
+        return _error(study, runs, exc)
+    rows = []
+    for b, run in enumerate(runs):
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                metrics = to_result(experiment, trajectory, run=b).metrics
+            rows.append(
+                metric_row(
+                    study,
+                    run.id,
+                    run.values,
+                    metrics,
+                    float(trajectory.diverged_at[b]),
+                    trajectory.diverged_reason[b],
+                )
+            )
+        except Exception as exc:
+            rows.extend(_error(study, (run,), exc))
+    return rows

@@ -1,0 +1,163 @@
+"""Run a study into its folder: skip what is stored, run the rest in batches, assemble.
+
+:func:`run_sweep` is what ``arsmc sweep`` calls; it is resumable (a second call into
+the same folder runs only the runs that are not stored yet) and writes, besides the
+chunks and runs.csv of :mod:`arsmc.sweep.storage`, ``summary.json``, ``basin.png``
+(when the study has two q0 grid axes or ``plots.basin``) and ``histograms.png``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .execute import execute_batch
+from .executors import Executor, make_executor
+from .rows import STATUSES, error_row
+from .runs import expand, make_batches
+from .storage import SweepStore, read_table
+from .study import Study
+from .summary import summarize
+
+__all__ = ["SweepReport", "run_sweep"]
+
+Progress = Callable[[int, int, str, dict[str, int]], None]
+"""progress(runs done this session, runs to do this session, batch id, its status counts)."""
+
+
+@dataclass
+class SweepReport:
+    """What one call of :func:`run_sweep` did.
+
+    Attributes:
+        folder: The sweep folder.
+        runs_in_study: Runs the whole study has.
+        requested: Runs asked for (the first ``limit``, or all).
+        skipped: Of those, runs already stored by an earlier session.
+        ran: Runs simulated now.
+        batches: Batches run now.
+        elapsed: Wall time of the simulations [s].
+        executor: Which executor ran them.
+        summary: :func:`~arsmc.sweep.summarize` of the whole stored table.
+        files: What was written.
+    """
+
+    folder: Path
+    runs_in_study: int
+    requested: int
+    skipped: int
+    ran: int
+    batches: int
+    elapsed: float
+    executor: str
+    summary: dict[str, Any] = field(default_factory=dict)
+    files: dict[str, Path] = field(default_factory=dict)
+
+    @property
+    def throughput(self) -> float:
+        """Runs simulated per second of wall time in this call [1/s]."""
+        return self.ran / self.elapsed if self.elapsed > 0 else math.nan
+
+
+def run_sweep(
+    study: Study,
+    folder: str | Path,
+    *,
+    executor: str | Executor = "local",
+    workers: int | None = None,
+    scheduler: str | None = None,
+    batch: int | None = None,
+    limit: int | None = None,
+    retry_errors: bool = False,
+    plots: bool = True,
+    progress: Progress | None = None,
+) -> SweepReport:
+    """Run the runs of ``study`` that ``folder`` does not hold yet, then assemble the table.
+
+    Args:
+        study: The study (:func:`~arsmc.sweep.load_study`).
+        folder: The sweep folder; made if absent, resumed if it holds this study.
+        executor: ``local``, ``dask``, ``inline``, or an :class:`Executor` to use as is.
+        workers: Worker processes (local, dask LocalCluster); all cores by default.
+        scheduler: Address of a running Dask scheduler.
+        batch: Runs per batch; ``study.batch`` by default.
+        limit: Run only the first ``limit`` runs of the study.
+        retry_errors: Run again the runs stored as ``error``.
+        plots: Draw basin.png and histograms.png (skipped without matplotlib).
+        progress: Called after each batch.
+
+    Raises:
+        SweepError: The folder belongs to another study; the executor cannot start.
+    """
+    store = SweepStore(folder, study)
+    if limit is not None and limit < 0:
+        raise ValueError(f"limit must not be negative, got {limit}")
+    runs = expand(study, limit)
+    stored = store.finished(retry_errors)
+    pending = [run for run in runs if run.id not in stored]
+    batches = make_batches(study, pending, batch or study.batch)
+    session = store.new_session()
+    done = 0
+    start = time.perf_counter()
+    label = executor.description if isinstance(executor, Executor) else executor
+    if batches:
+        owned = not isinstance(executor, Executor)
+        runner = (
+            executor
+            if isinstance(executor, Executor)
+            else make_executor(executor, workers, scheduler)
+        )
+        try:
+            label = runner.description
+            tasks = [(study, b) for b in batches]
+            for index, rows, exc in runner.run(execute_batch, tasks):
+                chosen = batches[index]
+                if exc is not None:
+                    message = f"executor: {type(exc).__name__}: {exc}".replace("\n", " ")
+                    rows = [error_row(study, r.id, r.values, message) for r in chosen.runs]
+                store.write_chunk(session, chosen.id, rows)
+                done += len(rows)
+                if progress is not None:
+                    counts = {s: sum(row["status"] == s for row in rows) for s in STATUSES}
+                    progress(done, len(pending), chosen.id, counts)
+        finally:
+            if owned:
+                runner.close()
+    elapsed = time.perf_counter() - start
+    files = {"runs.csv": store.assemble()}
+    if (store.folder / "runs.parquet").is_file():
+        files["runs.parquet"] = store.folder / "runs.parquet"
+    table = read_table(files["runs.csv"])
+    summary = summarize(study, table)
+    files["summary.json"] = store.write_json("summary.json", summary)
+    if plots and table and _has_matplotlib():
+        from .plots import plot_basin, plot_histograms
+
+        basin = plot_basin(study, table, store.folder / "basin.png")
+        if basin is not None:
+            files["basin.png"] = basin
+        files["histograms.png"] = plot_histograms(study, table, store.folder / "histograms.png")
+    return SweepReport(
+        folder=store.folder,
+        runs_in_study=study.size,
+        requested=len(runs),
+        skipped=len(runs) - len(pending),
+        ran=done,
+        batches=len(batches),
+        elapsed=elapsed,
+        executor=label,
+        summary=summary,
+        files=files,
+    )
+
+
+def _has_matplotlib() -> bool:
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        return False
+    return True
