@@ -18,7 +18,6 @@ import numpy as np
 
 from ..experiment import build, to_result
 from ..robot import Robot, load_robot
-from ..simulator import run_batch
 from .rows import error_row, metric_row
 from .runs import Batch, Run
 from .study import Study
@@ -118,15 +117,7 @@ def execute_batch(study: Study, batch: Batch) -> list[dict[str, Any]]:
                 disturbance_scale=arrays.disturbance_scale,
             )
             experiment.dq0 = arrays.dq0
-            trajectory = run_batch(
-                experiment.robot,
-                experiment.plant,
-                experiment.controller,
-                experiment.reference,
-                experiment.settings,
-                experiment.q0,
-                experiment.dq0,
-            )
+            trajectory = experiment.run()
     except Exception as exc:  # isolation: a failing batch is data, not a crash
         return _error(study, runs, exc)
     rows = []
