@@ -355,14 +355,16 @@ def test_executors_give_the_same_table(tmp_path, grid_table):
     assert (tmp_path / "dask" / "runs.csv").read_text() == inline
 
 
-def test_dask_scheduler_unreachable():
+def test_dask_scheduler_unreachable(tmp_path):
     pytest.importorskip("dask.distributed")
     from arsmc.sweep import DaskExecutor
 
     with pytest.raises(SweepError, match="cannot reach the Dask scheduler"):
         DaskExecutor(scheduler="tcp://127.0.0.1:1", timeout=1.0)
+    folder = tmp_path / "unused"
     with pytest.raises(SweepError, match="--scheduler is for the dask executor"):
-        run_sweep(parse_study(tiny()), Path("unused"), executor="local", scheduler="tcp://x:1")
+        run_sweep(parse_study(tiny()), folder, executor="local", scheduler="tcp://x:1")
+    assert not folder.exists()  # refused before anything is written
 
 
 def test_shipped_studies_load():

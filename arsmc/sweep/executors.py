@@ -233,6 +233,18 @@ class DaskExecutor(Executor):
 EXECUTORS = ("local", "dask", "inline")
 
 
+def check_executor(name: str, scheduler: str | None = None) -> None:
+    """Refuse an unknown executor, or a scheduler given to one that is not Dask's.
+
+    Raises:
+        SweepError: Naming what was asked for.
+    """
+    if name not in EXECUTORS:
+        raise SweepError(f"unknown executor '{name}'; expected one of {', '.join(EXECUTORS)}")
+    if scheduler and name != "dask":
+        raise SweepError(f"--scheduler is for the dask executor, not '{name}'")
+
+
 def make_executor(name: str, workers: int | None = None, scheduler: str | None = None) -> Executor:
     """The executor called ``name`` (``local``, ``dask`` or ``inline``).
 
@@ -240,8 +252,7 @@ def make_executor(name: str, workers: int | None = None, scheduler: str | None =
         SweepError: An unknown name, a scheduler given to another executor, dask
             missing, or a scheduler that cannot be reached.
     """
-    if scheduler and name != "dask":
-        raise SweepError(f"--scheduler is for the dask executor, not '{name}'")
+    check_executor(name, scheduler)
     if name == "local":
         return LocalExecutor(workers)
     if name == "dask":

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from .execute import execute_batch
-from .executors import Executor, make_executor
+from .executors import Executor, check_executor, make_executor
 from .rows import STATUSES, error_row
 from .runs import expand, make_batches
 from .storage import SweepStore, read_table
@@ -93,9 +93,11 @@ def run_sweep(
     Raises:
         SweepError: The folder belongs to another study; the executor cannot start.
     """
-    store = SweepStore(folder, study)
     if limit is not None and limit < 0:
         raise ValueError(f"limit must not be negative, got {limit}")
+    if not isinstance(executor, Executor):
+        check_executor(executor, scheduler)  # before the folder is made
+    store = SweepStore(folder, study)
     runs = expand(study, limit)
     stored = store.finished(retry_errors)
     pending = [run for run in runs if run.id not in stored]
