@@ -81,7 +81,8 @@ def compute_metrics(
         "max_abs_error": _nanmax_abs(error),
         "peak_torque": _nanmax_abs(tau),
         "torque_limit": [float(x) if np.isfinite(x) else None for x in limit],
-        "time_over_limit": (over.sum(axis=0) * step).tolist(),
+        # each sample stands for the interval that follows it (N samples, N - 1 intervals)
+        "time_over_limit": (over[:-1].sum(axis=0) * step).tolist(),
         "torque_variation_per_s": np.asarray(variation, dtype=float).tolist(),
         "sliding_max_abs_tail": _nanmax_abs(S[mask]),
     }
