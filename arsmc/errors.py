@@ -109,7 +109,7 @@ class RealizabilityError(ConfigError):
         super().__init__(key, reason)
 
 
-class SimulationDiverged(ArsmcError, RuntimeError):
+class SimulationDivergedError(ArsmcError, RuntimeError):
     """A run whose state left the finite range or exceeded the divergence bound.
 
     Attributes:

@@ -21,7 +21,7 @@ from . import disturbances as dist
 from . import references as refs
 from .controllers import ADAPTIVE, CONTROLLERS, default_gains, scaled_model
 from .controllers.base import Controller
-from .errors import ConfigError, OracleUnavailableError, SimulationDiverged
+from .errors import ConfigError, OracleUnavailableError, SimulationDivergedError
 from .metrics import compute_metrics
 from .parameters import ParameterBasis, base_parameters
 from .plant import Plant
@@ -398,7 +398,7 @@ def simulate(
             or None for the paper's case (a).
         overrides: ``SECTION.KEY=VALUE`` strings, as the CLI's ``--set``.
         progress: Called as progress(step, steps).
-        raise_on_divergence: Raise :class:`SimulationDiverged` (carrying the partial
+        raise_on_divergence: Raise :class:`SimulationDivergedError` (carrying the partial
             result as ``.result``) when the run diverges; else return it marked.
     """
     if isinstance(scenario, (str, Path)) or scenario is None:
@@ -415,7 +415,7 @@ def simulate(
         index = int(np.argmax(~np.isfinite(result.t) | (result.t >= t_div))) - 1
         dq = result.dq[max(index, 0)]
         joint = int(np.nanargmax(np.abs(dq))) if np.isfinite(dq).any() else 0
-        error = SimulationDiverged(
+        error = SimulationDivergedError(
             t_div,
             experiment.robot.joint_names[joint],
             "speed",

@@ -12,7 +12,7 @@ from arsmc.errors import (
     ConfigError,
     OracleUnavailableError,
     RealizabilityError,
-    SimulationDiverged,
+    SimulationDivergedError,
 )
 from arsmc.experiment import build, simulate
 from arsmc.metrics import compute_metrics
@@ -96,7 +96,7 @@ def test_divergence_is_reported_with_the_partial_result():
     scenario = paper_scenario("c")
     scenario["simulator"].update(dt=1e-3, duration=5.0)
     scenario["simulator"].pop("output_dt")
-    with pytest.raises(SimulationDiverged) as info:
+    with pytest.raises(SimulationDivergedError) as info:
         simulate(scenario)
     result = info.value.result
     assert result.status == "diverged"

@@ -13,7 +13,7 @@ import importlib
 import sys
 from collections.abc import Sequence
 
-from ..errors import ArsmcError, SimulationDiverged
+from ..errors import ArsmcError, SimulationDivergedError
 
 __all__ = ["build_parser", "main"]
 
@@ -41,7 +41,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         return int(args.func(args) or 0)
-    except SimulationDiverged as exc:
+    except SimulationDivergedError as exc:
         print(f"arsmc {args.command}: {exc}", file=sys.stderr)
         return 1
     except ArsmcError as exc:
