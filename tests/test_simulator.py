@@ -234,8 +234,19 @@ def test_stiff_urdf_damping_is_warned_about():
 
 def test_cli_simulate_html_writes_a_standalone_animation(tmp_path, capsys):
     out, page = tmp_path / "run", tmp_path / "run.html"
-    code = main(["simulate", "--set", "simulator.duration=1", "--out", str(out), "--quiet",
-                 "--no-plots", "--html", str(page)])
+    code = main(
+        [
+            "simulate",
+            "--set",
+            "simulator.duration=1",
+            "--out",
+            str(out),
+            "--quiet",
+            "--no-plots",
+            "--html",
+            str(page),
+        ]
+    )
     assert code == 0
     text = page.read_text()
     assert text.startswith("<!DOCTYPE html>") and len(text) > 100_000  # viewer + scene inside
