@@ -344,7 +344,6 @@ def to_result(experiment: Experiment, trajectory: Trajectory, run: int = 0) -> S
         )
     z = tr.z[run]
     parts = controller.parts(z)
-    nv = robot.nv
     info = dict(experiment.info)
     if robot.nq != robot.nv:
         info["q_coordinates"] = coords
@@ -369,7 +368,6 @@ def to_result(experiment: Experiment, trajectory: Trajectory, run: int = 0) -> S
     if np.isfinite(tr.diverged_at[run]):
         result.status = "diverged"
         result.message = f"diverged at t = {tr.diverged_at[run]:.4f} s: {tr.diverged_reason[run]}"
-    del nv
     result.metrics = compute_metrics(
         result.t,
         coords - result.q_d,
