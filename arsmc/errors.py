@@ -7,6 +7,7 @@ line turns it into one line on stderr and exit status 2. Anything else is a bug.
 from __future__ import annotations
 
 from collections.abc import Iterable
+from typing import Any
 
 
 class ArsmcError(Exception):
@@ -124,7 +125,7 @@ class SimulationDivergedError(ArsmcError, RuntimeError):
         self.joint = joint
         self.quantity = quantity
         self.value = value
-        self.result = None
+        self.result: Any = None  # the partial SimulationResult, set by simulate()
         super().__init__(
             f"run diverged at t = {time:.4f} s: {quantity} of joint '{joint}' is {value:.4g}"
         )

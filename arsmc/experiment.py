@@ -273,7 +273,7 @@ def build(
         raise ConfigError(
             "controller.name", f"expected one of {', '.join(CONTROLLERS)}, got '{name}'"
         )
-    cls = CONTROLLERS[name]
+    cls: Any = CONTROLLERS[name]  # each law's constructor takes its own gains
     info: dict[str, Any] = {"controller": name, "joint_names": list(robot.joint_names)}
     kwargs: dict[str, Any] = {"batch": batch}
     basis = None

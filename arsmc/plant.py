@@ -123,7 +123,7 @@ class Plant:
         self._coefficients = np.stack([self.damping, self.coulomb])
         self._lumped = perturbation == "lumped"
         self._tau_d = np.zeros(nv)
-        self._table = None
+        self._table: TimeTable | None = None
         self._drive = np.zeros(nv)
         self._tau = np.zeros((self.batch, nv))
         self._pool = None

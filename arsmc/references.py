@@ -198,7 +198,7 @@ class Waypoints(Reference):
         path = Path(path)
         if not path.is_file():
             raise ConfigError("reference.file", f"no such file: {path}")
-        rows = []
+        rows: list[list[float]] = []
         with path.open(newline="") as handle:
             for number, row in enumerate(csv.reader(handle), start=1):
                 if not row or row[0].strip().startswith("#"):

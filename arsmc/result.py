@@ -124,7 +124,7 @@ class SimulationResult:
             arrays["q_coordinates"] = np.asarray(self.info["q_coordinates"])
         arrays["meta"] = np.array(json.dumps(meta, default=_jsonable))
         with atomic_path(path) as tmp, tmp.open("wb") as handle:
-            np.savez_compressed(handle, **arrays)
+            np.savez_compressed(handle, **arrays)  # type: ignore[arg-type]  # numpy's stub
         return path
 
     @classmethod

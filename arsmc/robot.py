@@ -315,8 +315,8 @@ def _validate(path: Path, root: ET.Element, locked: tuple[str, ...]) -> None:
             )
     if not [n for n in movable if n not in locked]:
         raise UnsupportedRobotError(where, "no movable joint (revolute, continuous, prismatic)")
-    children = [j.find("child").get("link") for j in joints if j.find("child") is not None]
-    roots = {link.get("name") for link in root.findall("link")} - set(children)
+    children = {child.get("link", "") for j in joints if (child := j.find("child")) is not None}
+    roots = {link.get("name", "") for link in root.findall("link")} - children
     if len(roots) != 1:
         raise UnsupportedRobotError(where, f"expected one root link, found {sorted(roots)}")
     for link in root.findall("link"):
@@ -331,7 +331,7 @@ def _check_inertial(where: str, link: ET.Element) -> None:
     mass_el = inertial.find("mass")
     inertia_el = inertial.find("inertia")
     try:
-        mass = float(mass_el.get("value")) if mass_el is not None else 0.0
+        mass = float(mass_el.get("value", "")) if mass_el is not None else 0.0
         keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
         v = {k: float(inertia_el.get(k, 0.0)) if inertia_el is not None else 0.0 for k in keys}
     except (TypeError, ValueError) as exc:

@@ -270,9 +270,9 @@ class _Dynamics:
     def _stage(self, X: np.ndarray, K: np.ndarray):
         """f for one (state, derivative) buffer pair, with plant and controller bound."""
         key = (id(X), id(K))
-        stage = self._stages.get(key)
-        if stage is not None:
-            return stage
+        cached = self._stages.get(key)
+        if cached is not None:
+            return cached
         _, _, q, dq, z, dq_out, ddq, dz = self._views(X, K)
         plant, controller = self.plant, self.controller
         x = q if self.euclidean else self.x
@@ -648,13 +648,15 @@ def _sampled(f: _Dynamics, X, settings: SimulatorSettings, rec: _Recorder, progr
     q, dq = P[:, :nq], P[:, nq:]
     control = controller.bind(q, q if f.euclidean else f.x, dq, z, dz, f.w)
     perturbation = plant.perturbation if controller.needs_perturbation else None
+    table = f.table
+    assert table is not None  # set by use_time_grid
     for n in range(steps + 1):
         t = n * h
         if n % period == 0:
             if n > 0:
                 accel += alpha * ((dq - dq_previous) / T - accel)
             dq_previous[:] = dq
-            f.ref = f.table[2 * n]
+            f.ref = table[2 * n]
             plant.forces(t, dq, 2 * n)
             if not f.euclidean:
                 f.coordinates(q)

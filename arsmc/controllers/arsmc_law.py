@@ -122,6 +122,7 @@ class ArsmcController(AdaptiveSliding):
         self._rate_theta = self.gamma / self.lambda_min
         self._rate_F = self.Gamma / self.lambda_min
         parts = [("F_est", nv)]
+        self.observer: MomentumObserver | None = None
         if estimator == "observer":
             self.observer = MomentumObserver(
                 self.regressor, diagonal("controller.observer_gain", observer_gain, nv)
@@ -130,7 +131,6 @@ class ArsmcController(AdaptiveSliding):
             self.needs_applied_torque = True
             self.uses_estimate = True
         else:
-            self.observer = None
             self.needs_perturbation = True
         self._set_layout(*parts)
         self._joint_gains = np.stack([self.Kp, self.KD, self._rate_F])

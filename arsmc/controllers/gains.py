@@ -86,7 +86,7 @@ def default_gains(robot, controller: str, theta0=None) -> dict[str, object]:
     theta = np.zeros(0) if theta0 is None else np.abs(np.atleast_2d(theta0)).max(axis=0)
     n_parameters = theta.shape[0]
     if robot.name == PAPER_ARM and n_parameters == len(PAPER_GAINS["gamma"]):
-        paper = {k: np.array(v) for k, v in PAPER_GAINS.items()}
+        paper: dict[str, object] = {k: np.array(v) for k, v in PAPER_GAINS.items()}
         paper["lambda_min"] = 1.0
         if controller in ("arsmc", "compared", "slotine-li"):
             return paper

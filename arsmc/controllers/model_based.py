@@ -47,6 +47,8 @@ def _pd(x, dq, ref, gains, out):  # pragma: no cover
 
 
 class _ModelBased(Controller):
+    _gains: np.ndarray  # rows K_p, K_d, F̂_v of the subclass
+
     def __init__(self, robot, nominal: pin.Model, batch: int = 1) -> None:
         super().__init__(robot.nq, robot.nv, batch)
         self.nominal = nominal

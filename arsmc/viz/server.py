@@ -50,7 +50,7 @@ class LiveViewer:
         self.port = int(url.rsplit(":", 1)[1].split("/", 1)[0])
         self.timeout = timeout
         self._process = process
-        self._context = zmq.Context.instance()
+        self._context: zmq.Context = zmq.Context.instance()
         self._socket: zmq.Socket | None = None
         self._finalizer = weakref.finalize(self, _stop, process)
 
