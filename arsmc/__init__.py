@@ -1,16 +1,40 @@
-"""arsmc: adaptive robust sliding-mode control for any URDF robot arm."""
+"""arsmc: adaptive robust sliding-mode control for any URDF robot arm.
+
+The Python API in a few names:
+
+- :func:`load_robot` loads an arm; :func:`base_parameters` reduces its parameters.
+- :func:`simulate` runs a scenario (a dictionary, a TOML path, or None for the paper's
+  case (a)) and returns a :class:`SimulationResult`; :func:`paper_scenario` gives the
+  paper's cases, :func:`load_scenario` reads a file with ``--set``-style overrides.
+- :func:`build` gives the objects of a run (robot, plant, controller, reference) for
+  scripts that drive them directly; ``CONTROLLERS`` lists the laws by name.
+
+Plots live in :mod:`arsmc.plots`, the browser viewer in :mod:`arsmc.viz`, studies in
+:mod:`arsmc.sweep` (imported on demand).
+"""
 
 from .catalog import known_robots
+from .controllers import CONTROLLERS
 from .errors import ArsmcError
+from .experiment import Experiment, build, simulate
 from .parameters import ParameterBasis, base_parameters, change_basis
+from .result import SimulationResult
 from .robot import Robot, load_robot
+from .scenario import load_scenario, paper_scenario
 
 __all__ = [
+    "CONTROLLERS",
     "ArsmcError",
+    "Experiment",
     "ParameterBasis",
     "Robot",
+    "SimulationResult",
     "base_parameters",
+    "build",
     "change_basis",
     "known_robots",
     "load_robot",
+    "load_scenario",
+    "paper_scenario",
+    "simulate",
 ]
