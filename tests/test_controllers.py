@@ -257,7 +257,7 @@ def test_computed_torque_with_the_exact_model_follows_its_error_dynamics():
 @pytest.mark.parametrize("batch", [1, 3])
 def test_bound_stage_equals_the_general_path(robots, robot_name, extra, batch):
     """The integrators' bound closures compute exactly what evaluate() does."""
-    from arsmc.simulator import _Dynamics
+    from arsmc.closed_loop import ClosedLoop
 
     ex = _experiment(
         robots,
@@ -267,7 +267,7 @@ def test_bound_stage_equals_the_general_path(robots, robot_name, extra, batch):
         **{k: v for k, v in extra.items() if k != "name"},
     )
     ex.plant.close_loop(ex.controller.acceleration_gain)
-    f = _Dynamics(ex.plant, ex.controller, ex.reference)
+    f = ClosedLoop(ex.plant, ex.controller, ex.reference)
     f.use_time_grid(1e-3)
     rng = np.random.default_rng(5)
     robot = ex.robot

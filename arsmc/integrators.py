@@ -1,0 +1,221 @@
+"""Fixed-step integrators of the closed loop: RK4 and semi-implicit Euler, continuous
+and sampled.
+
+Configurations step with ``pin.integrate`` when nq differs from nv (continuous joints);
+otherwise compiled kernels combine the stages. ``integrate_continuous`` evaluates the
+controller at every stage; ``integrate_sampled`` runs it every ``control_dt`` with a
+zero-order hold and a filtered-difference acceleration (NOTES 2.4).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numba
+import numpy as np
+import pinocchio as pin
+
+from .closed_loop import ClosedLoop, PlantOnly
+from .recording import Recorder
+
+if TYPE_CHECKING:
+    from .simulator import SimulatorSettings
+
+__all__ = ["integrate_continuous", "integrate_sampled", "rk4_step", "semi_implicit_step"]
+
+
+@numba.njit(cache=True)
+def _axpy(out, x, h, k):  # pragma: no cover
+    B, n = x.shape
+    for b in range(B):
+        for i in range(n):
+            out[b, i] = x[b, i] + h * k[b, i]
+
+
+@numba.njit(cache=True)
+def _rk4_finish(x, h, k1, k2, k3, k4, nq, nv, worst):  # pragma: no cover
+    """x += h/6 (k1 + 2 k2 + 2 k3 + k4); worst = the largest |dq| per run (NaN if not finite)."""
+    B, n = x.shape
+    c = h / 6.0
+    for b in range(B):
+        finite = True
+        for i in range(n):
+            value = x[b, i] + c * (k1[b, i] + 2.0 * k2[b, i] + 2.0 * k3[b, i] + k4[b, i])
+            x[b, i] = value
+            if not math.isfinite(value):
+                finite = False
+        m = 0.0
+        for i in range(nq, nq + nv):
+            a = abs(x[b, i])
+            if a > m:
+                m = a
+        worst[b] = m if finite else np.nan
+
+
+@numba.njit(cache=True)
+def _over(worst, limit):  # pragma: no cover
+    """True if any run's worst speed is over the limit or not finite."""
+    for b in range(worst.shape[0]):  # noqa: SIM110 (no generators in compiled code)
+        if not worst[b] <= limit:
+            return True
+    return False
+
+
+def step_configuration(f: ClosedLoop, out, X, h, K) -> None:
+    """out = X ⊕ h K: configurations by pin.integrate, the rest by addition."""
+    nq, nv = f.nq, f.nv
+    for b in range(X.shape[0]):
+        out[b, :nq] = pin.integrate(f.model, X[b, :nq], h * K[b, :nv])
+    out[:, nq:] = X[:, nq:] + h * K[:, nv:]
+
+
+def rk4_step(f: ClosedLoop, func, t, X, h, k, Xs, g: int) -> np.ndarray:
+    """One RK4 step of X in place, k1 = k[0] already evaluated at (t, X).
+
+    ``g`` is the half-step grid index of t (2n). Returns the largest |dq| per run
+    (NaN where the state is not finite).
+    """
+    k1, k2, k3, k4 = k
+    nq, nv = f.nq, f.nv
+    if f.euclidean:
+        _axpy(Xs, X, 0.5 * h, k1)
+        func(t + 0.5 * h, Xs, k2, False, g + 1)
+        _axpy(Xs, X, 0.5 * h, k2)
+        func(t + 0.5 * h, Xs, k3, False, g + 1)
+        _axpy(Xs, X, h, k3)
+        func(t + h, Xs, k4, False, g + 2)
+        worst = f.worst
+        _rk4_finish(X, h, k1, k2, k3, k4, nq, nv, worst)
+        return worst
+    step_configuration(f, Xs, X, 0.5 * h, k1)
+    func(t + 0.5 * h, Xs, k2, False, g + 1)
+    step_configuration(f, Xs, X, 0.5 * h, k2)
+    func(t + 0.5 * h, Xs, k3, False, g + 1)
+    step_configuration(f, Xs, X, h, k3)
+    func(t + h, Xs, k4, False, g + 2)
+    step_configuration(f, Xs, X, h, (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0)
+    X[:] = Xs
+    return worst_speed(X, nq, nv)
+
+
+def integrate_continuous(
+    f: ClosedLoop, X, settings: SimulatorSettings, rec: Recorder, progress
+) -> None:
+    """RK4 or semi-implicit Euler with the controller evaluated at every stage."""
+    h, steps, every = settings.dt, settings.steps, settings.output_every
+    limit = settings.divergence_limit
+    nv = f.nv
+    X0 = X.copy()
+    k = tuple(np.zeros((X.shape[0], f.nk)) for _ in range(4))
+    Xs = np.empty_like(X)
+    rk4 = settings.integrator == "rk4"
+    report = max(1, steps // 100)
+    f.use_time_grid(h)
+    for n in range(steps + 1):
+        t = n * h
+        f(t, X, k[0], True, 2 * n)
+        if n % every == 0:
+            rec.record(t, X, k[0][:, nv : 2 * nv], f)
+        if n == steps:
+            break
+        if rk4:
+            worst = rk4_step(f, f, t, X, h, k, Xs, 2 * n)
+        else:
+            semi_implicit_step(f, X, h, k[0])
+            worst = worst_speed(X, f.nq, nv)
+        if _over(worst, limit):
+            rec.check(t + h, worst, limit, X, X0)
+        if progress is not None and n % report == 0:
+            progress(n, steps)
+    if progress is not None:
+        progress(steps, steps)
+
+
+def worst_speed(X, nq, nv) -> np.ndarray:
+    dq = X[:, nq : nq + nv]
+    worst = np.max(np.abs(dq), axis=1)
+    worst[~np.all(np.isfinite(X), axis=1)] = np.nan
+    return worst
+
+
+def semi_implicit_step(f: ClosedLoop, X, h, K) -> None:
+    """dq += h ddq; q ⊕= h dq (new); z += h dz."""
+    nq, nv = f.nq, f.nv
+    X[:, nq : nq + nv] += h * K[:, nv : 2 * nv]
+    X[:, nq + nv :] += h * K[:, 2 * nv :]
+    if f.euclidean:
+        X[:, :nq] += h * X[:, nq : nq + nv]
+    else:
+        for b in range(X.shape[0]):
+            X[b, :nq] = pin.integrate(f.model, X[b, :nq], h * X[b, nq : nq + nv])
+
+
+def integrate_sampled(
+    f: ClosedLoop, X, settings: SimulatorSettings, rec: Recorder, progress
+) -> None:
+    """The plant by RK4 or Euler; the controller every ``control_dt``, held between."""
+    h, steps, every = settings.dt, settings.steps, settings.output_every
+    period = settings.control_every
+    T = h * period
+    limit = settings.divergence_limit
+    nq, nv = f.nq, f.nv
+    B = X.shape[0]
+    controller, plant = f.controller, f.plant
+    X0 = X.copy()
+    nk = 2 * nv  # the plant state alone is integrated between control ticks
+    P = np.ascontiguousarray(X[:, : nq + nv])
+    k = tuple(np.zeros((B, nk)) for _ in range(4))
+    Ps = np.empty_like(P)
+    z = np.ascontiguousarray(X[:, nq + nv :])
+    dz = np.zeros_like(z)
+    plant_only = PlantOnly(f)
+    alpha = 1.0 - math.exp(-2.0 * math.pi * settings.acceleration_cutoff * T)
+    dq_previous = P[:, nq:].copy()
+    accel = np.zeros((B, nv))
+    gain = controller.acceleration_gain
+    rk4 = settings.integrator == "rk4"
+    report = max(1, steps // 100)
+    Xview = np.empty_like(X)
+    f.use_time_grid(h)
+    q, dq = P[:, :nq], P[:, nq:]
+    control = controller.bind(q, q if f.euclidean else f.x, dq, z, dz, f.w)
+    perturbation = plant.perturbation if controller.needs_perturbation else None
+    table = f.table
+    assert table is not None  # set by use_time_grid
+    for n in range(steps + 1):
+        t = n * h
+        if n % period == 0:
+            if n > 0:
+                accel += alpha * ((dq - dq_previous) / T - accel)
+            dq_previous[:] = dq
+            f.ref = table[2 * n]
+            plant.forces(t, dq, 2 * n)
+            if not f.euclidean:
+                f.coordinates(q)
+            control(t, f.ref, perturbation)
+            np.subtract(f.w, gain * accel, out=plant_only.command)
+        plant_only(t, P, k[0], True, 2 * n)
+        f.u[:] = plant_only.u
+        if n % period == 0 and controller.needs_applied_torque:
+            controller.complete(q, dq, z, f.u, dz)
+        if n % every == 0:
+            Xview[:, : nq + nv], Xview[:, nq + nv :] = P, z
+            rec.record(t, Xview, k[0][:, nv:], f)
+        if n == steps:
+            break
+        if n % period == 0:
+            z += T * dz
+        if rk4:
+            worst = rk4_step(f, plant_only, t, P, h, k, Ps, 2 * n)
+        else:
+            semi_implicit_step(f, P, h, k[0])
+            worst = worst_speed(P, nq, nv)
+        if _over(worst, limit):
+            state = np.concatenate([P, z], axis=1)
+            rec.check(t + h, worst, limit, state, X0)
+            P[:], z[:] = state[:, : nq + nv], state[:, nq + nv :]
+        if progress is not None and n % report == 0:
+            progress(n, steps)
+    if progress is not None:
+        progress(steps, steps)
