@@ -3,6 +3,13 @@
 Every gain is the diagonal of a diagonal matrix, one value per joint (or per parameter
 for γ). Validation names the key (``controller.Kp``) and says what was expected.
 
+γ is diagonal in the coordinates of θ̂, so the law depends on that basis (NOTES 2.10).
+For the paper's arm θ̂ is the paper's θ = [θ1, θ2, θ3, b1, b2, θ4, θ5] (``basis =
+"paper"``), with θ̂(0) and γ as published. For any other arm the default basis
+(``basis = "auto"`` → ``"base"``) is the QR base set of the URDF's inertial
+parameters plus one viscous term per joint (and a Coulomb term where the URDF gives
+friction); ``arsmc.base_parameters(robot).names`` lists the coordinates γ is given in.
+
 Defaults. For the paper's arm (``kelly_2dof``) they are the paper's (§5). For any other
 arm they are scaled by its inertia at the home posture, m_j = M(q_home)_jj (floored at
 1e-3 max_j m_j so that light wrist joints still get a usable gain):
