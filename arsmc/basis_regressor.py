@@ -170,27 +170,6 @@ class BasisRegressor:
         regressor = pin.computeJointTorqueRegressor
         free, free_data, model, data = self._free, self._free_data, self.model, self.data
         zero, split = self._zero, self.basis.split_gravity
-        if self.batch == 1:  # no copies into the raw buffer
-            q0 = q[0]
-            minus = regressor(free, free_data, q0, v_minus[0], zero)
-            if split:
-                plus = regressor(free, free_data, q0, v_plus[0], ddq_r[0])
-                static = regressor(model, data, q0, zero, zero)
-            else:
-                plus = regressor(model, data, q0, v_plus[0], ddq_r[0])
-                static = self._zero_block
-            _project_run(
-                plus,
-                minus,
-                static,
-                dq[0],
-                self._spec,
-                self._options,
-                self._transform,
-                self._selected0,
-                self._Y0,
-            )
-            return self.Y
         raw = self.raw
         for b in range(self.batch):
             qb = q[b]
@@ -213,34 +192,23 @@ class BasisRegressor:
         q0, dq0, plus0, minus0, ddq_r0 = q[0], dq[0], v_plus[0], v_minus[0], ddq_r[0]
         spec, options, transform = self._spec, self._options, self._transform
         selected, Y0 = self._selected0, self._Y0
-        if self.basis.split_gravity:
+        split = self.basis.split_gravity
+        # split: both velocity terms gravity-free, gravity alone from the third call;
+        # unsplit: gravity rides on the first term and the third block is zero.
+        plus_model, plus_data = (free, free_data) if split else (model, data)
 
-            def regress():
-                _project_run(
-                    regressor(free, free_data, q0, plus0, ddq_r0),
-                    regressor(free, free_data, q0, minus0, zero),
-                    regressor(model, data, q0, zero, zero),
-                    dq0,
-                    spec,
-                    options,
-                    transform,
-                    selected,
-                    Y0,
-                )
-        else:
-
-            def regress():
-                _project_run(
-                    regressor(model, data, q0, plus0, ddq_r0),
-                    regressor(free, free_data, q0, minus0, zero),
-                    zero_block,
-                    dq0,
-                    spec,
-                    options,
-                    transform,
-                    selected,
-                    Y0,
-                )
+        def regress():
+            _project_run(
+                regressor(plus_model, plus_data, q0, plus0, ddq_r0),
+                regressor(free, free_data, q0, minus0, zero),
+                regressor(model, data, q0, zero, zero) if split else zero_block,
+                dq0,
+                spec,
+                options,
+                transform,
+                selected,
+                Y0,
+            )
 
         return regress
 
