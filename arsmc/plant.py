@@ -142,8 +142,7 @@ class Plant:
         if self.batch > 1:
             # Batched ABA; one thread: the cores are better spent on parallel batches.
             self._pool = pin.ModelPool(self._loop_model, self.batch)
-            self._columns = np.zeros((4, self.nv, self.batch))
-            self._q_columns = np.zeros((self.nq, self.batch))
+            self._drives = np.zeros((self.batch, self.nv))
 
     # -- evaluation --------------------------------------------------------------------
     def use_time_grid(self, h: float) -> None:
@@ -192,12 +191,10 @@ class Plant:
         else:
             if self._pool is None:
                 self.close_loop(self.feedback_gain)
-            columns = self._columns
-            self._q_columns[:] = q.T
-            columns[1] = dq.T
-            np.add(command, external, out=columns[2].T)
-            pin.abaInParallel(1, self._pool, self._q_columns, columns[1], columns[2], columns[3])
-            ddq[:] = columns[3].T
+            # Pinocchio reads and writes the (n, B) transposed views in place.
+            drive = self._drives
+            np.add(command, external, out=drive)
+            pin.abaInParallel(1, self._pool, q.T, dq.T, drive.T, ddq.T)
         if tau is None and not self.saturate:
             return
         if tau is None:
