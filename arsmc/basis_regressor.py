@@ -1,10 +1,14 @@
 """The Slotine-Li regressor in a parameter basis, for a batch of states.
 
 A controller needs Y(q, dq, dq_r, ddq_r) in its own coordinates at every stage. This
-evaluator makes the three Pinocchio calls of the polarization identity (NOTES 3) per
-run, into one raw buffer, then selects and combines the basis columns for the whole
-batch in one compiled call. It holds a kinematic copy of the model: the regressor
-depends on the kinematics only, and the controller must not carry the true inertias.
+evaluator makes the three Pinocchio calls of the polarization identity (NOTES 3), then
+selects and combines the basis columns in one compiled call. It holds a kinematic copy
+of the model: the regressor depends on the kinematics only, and the controller must
+not carry the true inertias.
+
+A batch of a small arm is served in chunks of K runs, each chunk by the same three
+calls on a composite of K copies of the arm (:mod:`arsmc.composite`): on the paper's
+arm that is 0.6 µs per run and call instead of 1 µs.
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ import numba
 import numpy as np
 import pinocchio as pin
 
+from .composite import chunk_size, composite_model
 from .parameters import ParameterBasis
 
 __all__ = ["BasisRegressor", "kinematic_model"]
@@ -91,12 +96,44 @@ def _project(raw, dq, spec, options, transform, selected, out):  # pragma: no co
 
 
 @numba.njit(cache=True)
+def _project_chunk(A, Bm, C, dq, at, spec, options, transform, selected, out):  # pragma: no cover
+    """Runs at..at+K from a composite's block-diagonal raw triple (K nv, K ncol)."""
+    nv = out.shape[1]
+    copies = A.shape[0] // nv
+    ncol = A.shape[1] // copies
+    for k in range(copies):
+        rows = slice(k * nv, (k + 1) * nv)
+        cols = slice(k * ncol, (k + 1) * ncol)
+        b = at + k
+        _project_run(
+            A[rows, cols],
+            Bm[rows, cols],
+            C[rows, cols],
+            dq[b],
+            spec,
+            options,
+            transform,
+            selected[b],
+            out[b],
+        )
+
+
+@numba.njit(cache=True)
 def _polarize(dq, dq_r, plus, minus):  # pragma: no cover
     B, n = dq.shape
     for b in range(B):
         for j in range(n):
             plus[b, j] = 0.5 * (dq[b, j] + dq_r[b, j])
             minus[b, j] = 0.5 * (dq[b, j] - dq_r[b, j])
+
+
+def _chunk_starts(batch: int, chunk: int) -> list[int]:
+    """First run of every chunk; the last chunk ends at the batch's end (it may overlap
+    the one before it, whose runs it then computes again, identically)."""
+    starts = list(range(0, batch - chunk + 1, chunk))
+    if batch % chunk:
+        starts.append(batch - chunk)
+    return starts
 
 
 class BasisRegressor:
@@ -152,6 +189,15 @@ class BasisRegressor:
         self._plus = np.zeros((self.batch, nv))
         self._minus = np.zeros((self.batch, nv))
         self._selected0, self._Y0 = self._selected[0], self.Y[0]
+        self.chunk = chunk_size(self.model, self.batch) if self.batch > 1 else 1
+        if self.chunk > 1:
+            self._chunk_starts = _chunk_starts(self.batch, self.chunk)
+            self._chunk_model = composite_model(self.model, self.chunk)
+            self._chunk_data = self._chunk_model.createData()
+            self._chunk_free = composite_model(self._free, self.chunk)
+            self._chunk_free_data = self._chunk_free.createData()
+            self._chunk_zero = np.zeros(self.chunk * nv)
+            self._chunk_zero_block = np.zeros((self.chunk * nv, self.chunk * n_inertial))
 
     @property
     def size(self) -> int:
@@ -167,6 +213,8 @@ class BasisRegressor:
         if v_plus is None or v_minus is None:
             v_plus, v_minus = self._plus, self._minus
             _polarize(dq, dq_r, v_plus, v_minus)
+        if self.chunk > 1:
+            return self._chunked(q, dq, v_plus, v_minus, ddq_r)()
         regressor = pin.computeJointTorqueRegressor
         free, free_data, model, data = self._free, self._free_data, self.model, self.data
         zero, split = self._zero, self.basis.split_gravity
@@ -183,7 +231,9 @@ class BasisRegressor:
 
     def bind(self, q, dq, v_plus, v_minus, ddq_r):
         """``regress()``: :meth:`evaluate` into ``self.Y`` for fixed buffers (views that
-        stay valid); for one run, every row view and constant is taken once."""
+        stay valid), with every view and constant taken once."""
+        if self.chunk > 1:
+            return self._chunked(q, dq, v_plus, v_minus, ddq_r)
         if self.batch != 1:
             return lambda: self.evaluate(q, dq, None, ddq_r, v_plus, v_minus)
         regressor = pin.computeJointTorqueRegressor
@@ -209,6 +259,50 @@ class BasisRegressor:
                 selected,
                 Y0,
             )
+
+        return regress
+
+    def _chunked(self, q, dq, v_plus, v_minus, ddq_r):
+        """``regress()`` over the chunks, on the composite models; views taken once."""
+        regressor = pin.computeJointTorqueRegressor
+        free, free_data = self._chunk_free, self._chunk_free_data
+        model, data = self._chunk_model, self._chunk_data
+        zero, zero_block = self._chunk_zero, self._chunk_zero_block
+        split = self.basis.split_gravity
+        plus_model, plus_data = (free, free_data) if split else (model, data)
+        spec, options, transform = self._spec, self._options, self._transform
+        selected, Y = self._selected, self.Y
+        k = self.chunk
+        # Pinocchio takes a chunk's rows as one vector: a view where the input is
+        # C-contiguous, else a contiguous copy refreshed on every call.
+        inputs, copies = [], []
+        for x in (q, v_plus, v_minus, ddq_r):
+            if not x.flags.c_contiguous:
+                copies.append((np.empty(x.shape), x))
+                x = copies[-1][0]
+            inputs.append(x)
+        chunks = [
+            (start, *(x[start : start + k].reshape(-1) for x in inputs))
+            for start in self._chunk_starts
+        ]
+
+        def regress():
+            for buffer, source in copies:
+                buffer[...] = source
+            for start, q_k, plus_k, minus_k, ddq_r_k in chunks:
+                _project_chunk(
+                    regressor(plus_model, plus_data, q_k, plus_k, ddq_r_k),
+                    regressor(free, free_data, q_k, minus_k, zero),
+                    regressor(model, data, q_k, zero, zero) if split else zero_block,
+                    dq,
+                    start,
+                    spec,
+                    options,
+                    transform,
+                    selected,
+                    Y,
+                )
+            return Y
 
         return regress
 

@@ -1,0 +1,101 @@
+"""Composite models (K copies of an arm side by side) and the chunked batch regressor.
+
+Ground truth: Pinocchio's regressor on the arm itself, one run at a time. The
+composite must give the same blocks bit for bit, and nothing off the diagonal.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from arsmc import paper
+from arsmc.basis_regressor import BasisRegressor
+from arsmc.composite import chunk_size, composite_model
+from arsmc.parameters import base_parameters
+
+
+@pytest.mark.parametrize("name", ["kelly_2dof", "double_pendulum", "so100", "kinova"])
+def test_composite_regressor_is_block_diagonal_and_exact(robots, name):
+    """so100 names a joint and a link alike; kinova has continuous joints (nq != nv)."""
+    robot = robots.get(name)
+    model, copies = robot.model, 3
+    combined = composite_model(model, copies)
+    assert (combined.nq, combined.nv) == (copies * model.nq, copies * model.nv)
+    q, dq, _, ddq = robot.random_states(copies, seed=4)
+    Y = pin.computeJointTorqueRegressor(
+        combined, combined.createData(), q.reshape(-1), dq.reshape(-1), ddq.reshape(-1)
+    )
+    nv, ncol = model.nv, 10 * (model.njoints - 1)
+    data = model.createData()
+    for k in range(copies):
+        rows = slice(k * nv, (k + 1) * nv)
+        expected = pin.computeJointTorqueRegressor(model, data, q[k], dq[k], ddq[k])
+        np.testing.assert_array_equal(Y[rows, k * ncol : (k + 1) * ncol], expected)
+        off = np.delete(Y[rows], np.s_[k * ncol : (k + 1) * ncol], axis=1)
+        assert not off.any()
+
+
+def test_composite_keeps_gravity_and_rejects_no_copies(robots):
+    model = robots.get("kelly_2dof").model.copy()
+    model.gravity = pin.Motion.Zero()
+    assert not composite_model(model, 2).gravity.np.any()
+    with pytest.raises(ValueError, match="at least one copy"):
+        composite_model(model, 0)
+
+
+def test_chunk_size_rule(robots):
+    kelly, panda, ur5 = (robots.get(n).model for n in ("kelly_2dof", "panda", "ur5"))
+    assert chunk_size(kelly, 64) == 8  # 40 entries per copy: 8 x 8 x 40 = 2560
+    assert chunk_size(kelly, 3) == 3  # never more than the batch
+    assert chunk_size(kelly, 1) == 1
+    assert chunk_size(panda, 64) == chunk_size(ur5, 64) == 1  # the call is mostly algorithm
+
+
+@pytest.mark.parametrize(
+    ("name", "basis"),
+    [
+        ("kelly_2dof", "paper"),
+        ("kelly_2dof", "split"),
+        ("kelly_2dof", "unsplit"),
+        ("double_pendulum", "split"),
+    ],
+)
+@pytest.mark.parametrize("batch", [8, 13, 19])
+def test_chunked_batch_equals_single_runs_bit_for_bit(robots, name, basis, batch):
+    """13 and 19 are not multiples of the chunk: the last chunk overlaps the one before.
+
+    The inputs are column slices of a wider state, as in the integrator (not contiguous).
+    """
+    # the paper's coordinates are the shipped arm's (viscous only); the others get
+    # Coulomb columns too
+    robot = robots.get(name, friction=basis != "paper")
+    chosen = (
+        paper.paper_basis(robot)
+        if basis == "paper"
+        else base_parameters(robot, split_gravity=basis == "split")
+    )
+    batched = BasisRegressor(robot.model, chosen, batch=batch)
+    assert batched.chunk == min(8, batch)
+    one = BasisRegressor(robot.model, chosen, batch=1)
+    q, dq, dq_r, ddq_r = robot.random_states(batch, seed=batch)
+    state = np.hstack([q, dq, dq_r, ddq_r, np.zeros((batch, 3))])
+    nq, nv = robot.nq, robot.nv
+    views = [state[:, :nq]] + [state[:, nq + i * nv : nq + (i + 1) * nv] for i in range(3)]
+    assert not views[0].flags.c_contiguous
+    q_v, dq_v, dq_r_v, ddq_r_v = views
+    v_plus, v_minus = 0.5 * (dq_v + dq_r_v), 0.5 * (dq_v - dq_r_v)
+    regress = batched.bind(q_v, dq_v, v_plus, v_minus, ddq_r_v)
+    Y = regress().copy()
+    for b in range(batch):
+        expected = one.evaluate(q[b : b + 1], dq[b : b + 1], dq_r[b : b + 1], ddq_r[b : b + 1])
+        np.testing.assert_array_equal(Y[b], expected[0])
+    # the bound closure follows later writes into the same buffers
+    state[:, :nq] = robot.random_states(batch, seed=99)[0]
+    Y = regress()
+    q2 = state[:, :nq]
+    for b in (0, batch - 1):
+        expected = one.evaluate(q2[b : b + 1], dq[b : b + 1], dq_r[b : b + 1], ddq_r[b : b + 1])
+        np.testing.assert_array_equal(Y[b], expected[0])
+    np.testing.assert_array_equal(batched.evaluate(q_v, dq_v, dq_r_v, ddq_r_v), Y)
