@@ -17,7 +17,7 @@ import numba
 import numpy as np
 import pinocchio as pin
 
-from .composite import chunk_size, composite_model
+from .composite import chunk_size, chunk_starts, composite_model
 from .parameters import ParameterBasis
 
 __all__ = ["BasisRegressor", "kinematic_model"]
@@ -127,15 +127,6 @@ def _polarize(dq, dq_r, plus, minus):  # pragma: no cover
             minus[b, j] = 0.5 * (dq[b, j] - dq_r[b, j])
 
 
-def _chunk_starts(batch: int, chunk: int) -> list[int]:
-    """First run of every chunk; the last chunk ends at the batch's end (it may overlap
-    the one before it, whose runs it then computes again, identically)."""
-    starts = list(range(0, batch - chunk + 1, chunk))
-    if batch % chunk:
-        starts.append(batch - chunk)
-    return starts
-
-
 class BasisRegressor:
     """Y(q, dq, dq_r, ddq_r) in a :class:`ParameterBasis`, batched.
 
@@ -191,7 +182,7 @@ class BasisRegressor:
         self._selected0, self._Y0 = self._selected[0], self.Y[0]
         self.chunk = chunk_size(self.model, self.batch) if self.batch > 1 else 1
         if self.chunk > 1:
-            self._chunk_starts = _chunk_starts(self.batch, self.chunk)
+            self._chunk_starts = chunk_starts(self.batch, self.chunk)
             self._chunk_model = composite_model(self.model, self.chunk)
             self._chunk_data = self._chunk_model.createData()
             self._chunk_free = composite_model(self._free, self.chunk)

@@ -1,9 +1,9 @@
 """Side-by-side copies of one arm in one Pinocchio model, for batched regressor calls.
 
 Pinocchio has a batched forward dynamics (``abaInParallel``) but no batched regressor.
-A regressor call on a small arm is mostly call overhead: on the paper's 2-joint arm,
-one ``computeJointTorqueRegressor`` costs about 1 µs, of which the algorithm is about
-0.6 µs. K copies of the arm fixed side by side to the universe form one model whose
+A regressor call on a small arm is largely call overhead: on the paper's 2-joint arm,
+one ``computeJointTorqueRegressor`` costs 0.8 to 1.5 µs, of which the algorithm is
+about 0.5 µs. K copies of the arm fixed side by side to the universe form one model whose
 state is the K runs' states end to end; its regressor is block diagonal, block k the
 regressor of run k, bit for bit (each copy's joint is placed exactly as in the arm).
 One call then serves K runs.
@@ -19,11 +19,12 @@ import math
 
 import pinocchio as pin
 
-__all__ = ["chunk_size", "composite_model"]
+__all__ = ["chunk_size", "chunk_starts", "composite_model"]
 
-# Measured (benchmarks/bench_regressor.py): on the paper's arm (40 entries per copy)
-# K = 8 serves a run in 0.6 µs against 1 µs alone; on 5-7 joint arms (250-490 entries)
-# the algorithm dominates the call and a composite of 2 or 3 gains nothing or loses.
+# Measured (benchmarks/bench_composite.py): on the paper's arm (40 entries per copy)
+# K = 4 to 8 serve a run in 0.55-0.65 µs against 0.8-1.5 µs alone (K = 8: fewest
+# chunks per batch); on 6-7 joint arms (360-490 entries) the algorithm dominates the
+# call and a composite gains nothing or loses.
 _LARGEST_ARM = 100  # entries of one copy's regressor beyond which K = 1
 _ENTRY_BUDGET = 2560  # entries of the composite's regressor
 _MAX_CHUNK = 8
@@ -36,6 +37,16 @@ def chunk_size(model: pin.Model, batch: int) -> int:
         return 1
     k = math.isqrt(_ENTRY_BUDGET // entries)
     return max(1, min(k, _MAX_CHUNK, int(batch)))
+
+
+def chunk_starts(batch: int, chunk: int) -> list[int]:
+    """First run of every chunk of ``chunk`` runs covering ``batch``; the last chunk
+    ends at the batch's end (it may overlap the one before it, whose runs it then
+    computes again, identically)."""
+    starts = list(range(0, batch - chunk + 1, chunk))
+    if batch % chunk:
+        starts.append(batch - chunk)
+    return starts
 
 
 def _tagged(model: pin.Model, copy: int) -> pin.Model:

@@ -99,3 +99,28 @@ def test_chunked_batch_equals_single_runs_bit_for_bit(robots, name, basis, batch
         expected = one.evaluate(q2[b : b + 1], dq[b : b + 1], dq_r[b : b + 1], ddq_r[b : b + 1])
         np.testing.assert_array_equal(Y[b], expected[0])
     np.testing.assert_array_equal(batched.evaluate(q_v, dq_v, dq_r_v, ddq_r_v), Y)
+
+
+def test_observer_batch_in_chunks_equals_single_runs(robots):
+    """The momentum observer's calls run in the same chunks (13 runs: overlapping)."""
+    from arsmc.controllers.observer import MomentumObserver
+
+    robot = robots.get("kelly_2dof")
+    basis = paper.paper_basis(robot)
+    B, gain = 13, np.full(robot.nv, 50.0)
+    batched = MomentumObserver(BasisRegressor(robot.model, basis, batch=B), gain)
+    one = MomentumObserver(BasisRegressor(robot.model, basis, batch=1), gain)
+    q, dq, _, _ = robot.random_states(B, seed=3)
+    dq[4] = 0.0  # a run at rest: no finite difference
+    rng = np.random.default_rng(3)
+    theta = basis.values * rng.uniform(0.5, 1.5, (B, basis.size))
+    p0 = batched.initial_momentum(q, 0.5 * dq, theta)  # r then holds M̂ dq / 2
+    integral = rng.normal(size=(B, robot.nv))
+    r = batched.evaluate(q, dq, theta, integral, p0).copy()
+    for b in range(B):
+        rows = slice(b, b + 1)
+        p0_b = one.initial_momentum(q[rows], 0.5 * dq[rows], theta[rows])
+        np.testing.assert_array_equal(p0[b], p0_b[0])
+        r_b = one.evaluate(q[rows], dq[rows], theta[rows], integral[rows], p0_b)
+        np.testing.assert_allclose(r[b], r_b[0], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(batched.drift[b], one.drift[0], rtol=1e-12, atol=1e-9)
