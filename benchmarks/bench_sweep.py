@@ -7,21 +7,23 @@ run of this script it measures, in runs per second of wall time:
 
 * ``single``: runs with batch = 1, one after another, in this process (one core);
 * ``batched``: the same study with batch = ``--batch`` (64), in this process;
+* ``batched large``: batch = ``--large-batch`` (256), in this process;
 * ``local 1``, ``local 2``: batched on 1 and 2 local worker processes;
 * ``local 2, batch 1``: single runs on the same 2 workers (the fair comparison for
   ``local 2``);
 * ``dask 1``, ``dask 2``: batched on a Dask LocalCluster of 1 and 2 workers (skipped
   if dask is not installed).
 
-Executors are started (and their workers warmed up on a small sweep) before the
-timing, so the numbers are steady-state throughput. The target: ``batched`` at least
-5x ``single``. Then a cProfile of one batch shows where the time goes. The machine's
-load average is printed: other processes on the same cores make every number noisy,
-so each figure is the best of ``--repeat`` timings, and the in-process ones are also
-given per second of this process's CPU time, which other processes do not change::
+The in-process figures are taken in ``--repeat`` interleaved rounds (single, batched,
+batched large, then again), so that a slow phase of a shared machine weighs on every
+configuration alike; the ratio batched / single is given per round and as the median
+of the rounds, in wall time and per second of this process's CPU time. The target:
+batched at least 5x single. Executors are started (and their workers warmed up on a
+small sweep) before their timings, which keep the best of ``--repeat``. Then a
+cProfile of one batch shows where the time goes::
 
     python benchmarks/bench_sweep.py
-    python benchmarks/bench_sweep.py --runs 256 --duration 5 --repeat 3
+    python benchmarks/bench_sweep.py --runs 256 --duration 5 --repeat 5
 """
 
 from __future__ import annotations
@@ -34,6 +36,8 @@ import pstats
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
 
 from arsmc.sweep import InlineExecutor, LocalExecutor, execute_batch, parse_study, run_sweep
 from arsmc.sweep.runs import expand, make_batches
@@ -55,19 +59,19 @@ def _study(runs: int, duration: float):
     return parse_study(data)
 
 
+def _timed(study, executor, batch: int, limit: int) -> tuple[float, float]:
+    """Runs per second of wall time, and per second of this process's CPU time."""
+    with tempfile.TemporaryDirectory() as folder:
+        started = time.process_time()
+        report = run_sweep(study, folder, executor=executor, batch=batch, limit=limit, plots=False)
+        used = time.process_time() - started
+    return report.throughput, report.ran / used if used > 0 else 0.0
+
+
 def _throughput(study, executor, batch: int, limit: int, repeat: int) -> tuple[float, float]:
-    """Best runs per second of wall time, and per second of this process's CPU time."""
-    wall, cpu = 0.0, 0.0
-    for _ in range(repeat):
-        with tempfile.TemporaryDirectory() as folder:
-            started = time.process_time()
-            report = run_sweep(
-                study, folder, executor=executor, batch=batch, limit=limit, plots=False
-            )
-            used = time.process_time() - started
-        wall = max(wall, report.throughput)
-        cpu = max(cpu, report.ran / used if used > 0 else 0.0)
-    return wall, cpu
+    """Best of ``repeat`` timings (wall, CPU)."""
+    timings = [_timed(study, executor, batch, limit) for _ in range(repeat)]
+    return max(w for w, _ in timings), max(c for _, c in timings)
 
 
 def _warm(study, executor) -> None:
@@ -92,7 +96,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--single", type=int, default=16, help="runs of the single-run timings")
     parser.add_argument("--duration", type=float, default=2.0, help="simulated time [s]")
     parser.add_argument("--batch", type=int, default=64, help="runs per batch")
-    parser.add_argument("--repeat", type=int, default=2, help="timings per figure; best kept")
+    parser.add_argument(
+        "--large-batch", type=int, default=256, help="runs per batch of the large timing"
+    )
+    parser.add_argument("--repeat", type=int, default=3, help="rounds of timings")
     parser.add_argument("--no-dask", action="store_true", help="skip the Dask timings")
     args = parser.parse_args(argv)
 
@@ -108,10 +115,20 @@ def main(argv: list[str] | None = None) -> int:
 
     inline = InlineExecutor()
     _warm(warm, inline)
-    results["single"], cpu["single"] = _throughput(study, inline, 1, args.single, args.repeat)
-    results["batched"], cpu["batched"] = _throughput(
-        study, inline, args.batch, args.runs, args.repeat
-    )
+    in_process = {
+        "single": (1, args.single),
+        "batched": (args.batch, args.runs),
+        "batched large": (args.large_batch, max(args.runs, args.large_batch)),
+    }
+    large = _study(max(args.runs, args.large_batch), args.duration)
+    rounds: dict[str, list[tuple[float, float]]] = {name: [] for name in in_process}
+    for _ in range(args.repeat):
+        for name, (batch, limit) in in_process.items():
+            chosen = large if name == "batched large" else study
+            rounds[name].append(_timed(chosen, inline, batch, limit))
+    for name, timings in rounds.items():
+        results[name] = max(w for w, _ in timings)
+        cpu[name] = max(c for _, c in timings)
     for workers in (1, 2):
         with LocalExecutor(workers) as local:
             _warm(warm, local)
@@ -139,12 +156,18 @@ def main(argv: list[str] | None = None) -> int:
     for name, value in results.items():
         own = f"{cpu[name]:>12.2f}" if name in cpu else f"{'':>12}"
         print(f"{name:<20}{value:>10.2f}{value * args.duration:>11.2f}{own}")
-    ratio = results["batched"] / results["single"]
-    print(
-        f"\nbatched (B = {args.batch}) / single, one core: {ratio:.2f}x in wall time, "
-        f"{cpu['batched'] / cpu['single']:.2f}x in CPU time "
-        f"(target {TARGET:g}x: {'met' if ratio >= TARGET else 'not met'})"
-    )
+    print()
+    for name in ("batched", "batched large"):
+        batch = in_process[name][0]
+        wall = [b[0] / a[0] for a, b in zip(rounds["single"], rounds[name], strict=True)]
+        own = [b[1] / a[1] for a, b in zip(rounds["single"], rounds[name], strict=True)]
+        median = float(np.median(wall))
+        print(
+            f"{name} (B = {batch}) / single, one core, per round: "
+            f"{', '.join(f'{r:.2f}' for r in wall)}x; median {median:.2f}x in wall time, "
+            f"{float(np.median(own)):.2f}x in CPU time "
+            f"(target {TARGET:g}x: {'met' if median >= TARGET else 'not met'})"
+        )
     if "local 2, batch 1" in results:
         print(
             f"local 2 workers, batched / single: "
