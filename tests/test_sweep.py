@@ -399,3 +399,67 @@ def _value(value) -> str:
     if isinstance(value, list):
         return "[" + ", ".join(_value(v) for v in value) + "]"
     return repr(value)
+
+
+# -- one session at a time -------------------------------------------------------------
+
+
+def _lock(folder: Path, pid: int, host: str) -> Path:
+    import json
+
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / ".lock"
+    path.write_text(json.dumps({"pid": pid, "host": host, "since": 0.0}))
+    return path
+
+
+def test_a_live_session_holds_the_folder(tmp_path):
+    """A second session on the same folder is refused, with who holds it; nothing runs."""
+    import socket
+
+    study = parse_study(tiny())
+    folder = tmp_path / "sweep"
+    run_sweep(study, folder, executor="inline", limit=1, plots=False)
+    assert not (folder / ".lock").exists()  # released after a session
+    _lock(folder, os.getpid(), socket.gethostname())  # this process: alive
+    with pytest.raises(SweepError, match=f"pid {os.getpid()} on {socket.gethostname()}"):
+        run_sweep(study, folder, executor="inline", plots=False)
+    assert len(read_table(folder / "runs.csv")) == 1
+    assert (folder / ".lock").exists()  # not ours to remove
+    _lock(folder, 12345, "another-host")  # cannot be checked from here
+    with pytest.raises(SweepError, match="another-host.*remove"):
+        run_sweep(study, folder, executor="inline", plots=False)
+
+
+def test_a_dead_sessions_lock_is_taken_over(tmp_path):
+    import socket
+    import subprocess
+    import sys
+
+    study = parse_study(tiny())
+    folder = tmp_path / "sweep"
+    run_sweep(study, folder, executor="inline", limit=1, plots=False)
+    gone = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    _lock(folder, int(gone.stdout), socket.gethostname())
+    with pytest.warns(UserWarning, match="no longer running"):
+        report = run_sweep(study, folder, executor="inline", limit=2, plots=False)
+    assert report.ran == 1 and not (folder / ".lock").exists()
+
+
+def test_the_lock_is_released_when_a_session_fails(tmp_path, monkeypatch):
+    from arsmc.sweep import runner
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("assembling failed")
+
+    study = parse_study(tiny())
+    folder = tmp_path / "sweep"
+    monkeypatch.setattr(runner.SweepStore, "assemble", broken)
+    with pytest.raises(RuntimeError, match="assembling failed"):
+        run_sweep(study, folder, executor="inline", limit=1, plots=False)
+    assert not (folder / ".lock").exists()

@@ -17,6 +17,7 @@ from typing import Any
 
 from .execute import execute_batch
 from .executors import Executor, check_executor, make_executor
+from .lock import session_lock
 from .rows import STATUSES, error_row
 from .runs import expand, make_batches
 from .storage import SweepStore, read_table
@@ -91,70 +92,73 @@ def run_sweep(
         progress: Called after each batch.
 
     Raises:
-        SweepError: The folder belongs to another study; the executor cannot start.
+        SweepError: The folder belongs to another study or another live session is
+            writing to it (:func:`~arsmc.sweep.lock.session_lock`); the executor
+            cannot start.
     """
     if limit is not None and limit < 0:
         raise ValueError(f"limit must not be negative, got {limit}")
     if not isinstance(executor, Executor):
         check_executor(executor, scheduler)  # before the folder is made
     store = SweepStore(folder, study)
-    runs = expand(study, limit)
-    stored = store.finished(retry_errors)
-    pending = [run for run in runs if run.id not in stored]
-    batches = make_batches(study, pending, batch or study.batch)
-    session = store.new_session()
-    done = 0
-    start = time.perf_counter()
-    label = executor.description if isinstance(executor, Executor) else executor
-    if batches:
-        owned = not isinstance(executor, Executor)
-        runner = (
-            executor
-            if isinstance(executor, Executor)
-            else make_executor(executor, workers, scheduler)
-        )
-        try:
-            label = runner.description
-            tasks = [(study, b) for b in batches]
-            for index, rows, exc in runner.run(execute_batch, tasks):
-                chosen = batches[index]
-                if exc is not None:
-                    message = f"executor: {type(exc).__name__}: {exc}".replace("\n", " ")
-                    rows = [error_row(study, r.id, r.values, message) for r in chosen.runs]
-                store.write_chunk(session, chosen.id, rows)
-                done += len(rows)
-                if progress is not None:
-                    counts = {s: sum(row["status"] == s for row in rows) for s in STATUSES}
-                    progress(done, len(pending), chosen.id, counts)
-        finally:
-            if owned:
-                runner.close()
-    elapsed = time.perf_counter() - start
-    files = {"runs.csv": store.assemble()}
-    if (store.folder / "runs.parquet").is_file():
-        files["runs.parquet"] = store.folder / "runs.parquet"
-    table = read_table(files["runs.csv"])
-    summary = summarize(study, table)
-    files["summary.json"] = store.write_json("summary.json", summary)
-    if plots and table and _has_matplotlib():
-        from .plots import plot_basin, plot_histograms
+    with session_lock(store.folder):
+        runs = expand(study, limit)
+        stored = store.finished(retry_errors)
+        pending = [run for run in runs if run.id not in stored]
+        batches = make_batches(study, pending, batch or study.batch)
+        session = store.new_session()
+        done = 0
+        start = time.perf_counter()
+        label = executor.description if isinstance(executor, Executor) else executor
+        if batches:
+            owned = not isinstance(executor, Executor)
+            runner = (
+                executor
+                if isinstance(executor, Executor)
+                else make_executor(executor, workers, scheduler)
+            )
+            try:
+                label = runner.description
+                tasks = [(study, b) for b in batches]
+                for index, rows, exc in runner.run(execute_batch, tasks):
+                    chosen = batches[index]
+                    if exc is not None:
+                        message = f"executor: {type(exc).__name__}: {exc}".replace("\n", " ")
+                        rows = [error_row(study, r.id, r.values, message) for r in chosen.runs]
+                    store.write_chunk(session, chosen.id, rows)
+                    done += len(rows)
+                    if progress is not None:
+                        counts = {s: sum(row["status"] == s for row in rows) for s in STATUSES}
+                        progress(done, len(pending), chosen.id, counts)
+            finally:
+                if owned:
+                    runner.close()
+        elapsed = time.perf_counter() - start
+        files = {"runs.csv": store.assemble()}
+        if (store.folder / "runs.parquet").is_file():
+            files["runs.parquet"] = store.folder / "runs.parquet"
+        table = read_table(files["runs.csv"])
+        summary = summarize(study, table)
+        files["summary.json"] = store.write_json("summary.json", summary)
+        if plots and table and _has_matplotlib():
+            from .plots import plot_basin, plot_histograms
 
-        basin = plot_basin(study, table, store.folder / "basin.png")
-        if basin is not None:
-            files["basin.png"] = basin
-        files["histograms.png"] = plot_histograms(study, table, store.folder / "histograms.png")
-    return SweepReport(
-        folder=store.folder,
-        runs_in_study=study.size,
-        requested=len(runs),
-        skipped=len(runs) - len(pending),
-        ran=done,
-        batches=len(batches),
-        elapsed=elapsed,
-        executor=label,
-        summary=summary,
-        files=files,
-    )
+            basin = plot_basin(study, table, store.folder / "basin.png")
+            if basin is not None:
+                files["basin.png"] = basin
+            files["histograms.png"] = plot_histograms(study, table, store.folder / "histograms.png")
+        return SweepReport(
+            folder=store.folder,
+            runs_in_study=study.size,
+            requested=len(runs),
+            skipped=len(runs) - len(pending),
+            ran=done,
+            batches=len(batches),
+            elapsed=elapsed,
+            executor=label,
+            summary=summary,
+            files=files,
+        )
 
 
 def _has_matplotlib() -> bool:
