@@ -427,7 +427,7 @@ def test_a_live_session_holds_the_folder(tmp_path):
     assert len(read_table(folder / "runs.csv")) == 1
     assert (folder / ".lock").exists()  # not ours to remove
     _lock(folder, 12345, "another-host")  # cannot be checked from here
-    with pytest.raises(SweepError, match="another-host.*remove"):
+    with pytest.raises(SweepError, match=r"another-host.*remove"):
         run_sweep(study, folder, executor="inline", plots=False)
 
 
