@@ -175,20 +175,22 @@ class BasisRegressor:
         self.raw = np.zeros((self.batch, 3, nv, n_inertial))
         self._selected = np.zeros((self.batch, nv, len(kind)))
         self.Y = np.zeros((self.batch, nv, basis.size))
-        self._zero = np.zeros(nv)
-        self._zero_block = np.zeros((nv, n_inertial))
         self._plus = np.zeros((self.batch, nv))
         self._minus = np.zeros((self.batch, nv))
-        self._selected0, self._Y0 = self._selected[0], self.Y[0]
-        self.chunk = chunk_size(self.model, self.batch) if self.batch > 1 else 1
+        # Runs are served in chunks of K: K = 1 on the models themselves, K > 1 on
+        # composites of K copies (small arms, B > 1).
+        self.chunk = chunk_size(self.model, self.batch)
+        self._chunk_starts = chunk_starts(self.batch, self.chunk)
         if self.chunk > 1:
-            self._chunk_starts = chunk_starts(self.batch, self.chunk)
             self._chunk_model = composite_model(self.model, self.chunk)
-            self._chunk_data = self._chunk_model.createData()
             self._chunk_free = composite_model(self._free, self.chunk)
+            self._chunk_data = self._chunk_model.createData()
             self._chunk_free_data = self._chunk_free.createData()
-            self._chunk_zero = np.zeros(self.chunk * nv)
-            self._chunk_zero_block = np.zeros((self.chunk * nv, self.chunk * n_inertial))
+        else:
+            self._chunk_model, self._chunk_data = self.model, self.data
+            self._chunk_free, self._chunk_free_data = self._free, self._free_data
+        self._chunk_zero = np.zeros(self.chunk * nv)
+        self._chunk_zero_block = np.zeros((self.chunk * nv, self.chunk * n_inertial))
 
     @property
     def size(self) -> int:
@@ -204,62 +206,21 @@ class BasisRegressor:
         if v_plus is None or v_minus is None:
             v_plus, v_minus = self._plus, self._minus
             _polarize(dq, dq_r, v_plus, v_minus)
-        if self.chunk > 1:
-            return self._chunked(q, dq, v_plus, v_minus, ddq_r)()
-        regressor = pin.computeJointTorqueRegressor
-        free, free_data, model, data = self._free, self._free_data, self.model, self.data
-        zero, split = self._zero, self.basis.split_gravity
-        raw = self.raw
-        for b in range(self.batch):
-            qb = q[b]
-            raw[b, 1] = regressor(free, free_data, qb, v_minus[b], zero)
-            if split:
-                raw[b, 0] = regressor(free, free_data, qb, v_plus[b], ddq_r[b])
-                raw[b, 2] = regressor(model, data, qb, zero, zero)
-            else:
-                raw[b, 0] = regressor(model, data, qb, v_plus[b], ddq_r[b])
-        return self.project(raw, dq, self.Y)
+        return self.bind(q, dq, v_plus, v_minus, ddq_r)()
 
     def bind(self, q, dq, v_plus, v_minus, ddq_r):
-        """``regress()``: :meth:`evaluate` into ``self.Y`` for fixed buffers (views that
-        stay valid), with every view and constant taken once."""
-        if self.chunk > 1:
-            return self._chunked(q, dq, v_plus, v_minus, ddq_r)
-        if self.batch != 1:
-            return lambda: self.evaluate(q, dq, None, ddq_r, v_plus, v_minus)
-        regressor = pin.computeJointTorqueRegressor
-        free, free_data, model, data = self._free, self._free_data, self.model, self.data
-        zero, zero_block = self._zero, self._zero_block
-        q0, dq0, plus0, minus0, ddq_r0 = q[0], dq[0], v_plus[0], v_minus[0], ddq_r[0]
-        spec, options, transform = self._spec, self._options, self._transform
-        selected, Y0 = self._selected0, self._Y0
-        split = self.basis.split_gravity
-        # split: both velocity terms gravity-free, gravity alone from the third call;
-        # unsplit: gravity rides on the first term and the third block is zero.
-        plus_model, plus_data = (free, free_data) if split else (model, data)
-
-        def regress():
-            _project_run(
-                regressor(plus_model, plus_data, q0, plus0, ddq_r0),
-                regressor(free, free_data, q0, minus0, zero),
-                regressor(model, data, q0, zero, zero) if split else zero_block,
-                dq0,
-                spec,
-                options,
-                transform,
-                selected,
-                Y0,
-            )
-
-        return regress
-
-    def _chunked(self, q, dq, v_plus, v_minus, ddq_r):
-        """``regress()`` over the chunks, on the composite models; views taken once."""
+        """``regress()``: :meth:`evaluate` into ``self.Y`` for fixed (B, n) buffers, with
+        every view and constant taken once: the buffers must stay the same arrays (their
+        contents may change)."""
+        if self.batch == 1:
+            return self._bind_single(q, dq, v_plus, v_minus, ddq_r)
         regressor = pin.computeJointTorqueRegressor
         free, free_data = self._chunk_free, self._chunk_free_data
         model, data = self._chunk_model, self._chunk_data
         zero, zero_block = self._chunk_zero, self._chunk_zero_block
         split = self.basis.split_gravity
+        # split: both velocity terms gravity-free, gravity alone from the third call;
+        # unsplit: gravity rides on the first term and the third block is zero.
         plus_model, plus_data = (free, free_data) if split else (model, data)
         spec, options, transform = self._spec, self._options, self._transform
         selected, Y = self._selected, self.Y
@@ -293,6 +254,34 @@ class BasisRegressor:
                     selected,
                     Y,
                 )
+            return Y
+
+        return regress
+
+    def _bind_single(self, q, dq, v_plus, v_minus, ddq_r):
+        """:meth:`bind` for one run: its row views straight into the calls (a loop over
+        one chunk costs a single run about 8 % of its speed)."""
+        regressor = pin.computeJointTorqueRegressor
+        free, free_data, model, data = self._free, self._free_data, self.model, self.data
+        zero, zero_block = self._chunk_zero, self._chunk_zero_block
+        plus_model, plus_data = (free, free_data) if self.basis.split_gravity else (model, data)
+        q0, dq0, plus0, minus0, ddq_r0 = q[0], dq[0], v_plus[0], v_minus[0], ddq_r[0]
+        spec, options, transform = self._spec, self._options, self._transform
+        selected, Y, Y0 = self._selected[0], self.Y, self.Y[0]
+        split = self.basis.split_gravity
+
+        def regress():
+            _project_run(
+                regressor(plus_model, plus_data, q0, plus0, ddq_r0),
+                regressor(free, free_data, q0, minus0, zero),
+                regressor(model, data, q0, zero, zero) if split else zero_block,
+                dq0,
+                spec,
+                options,
+                transform,
+                selected,
+                Y0,
+            )
             return Y
 
         return regress
