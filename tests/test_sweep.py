@@ -189,6 +189,40 @@ def test_random_draws_are_seeded_and_common_across_the_grid():
     assert len(make_batches(parse_study(tiny()), expand(parse_study(tiny())), 64)) == 1
 
 
+def test_batches_are_even_and_fill_the_workers():
+    axis = [{"vary": "q0", "joint": 1, "start": -1.0, "stop": 1.0, "num": 100}]
+    study = parse_study(tiny(axis=axis))
+    runs = expand(study)
+
+    def sizes(count, size, workers=1):
+        return [len(b.runs) for b in make_batches(study, runs[:count], size, workers)]
+
+    assert sizes(100, 64) == [50, 50]
+    assert sizes(9, 4) == [3, 3, 3]  # not 4, 4 and a lone run
+    assert sizes(8, 64, workers=2) == [4, 4]  # not one batch and an idle worker
+    assert sizes(100, 64, workers=3) == [34, 33, 33]
+    assert sizes(100, 30, workers=2) == [25, 25, 25, 25]  # whole rounds: 4, not 3 + 1
+    assert sizes(3, 64, workers=2) == [3]  # splitting would leave a batch of one run
+    assert sizes(5, 1, workers=2) == [1] * 5  # --batch 1 stays one run per batch
+    batches = make_batches(study, runs, 64, workers=2)
+    assert [r.id for b in batches for r in b.runs] == list(range(100))  # order kept
+    with pytest.raises(ValueError, match="workers"):
+        make_batches(study, runs, 4, workers=0)
+
+
+def test_a_short_sweep_uses_every_worker(tmp_path):
+    """8 runs on 2 workers: two batches, and the same table as inline."""
+    study = parse_study(tiny())
+    with LocalExecutor(2) as local:
+        report = run_sweep(study, tmp_path / "local", executor=local, limit=8, plots=False)
+    assert report.batches == 2
+    inline = run_sweep(study, tmp_path / "inline", executor="inline", limit=8, plots=False)
+    assert inline.batches == 2  # batch 4 in the study: 4 + 4
+    assert (tmp_path / "local" / "runs.csv").read_text() == (
+        tmp_path / "inline" / "runs.csv"
+    ).read_text()
+
+
 def test_per_run_arrays_apply_factors_to_the_base():
     study = parse_study(
         tiny(

@@ -62,7 +62,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         type=int,
         default=None,
         metavar="B",
-        help="runs per batch (default: the study's, else 64)",
+        help="runs per batch at most (default: the study's, else 64)",
     )
     parser.add_argument(
         "--retry-errors", action="store_true", help="run again the runs stored as 'error'"

@@ -60,6 +60,11 @@ class Executor(ABC):
         """A short phrase for progress messages."""
         return self.name
 
+    @property
+    def workers(self) -> int:
+        """Tasks it runs at once (the sweep makes at least that many batches)."""
+        return 1
+
     @abstractmethod
     def run(self, fn: Callable[..., Any], tasks: Sequence[tuple]) -> Iterator[Outcome]:
         """Yield (task index, result, None), or (task index, None, exception), as tasks end."""
@@ -99,10 +104,14 @@ class LocalExecutor(Executor):
     name = "local"
 
     def __init__(self, workers: int | None = None) -> None:
-        self.workers = int(workers) if workers else (os.cpu_count() or 1)
-        if self.workers < 1:
+        self._workers = int(workers) if workers else (os.cpu_count() or 1)
+        if self._workers < 1:
             raise SweepError(f"--workers must be at least 1, got {workers}")
         self._executor: ProcessPoolExecutor | None = None
+
+    @property
+    def workers(self) -> int:
+        return self._workers
 
     @property
     def description(self) -> str:
@@ -192,15 +201,18 @@ class DaskExecutor(Executor):
                 self.cluster.close()
             raise SweepError(f"cannot reach the Dask scheduler {scheduler or ''}: {exc}") from None
 
+    def _worker_info(self) -> dict:
+        return self.client.scheduler_info().get("workers", {})
+
     @property
     def workers(self) -> int:
-        """Workers the scheduler knows now."""
-        return len(self.client.scheduler_info().get("workers", {}))
+        """Task slots the scheduler knows now: the workers' threads (1 each here)."""
+        return max(1, sum(int(w.get("nthreads", 1)) for w in self._worker_info().values()))
 
     @property
     def description(self) -> str:
         where = self.scheduler or "LocalCluster"
-        count = self.workers
+        count = len(self._worker_info())
         return f"dask, {where}, {count} worker{'s' if count != 1 else ''}"
 
     def run(self, fn, tasks) -> Iterator[Outcome]:

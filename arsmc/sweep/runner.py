@@ -105,12 +105,12 @@ def run_sweep(
         runs = expand(study, limit)
         stored = store.finished(retry_errors)
         pending = [run for run in runs if run.id not in stored]
-        batches = make_batches(study, pending, batch or study.batch)
         session = store.new_session()
         done = 0
         start = time.perf_counter()
         label = executor.description if isinstance(executor, Executor) else executor
-        if batches:
+        batches: list = []
+        if pending:
             owned = not isinstance(executor, Executor)
             runner = (
                 executor
@@ -118,6 +118,7 @@ def run_sweep(
                 else make_executor(executor, workers, scheduler)
             )
             try:
+                batches = make_batches(study, pending, batch or study.batch, runner.workers)
                 label = runner.description
                 tasks = [(study, b) for b in batches]
                 for index, rows, exc in runner.run(execute_batch, tasks):

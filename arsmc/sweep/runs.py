@@ -110,25 +110,39 @@ def _scenario_for(study: Study, run: Run) -> dict[str, Any]:
     return scenario
 
 
-def make_batches(study: Study, runs: list[Run], size: int) -> list[Batch]:
-    """Group runs by their scenario-key values, cut each group into batches of ``size``.
+def make_batches(study: Study, runs: list[Run], size: int, workers: int = 1) -> list[Batch]:
+    """Group runs by their scenario-key values, cut each group into batches of at most
+    ``size``.
 
+    A group's batches are of near-equal size (100 runs at 64 make 50 + 50, not
+    64 + 36), and with ``workers`` > 1 their number is rounded up to whole rounds of
+    the workers where every batch keeps two runs or more (8 runs on 2 workers make
+    4 + 4, not one batch and an idle worker). The rows do not depend on the batching.
     Batches come in the order of their first run, so the first runs are handed out
-    first. With ``size`` > 1, a lone run left over is simulated in two lanes: the
-    engine's single-run path agrees with its batched path to round-off only, and two
-    lanes make every row bit-identical whatever the batch size (so a resumed sweep
-    gives the same table as one run straight through).
+    first. With ``size`` > 1, a lone run is simulated in two lanes: the engine's
+    single-run path agrees with its batched path to round-off only, and two lanes make
+    every row bit-identical whatever the batch size (so a resumed sweep gives the same
+    table as one run straight through).
     """
     if size < 1:
         raise ValueError(f"batch size must be at least 1, got {size}")
+    if workers < 1:
+        raise ValueError(f"workers must be at least 1, got {workers}")
     groups: dict[str, list[Run]] = {}
     for run in runs:
         groups.setdefault(_group_key(study, run), []).append(run)
     batches = []
     for members in groups.values():
         scenario = _scenario_for(study, members[0])
-        for start in range(0, len(members), size):
-            part = tuple(members[start : start + size])
+        count = -(-len(members) // size)
+        rounds = -(-count // workers) * workers
+        if rounds <= len(members) // 2:
+            count = rounds
+        base, extra = divmod(len(members), count)
+        start = 0
+        for i in range(count):
+            part = tuple(members[start : start + base + (i < extra)])
+            start += len(part)
             batch_id = f"{part[0].id:06d}-{part[-1].id:06d}"
             lanes = max(len(part), min(2, size))
             batches.append(Batch(batch_id, scenario, part, lanes))
