@@ -252,3 +252,29 @@ def test_cli_simulate_html_writes_a_standalone_animation(tmp_path, capsys):
     assert text.startswith("<!DOCTYPE html>") and len(text) > 100_000  # viewer + scene inside
     assert "31 frames" in capsys.readouterr().out  # 1 s at 30 fps, both ends
     assert (out / "result.npz").stat().st_mode & 0o044  # readable by others, like any file
+
+
+@pytest.mark.parametrize(
+    "controller",
+    [{}, {"estimator": "observer"}, {"name": "computed-torque"}],
+    ids=["oracle", "observer", "computed-torque"],
+)
+def test_a_batch_simulates_what_its_runs_do_alone(controller):
+    """End to end: 11 lanes in lock-step (composite regressor chunks of 8, the last
+    overlapping; the batched ABA writing into the integrator's views) against each run
+    simulated alone. The single-run path differs in round-off only."""
+    scenario = paper_scenario("a")
+    scenario["controller"].update(controller)
+    scenario["simulator"]["duration"] = 0.4
+    scenario = resolve(scenario)
+    B = 11
+    rng = np.random.default_rng(2)
+    q0 = rng.uniform(-2, 2, (B, 2))
+    scale = rng.uniform(0.5, 1.5, B)
+    batch = build(scenario, batch=B, q0=q0, disturbance_scale=scale).run()
+    for b in (0, 5, 10):
+        one = build(scenario, q0=q0[b : b + 1], disturbance_scale=scale[b : b + 1]).run()
+        assert batch.q.shape[0] == B and one.q.shape[0] == 1
+        np.testing.assert_allclose(batch.q[b], one.q[0], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(batch.tau[b], one.tau[0], rtol=1e-9, atol=1e-6)
+        np.testing.assert_allclose(batch.z[b], one.z[0], rtol=1e-9, atol=1e-9)
