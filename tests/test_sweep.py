@@ -497,3 +497,17 @@ def test_the_lock_is_released_when_a_session_fails(tmp_path, monkeypatch):
     with pytest.raises(RuntimeError, match="assembling failed"):
         run_sweep(study, folder, executor="inline", limit=1, plots=False)
     assert not (folder / ".lock").exists()
+
+
+@pytest.mark.parametrize("workers", [0, -2])
+def test_a_worker_count_below_one_is_refused_before_the_folder_is_made(tmp_path, workers):
+    from arsmc.sweep import DaskExecutor
+
+    study = parse_study(tiny())
+    with pytest.raises(SweepError, match=f"--workers must be at least 1.*got {workers}"):
+        run_sweep(study, tmp_path / "sweep", workers=workers)
+    assert not (tmp_path / "sweep").exists()
+    with pytest.raises(SweepError, match="--workers must be at least 1"):
+        LocalExecutor(workers)
+    with pytest.raises(SweepError, match="--workers must be at least 1"):
+        DaskExecutor(workers)

@@ -104,9 +104,8 @@ class LocalExecutor(Executor):
     name = "local"
 
     def __init__(self, workers: int | None = None) -> None:
-        self._workers = int(workers) if workers else (os.cpu_count() or 1)
-        if self._workers < 1:
-            raise SweepError(f"--workers must be at least 1, got {workers}")
+        check_executor(self.name, workers=workers)
+        self._workers = int(workers) if workers is not None else (os.cpu_count() or 1)
         self._executor: ProcessPoolExecutor | None = None
 
     @property
@@ -174,6 +173,7 @@ class DaskExecutor(Executor):
     def __init__(
         self, workers: int | None = None, scheduler: str | None = None, timeout: float = 20.0
     ) -> None:
+        check_executor(self.name, scheduler, workers)
         try:
             from dask.distributed import Client, LocalCluster
         except ImportError:
@@ -189,7 +189,7 @@ class DaskExecutor(Executor):
                 self.client = Client(scheduler, timeout=f"{timeout}s")
             else:
                 self.cluster = LocalCluster(
-                    n_workers=int(workers) if workers else (os.cpu_count() or 1),
+                    n_workers=int(workers) if workers is not None else (os.cpu_count() or 1),
                     threads_per_worker=1,
                     processes=True,
                     dashboard_address=None,
@@ -245,8 +245,9 @@ class DaskExecutor(Executor):
 EXECUTORS = ("local", "dask", "inline")
 
 
-def check_executor(name: str, scheduler: str | None = None) -> None:
-    """Refuse an unknown executor, or a scheduler given to one that is not Dask's.
+def check_executor(name: str, scheduler: str | None = None, workers: int | None = None) -> None:
+    """Refuse an unknown executor, a scheduler given to one that is not Dask's, or a
+    worker count below 1 (None: all cores).
 
     Raises:
         SweepError: Naming what was asked for.
@@ -255,6 +256,8 @@ def check_executor(name: str, scheduler: str | None = None) -> None:
         raise SweepError(f"unknown executor '{name}'; expected one of {', '.join(EXECUTORS)}")
     if scheduler and name != "dask":
         raise SweepError(f"--scheduler is for the dask executor, not '{name}'")
+    if workers is not None and int(workers) < 1:
+        raise SweepError(f"--workers must be at least 1 (or left out: all cores), got {workers}")
 
 
 def make_executor(name: str, workers: int | None = None, scheduler: str | None = None) -> Executor:
@@ -264,7 +267,7 @@ def make_executor(name: str, workers: int | None = None, scheduler: str | None =
         SweepError: An unknown name, a scheduler given to another executor, dask
             missing, or a scheduler that cannot be reached.
     """
-    check_executor(name, scheduler)
+    check_executor(name, scheduler, workers)
     if name == "local":
         return LocalExecutor(workers)
     if name == "dask":

@@ -99,7 +99,7 @@ def run_sweep(
     if limit is not None and limit < 0:
         raise ValueError(f"limit must not be negative, got {limit}")
     if not isinstance(executor, Executor):
-        check_executor(executor, scheduler)  # before the folder is made
+        check_executor(executor, scheduler, workers)  # before the folder is made
     store = SweepStore(folder, study)
     with session_lock(store.folder):
         runs = expand(study, limit)
