@@ -18,6 +18,7 @@ import numpy as np
 import pinocchio as pin
 
 from .composite import chunk_size, chunk_starts, composite_model
+from .native import NativeTriples
 from .parameters import ParameterBasis
 
 __all__ = ["BasisRegressor", "kinematic_model"]
@@ -127,6 +128,19 @@ def _polarize(dq, dq_r, plus, minus):  # pragma: no cover
             minus[b, j] = 0.5 * (dq[b, j] - dq_r[b, j])
 
 
+def _contiguous(*arrays: np.ndarray) -> tuple[list[np.ndarray], list[tuple]]:
+    """The arrays as C-contiguous (B, n) buffers: each array itself where it is one,
+    else a copy; ``copies`` lists the (copy, source) pairs to refresh before each use.
+    (Pinocchio and the compiled loop take a batch's rows end to end.)"""
+    inputs, copies = [], []
+    for x in arrays:
+        if not x.flags.c_contiguous:
+            copies.append((np.empty(x.shape), x))
+            x = copies[-1][0]
+        inputs.append(x)
+    return inputs, copies
+
+
 class BasisRegressor:
     """Y(q, dq, dq_r, ddq_r) in a :class:`ParameterBasis`, batched.
 
@@ -135,9 +149,18 @@ class BasisRegressor:
         basis: The coordinates of θ̂.
         batch: Number of runs evaluated together.
         smoothing: Velocity scale of a tanh Coulomb column [rad/s]; 0 for sign(dq).
+        native: Let a batch use the compiled loop of :mod:`arsmc.native` if it is
+            built (``backend`` says which path a batch takes).
     """
 
-    def __init__(self, model: pin.Model, basis: ParameterBasis, batch: int = 1, smoothing=0.0):
+    def __init__(
+        self,
+        model: pin.Model,
+        basis: ParameterBasis,
+        batch: int = 1,
+        smoothing=0.0,
+        native: bool = True,
+    ):
         self.model = kinematic_model(model)
         self.data = self.model.createData()
         # The velocity-only terms run on a gravity-free copy: gravity then needs no
@@ -181,7 +204,17 @@ class BasisRegressor:
         # composites of K copies (small arms, B > 1).
         self.chunk = chunk_size(self.model, self.batch)
         self._chunk_starts = chunk_starts(self.batch, self.chunk)
-        if self.chunk > 1:
+        # A batch takes the compiled loop (arsmc.native) where it is built and agrees.
+        self._native = (
+            NativeTriples.create(
+                self._free if basis.split_gravity else self.model,
+                self._free,
+                self.model if basis.split_gravity else None,
+            )
+            if self.batch > 1 and native
+            else None
+        )
+        if self.chunk > 1 and self._native is None:
             self._chunk_model = composite_model(self.model, self.chunk)
             self._chunk_free = composite_model(self._free, self.chunk)
             self._chunk_data = self._chunk_model.createData()
@@ -196,6 +229,16 @@ class BasisRegressor:
     def size(self) -> int:
         """Number of parameters p."""
         return self.basis.size
+
+    @property
+    def backend(self) -> str:
+        """The path of the regressor calls: ``single`` (one run), ``native`` (the compiled
+        loop), ``composite`` (chunks of K > 1 runs) or ``loop`` (one run at a time)."""
+        if self.batch == 1:
+            return "single"
+        if self._native is not None:
+            return "native"
+        return "composite" if self.chunk > 1 else "loop"
 
     def evaluate(self, q, dq, dq_r, ddq_r, v_plus=None, v_minus=None) -> np.ndarray:
         """Y for every run, (B, nv, p), in a buffer the next call overwrites.
@@ -214,6 +257,20 @@ class BasisRegressor:
         contents may change)."""
         if self.batch == 1:
             return self._bind_single(q, dq, v_plus, v_minus, ddq_r)
+        inputs, copies = _contiguous(q, v_plus, v_minus, ddq_r)
+        spec, options, transform = self._spec, self._options, self._transform
+        selected, Y = self._selected, self.Y
+        if self._native is not None:
+            fill, raw = self._native.bind(*inputs, self.raw), self.raw
+
+            def regress_native():
+                for buffer, source in copies:
+                    buffer[...] = source
+                fill()
+                _project(raw, dq, spec, options, transform, selected, Y)
+                return Y
+
+            return regress_native
         regressor = pin.computeJointTorqueRegressor
         free, free_data = self._chunk_free, self._chunk_free_data
         model, data = self._chunk_model, self._chunk_data
@@ -222,17 +279,7 @@ class BasisRegressor:
         # split: both velocity terms gravity-free, gravity alone from the third call;
         # unsplit: gravity rides on the first term and the third block is zero.
         plus_model, plus_data = (free, free_data) if split else (model, data)
-        spec, options, transform = self._spec, self._options, self._transform
-        selected, Y = self._selected, self.Y
         k = self.chunk
-        # Pinocchio takes a chunk's rows as one vector: a view where the input is
-        # C-contiguous, else a contiguous copy refreshed on every call.
-        inputs, copies = [], []
-        for x in (q, v_plus, v_minus, ddq_r):
-            if not x.flags.c_contiguous:
-                copies.append((np.empty(x.shape), x))
-                x = copies[-1][0]
-            inputs.append(x)
         chunks = [
             (start, *(x[start : start + k].reshape(-1) for x in inputs))
             for start in self._chunk_starts

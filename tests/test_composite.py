@@ -1,4 +1,5 @@
-"""Composite models (K copies of an arm side by side) and the chunked batch regressor.
+"""The batch regressor's paths: composite models (K copies of an arm side by side) and
+the compiled loop (arsmc.native), against single runs.
 
 Ground truth: Pinocchio's regressor on the arm itself, one run at a time. The
 composite must give the same blocks bit for bit, and nothing off the diagonal.
@@ -76,8 +77,8 @@ def test_chunked_batch_equals_single_runs_bit_for_bit(robots, name, basis, batch
         if basis == "paper"
         else base_parameters(robot, split_gravity=basis == "split")
     )
-    batched = BasisRegressor(robot.model, chosen, batch=batch)
-    assert batched.chunk == min(8, batch)
+    batched = BasisRegressor(robot.model, chosen, batch=batch, native=False)
+    assert batched.chunk == min(8, batch) and batched.backend == "composite"
     one = BasisRegressor(robot.model, chosen, batch=1)
     q, dq, dq_r, ddq_r = robot.random_states(batch, seed=batch)
     state = np.hstack([q, dq, dq_r, ddq_r, np.zeros((batch, 3))])
@@ -108,7 +109,7 @@ def test_observer_batch_in_chunks_equals_single_runs(robots):
     robot = robots.get("kelly_2dof")
     basis = paper.paper_basis(robot)
     B, gain = 13, np.full(robot.nv, 50.0)
-    batched = MomentumObserver(BasisRegressor(robot.model, basis, batch=B), gain)
+    batched = MomentumObserver(BasisRegressor(robot.model, basis, batch=B, native=False), gain)
     one = MomentumObserver(BasisRegressor(robot.model, basis, batch=1), gain)
     q, dq, _, _ = robot.random_states(B, seed=3)
     dq[4] = 0.0  # a run at rest: no finite difference
@@ -124,3 +125,51 @@ def test_observer_batch_in_chunks_equals_single_runs(robots):
         r_b = one.evaluate(q[rows], dq[rows], theta[rows], integral[rows], p0_b)
         np.testing.assert_allclose(r[b], r_b[0], rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(batched.drift[b], one.drift[0], rtol=1e-12, atol=1e-9)
+
+
+native = pytest.mark.skipif(
+    not __import__("arsmc.native", fromlist=["available"]).available(),
+    reason="the compiled batch regressor is not built (no C++ compiler at install)",
+)
+
+
+@native
+@pytest.mark.parametrize("name", ["kelly_2dof", "ur5", "panda", "kinova"])
+@pytest.mark.parametrize("split", [True, False])
+def test_native_batch_equals_single_runs(robots, name, split):
+    """The compiled loop rebuilds the arm from the Python model (kinova: continuous
+    joints); rows of a non-contiguous state, as in the integrator."""
+    robot = robots.get(name, friction=True)
+    basis = base_parameters(robot, split_gravity=split)
+    batch = 5
+    batched = BasisRegressor(robot.model, basis, batch=batch)
+    assert batched.backend == "native"
+    one = BasisRegressor(robot.model, basis, batch=1)
+    q, dq, dq_r, ddq_r = robot.random_states(batch, seed=6)
+    state = np.hstack([q, dq, dq_r, ddq_r])
+    nq, nv = robot.nq, robot.nv
+    views = [state[:, :nq]] + [state[:, nq + i * nv : nq + (i + 1) * nv] for i in range(3)]
+    q_v, dq_v, dq_r_v, ddq_r_v = views
+    regress = batched.bind(q_v, dq_v, 0.5 * (dq_v + dq_r_v), 0.5 * (dq_v - dq_r_v), ddq_r_v)
+    Y = regress().copy()
+    for b in range(batch):
+        expected = one.evaluate(q[b : b + 1], dq[b : b + 1], dq_r[b : b + 1], ddq_r[b : b + 1])
+        np.testing.assert_allclose(Y[b], expected[0], rtol=1e-12, atol=1e-12)
+    state[:, :nq] = robot.random_states(batch, seed=7)[0]  # later writes are followed
+    b = batch - 1
+    expected = one.evaluate(state[b : b + 1, :nq], dq[b : b + 1], dq_r[b : b + 1], ddq_r[b : b + 1])
+    np.testing.assert_allclose(regress()[b], expected[0], rtol=1e-12, atol=1e-12)
+
+
+@native
+def test_native_refuses_what_it_cannot_rebuild(robots, monkeypatch):
+    from arsmc import native as native_module
+
+    model = pin.Model()
+    joint = model.addJoint(0, pin.JointModelSpherical(), pin.SE3.Identity(), "ball")
+    model.appendBodyToJoint(joint, pin.Inertia.Random(), pin.SE3.Identity())
+    assert native_module.NativeTriples.create(model, model, None) is None
+    monkeypatch.setattr(native_module, "_library", lambda: None)  # as with ARSMC_NATIVE=0
+    robot = robots.get("kelly_2dof")
+    evaluator = BasisRegressor(robot.model, paper.paper_basis(robot), batch=4)
+    assert evaluator.backend == "composite"

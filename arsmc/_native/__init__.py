@@ -1,0 +1,1 @@
+"""The compiled batch regressor's source; see :mod:`arsmc.native`."""

@@ -1,0 +1,203 @@
+"""The compiled batch regressor: Pinocchio's regressor looped over a batch in C++.
+
+Pinocchio has no batched regressor, and from Python one call on the paper's 2-joint
+arm costs about 1 µs, of which its algorithm is about 0.3 µs. The optional extension
+``arsmc/_native/batch_regressor.cpp`` (built by ``pip install`` when a C++ compiler is
+there, see ``setup.py``) makes the three calls of the polarization identity for every
+run of a batch in one call: Pinocchio's own ``computeJointTorqueRegressor``, compiled
+from its headers, on a copy of the controller's kinematic model rebuilt from its joint
+types, axes, placements and parents.
+
+:class:`NativeTriples` checks the rebuilt arms against the Python model at random
+states before it is used; an arm it cannot rebuild (a joint type it does not know)
+or a failed check gives None and the batch takes the composite-model path. Set
+``ARSMC_NATIVE=0`` to turn the extension off.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import importlib.machinery
+import os
+import warnings
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+__all__ = ["NativeTriples", "available"]
+
+# Joint types the C++ side rebuilds (its arsmc_arm_create), with whether they carry an axis.
+_TYPES = {
+    "JointModelRX": (0, False),
+    "JointModelRY": (1, False),
+    "JointModelRZ": (2, False),
+    "JointModelRevoluteUnaligned": (3, True),
+    "JointModelPX": (4, False),
+    "JointModelPY": (5, False),
+    "JointModelPZ": (6, False),
+    "JointModelPrismaticUnaligned": (7, True),
+    "JointModelRUBX": (8, False),
+    "JointModelRUBY": (9, False),
+    "JointModelRUBZ": (10, False),
+    "JointModelRevoluteUnboundedUnaligned": (11, True),
+}
+_P, _INT = ctypes.c_void_p, ctypes.POINTER(ctypes.c_int)
+
+
+@lru_cache(maxsize=1)
+def _library() -> ctypes.CDLL | None:
+    if os.environ.get("ARSMC_NATIVE", "1") == "0":
+        return None
+    folder = Path(__file__).parent / "_native"
+    for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+        path = folder / f"batch_regressor{suffix}"
+        if path.is_file():
+            try:
+                lib = ctypes.CDLL(str(path))
+            except OSError as exc:
+                warnings.warn(f"{path} does not load ({exc}); batches use composites", stacklevel=2)
+                return None
+            lib.arsmc_arm_create.restype = _P
+            lib.arsmc_arm_create.argtypes = [ctypes.c_int, _P, _P, _P, _P, _P]
+            lib.arsmc_arm_destroy.argtypes = [_P]
+            lib.arsmc_arm_sizes.argtypes = [_P, _INT]
+            lib.arsmc_regressor_triples.restype = None
+            lib.arsmc_regressor_triples.argtypes = [_P, _P, _P, ctypes.c_int, *[_P] * 5]
+            return lib
+    return None
+
+
+def available() -> bool:
+    """True if the extension is built and not turned off."""
+    return _library() is not None
+
+
+class _Arm:
+    """One rebuilt arm (model and data) on the C++ side; freed with this object."""
+
+    def __init__(self, lib: ctypes.CDLL, model: pin.Model) -> None:
+        self._lib = lib
+        self.handle = None
+        n = model.njoints - 1
+        types = np.zeros(n, dtype=np.intc)
+        axes = np.zeros((n, 3))
+        placements = np.zeros((n, 12))
+        parents = np.array([model.parents[i] for i in range(1, model.njoints)], dtype=np.intc)
+        for i in range(1, model.njoints):
+            joint = model.joints[i]
+            kind = _TYPES.get(joint.shortname())
+            if kind is None:
+                raise ValueError(f"joint type {joint.shortname()} is not rebuilt natively")
+            types[i - 1] = kind[0]
+            if kind[1]:
+                axes[i - 1] = joint.extract().axis
+            placement = model.jointPlacements[i]
+            placements[i - 1, :9] = placement.rotation.ravel()
+            placements[i - 1, 9:] = placement.translation
+        gravity = np.array(model.gravity.linear, dtype=float)
+        self._keep = (types, axes, placements, parents, gravity)
+        self.handle = lib.arsmc_arm_create(
+            n, *(a.ctypes.data for a in (types, axes, placements, parents, gravity))
+        )
+        if not self.handle:
+            raise ValueError("the native side refused the arm")
+        sizes = np.zeros(3, dtype=np.intc)
+        lib.arsmc_arm_sizes(self.handle, sizes.ctypes.data_as(_INT))
+        if tuple(sizes) != (model.nq, model.nv, 10 * n):
+            raise ValueError(f"rebuilt arm has sizes {tuple(sizes)}")
+
+    def __del__(self) -> None:
+        if self.handle:
+            self._lib.arsmc_arm_destroy(self.handle)
+            self.handle = None
+
+
+class NativeTriples:
+    """The raw regressor triples of a batch, (B, 3, nv, 10 n_bodies), in one call.
+
+    Slot 0 is R(q, v_plus, a) on ``plus`` (the gravity-free model for a split basis,
+    the gravity model otherwise), slot 1 R(q, v_minus, 0) on ``free``, slot 2
+    R(q, 0, 0) on ``gravity`` (split only; left untouched otherwise). Build it with
+    :meth:`create`, which returns None where the extension cannot serve.
+    """
+
+    def __init__(self, lib, plus: pin.Model, free: pin.Model, gravity: pin.Model | None):
+        self._lib = lib
+        self._arms = [_Arm(lib, m) for m in (plus, free)]
+        self._arms.append(_Arm(lib, gravity) if gravity is not None else None)
+        self._handles = [a.handle if a is not None else None for a in self._arms]
+
+    @classmethod
+    def create(
+        cls, plus: pin.Model, free: pin.Model, gravity: pin.Model | None
+    ) -> NativeTriples | None:
+        """The native triples for these models, or None (no extension, an arm it cannot
+        rebuild, or results that differ from Pinocchio's in Python by more than 1e-12)."""
+        lib = _library()
+        if lib is None:
+            return None
+        try:
+            triples = cls(lib, plus, free, gravity)
+        except ValueError:
+            return None
+        return triples if triples._agrees(plus, free, gravity) else None
+
+    def __call__(self, q, v_plus, v_minus, a, raw) -> None:
+        """Fill ``raw`` from C-contiguous float64 arrays (B, nq) and (B, nv)."""
+        self._lib.arsmc_regressor_triples(
+            *self._handles,
+            raw.shape[0],
+            q.ctypes.data,
+            v_plus.ctypes.data,
+            v_minus.ctypes.data,
+            a.ctypes.data,
+            raw.ctypes.data,
+        )
+
+    def bind(self, q, v_plus, v_minus, a, raw):
+        """``fill()``: :meth:`__call__` on fixed C-contiguous buffers."""
+        for x in (q, v_plus, v_minus, a, raw):
+            if not (x.flags.c_contiguous and x.dtype == np.float64):
+                raise ValueError("native triples need C-contiguous float64 buffers")
+        call = self._lib.arsmc_regressor_triples
+        args = (
+            *self._handles,
+            raw.shape[0],
+            *(x.ctypes.data for x in (q, v_plus, v_minus, a, raw)),
+        )
+        keep = (q, v_plus, v_minus, a, raw)
+
+        def fill():
+            call(*args)
+            return keep[-1]
+
+        return fill
+
+    def _agrees(self, plus, free, gravity) -> bool:
+        rng = np.random.default_rng(0)
+        B, nv = 3, plus.nv
+        neutral = pin.neutral(plus)
+        q = np.array([pin.integrate(plus, neutral, rng.uniform(-3, 3, nv)) for _ in range(B)])
+        v_plus, v_minus, a = (rng.uniform(-2, 2, (B, nv)) for _ in range(3))
+        raw = np.zeros((B, 3, nv, 10 * (plus.njoints - 1)))
+        self(q, v_plus, v_minus, a, raw)
+        zero = np.zeros(nv)
+        for b in range(B):
+            expected = [
+                pin.computeJointTorqueRegressor(plus, plus.createData(), q[b], v_plus[b], a[b]),
+                pin.computeJointTorqueRegressor(free, free.createData(), q[b], v_minus[b], zero),
+            ]
+            if gravity is not None:
+                expected.append(
+                    pin.computeJointTorqueRegressor(gravity, gravity.createData(), q[b], zero, zero)
+                )
+            for slot, value in enumerate(expected):
+                if not np.allclose(raw[b, slot], value, rtol=1e-12, atol=1e-12):
+                    warnings.warn(
+                        "the compiled batch regressor disagrees with Pinocchio; it is not used",
+                        stacklevel=3,
+                    )
+                    return False
+        return True

@@ -1,0 +1,84 @@
+"""Build hook for the one compiled part: the optional batch regressor (arsmc/native.py).
+
+Everything else is configured in pyproject.toml. The extension loops Pinocchio's own
+regressor over a batch in C++ (header-only, from the ``pin`` and ``cmeel-eigen`` build
+requirements). It is optional: without a C++ compiler, or if the build fails, the
+package installs without it and batches use the composite-model path, with the same
+results to round-off.
+"""
+
+from __future__ import annotations
+
+from importlib.metadata import PackageNotFoundError, distribution
+
+from setuptools import Extension, setup
+from setuptools.command.build_ext import build_ext
+
+# Pinocchio's own compile definitions (its CMake config, INTERFACE_COMPILE_DEFINITIONS).
+_DEFINES = [
+    ("BOOST_MPL_LIMIT_LIST_SIZE", "30"),
+    ("BOOST_MPL_LIMIT_VECTOR_SIZE", "30"),
+    ("BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", None),
+    ("BOOST_FUSION_INVOKE_MAX_ARITY", "12"),
+    ("NDEBUG", None),
+]
+_HEADERS = (
+    ("pin", "cmeel.prefix/include"),
+    ("cmeel-boost", "cmeel.prefix/include"),
+    ("cmeel-eigen", "cmeel.prefix/include/eigen3"),
+)
+
+
+def _include_dirs() -> list[str] | None:
+    dirs = []
+    for name, folder in _HEADERS:
+        try:
+            path = distribution(name).locate_file(folder)
+        except PackageNotFoundError:
+            return None
+        dirs.append(str(path))
+    return dirs
+
+
+class OptionalBuildExt(build_ext):
+    """build_ext that reports a failed build instead of failing the install."""
+
+    def run(self) -> None:
+        try:
+            super().run()
+        except Exception as exc:  # no compiler at all
+            _skipped(exc)
+
+    def build_extension(self, ext) -> None:
+        try:
+            super().build_extension(ext)
+        except Exception as exc:
+            _skipped(exc)
+
+
+def _skipped(exc: Exception) -> None:
+    print(
+        f"arsmc: the compiled batch regressor was not built ({type(exc).__name__}: {exc}); "
+        "batches use the composite-model path"
+    )
+
+
+def _extensions() -> list[Extension]:
+    include = _include_dirs()
+    if include is None:
+        print("arsmc: pin or cmeel-eigen headers not found; the compiled batch regressor is skipped")
+        return []
+    return [
+        Extension(
+            "arsmc._native.batch_regressor",
+            sources=["arsmc/_native/batch_regressor.cpp"],
+            include_dirs=include,
+            define_macros=_DEFINES,
+            extra_compile_args=["-std=c++17", "-O3", "-g0"],
+            language="c++",
+            optional=True,
+        )
+    ]
+
+
+setup(ext_modules=_extensions(), cmdclass={"build_ext": OptionalBuildExt})
