@@ -66,7 +66,7 @@ def _skipped(exc: Exception) -> None:
 def _extensions() -> list[Extension]:
     include = _include_dirs()
     if include is None:
-        print("arsmc: pin or cmeel-eigen headers not found; the compiled batch regressor is skipped")
+        print("arsmc: pin or cmeel-eigen headers not found; the batch regressor is not compiled")
         return []
     return [
         Extension(

@@ -6,9 +6,11 @@ selects and combines the basis columns in one compiled call. It holds a kinemati
 of the model: the regressor depends on the kinematics only, and the controller must
 not carry the true inertias.
 
-A batch of a small arm is served in chunks of K runs, each chunk by the same three
-calls on a composite of K copies of the arm (:mod:`arsmc.composite`): on the paper's
-arm that is 0.6 µs per run and call instead of 1 µs.
+A batch takes the compiled loop over Pinocchio's regressor (:mod:`arsmc.native`) where
+it is built: one call for all runs, about 0.3 µs per run and evaluation of the
+algorithm. Without it, a batch of a small arm is served in chunks of K runs, each chunk
+by the same three calls on a composite of K copies of the arm (:mod:`arsmc.composite`):
+on the paper's arm 0.6 µs per run and call instead of 1 µs. ``backend`` says which.
 """
 
 from __future__ import annotations

@@ -1,6 +1,8 @@
 """Side-by-side copies of one arm in one Pinocchio model, for batched regressor calls.
 
-Pinocchio has a batched forward dynamics (``abaInParallel``) but no batched regressor.
+The batch regressor's path where the compiled loop (:mod:`arsmc.native`) is not built,
+and the momentum observer's. Pinocchio has a batched forward dynamics
+(``abaInParallel``) but no batched regressor.
 A regressor call on a small arm is largely call overhead: on the paper's 2-joint arm,
 one ``computeJointTorqueRegressor`` costs 0.8 to 1.5 µs, of which the algorithm is
 about 0.5 µs. K copies of the arm fixed side by side to the universe form one model whose

@@ -8,6 +8,9 @@ run of this script it measures, in runs per second of wall time:
 * ``single``: runs with batch = 1, one after another, in this process (one core);
 * ``batched``: the same study with batch = ``--batch`` (64), in this process;
 * ``batched large``: batch = ``--large-batch`` (256), in this process;
+* ``batched, composite``: batch = ``--batch`` without the compiled batch regressor
+  (``arsmc.native``), i.e. the composite-model path a machine without a C++ compiler
+  takes;
 * ``local 1``, ``local 2``: batched on 1 and 2 local worker processes;
 * ``local 2, batch 1``: single runs on the same 2 workers (the fair comparison for
   ``local 2``);
@@ -15,7 +18,7 @@ run of this script it measures, in runs per second of wall time:
   if dask is not installed).
 
 The in-process figures are taken in ``--repeat`` interleaved rounds (single, batched,
-batched large, then again), so that a slow phase of a shared machine weighs on every
+batched large, composite, then again), so that a slow phase of a shared machine weighs on every
 configuration alike; the ratio batched / single is given per round and as the median
 of the rounds, in wall time and per second of this process's CPU time. The target:
 batched at least 5x single. Executors are started (and their workers warmed up on a
@@ -29,6 +32,7 @@ cProfile of one batch shows where the time goes::
 from __future__ import annotations
 
 import argparse
+import contextlib
 import cProfile
 import io
 import os
@@ -39,6 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
+from arsmc import native
 from arsmc.sweep import InlineExecutor, LocalExecutor, execute_batch, parse_study, run_sweep
 from arsmc.sweep.runs import expand, make_batches
 
@@ -72,6 +77,25 @@ def _throughput(study, executor, batch: int, limit: int, repeat: int) -> tuple[f
     """Best of ``repeat`` timings (wall, CPU)."""
     timings = [_timed(study, executor, batch, limit) for _ in range(repeat)]
     return max(w for w, _ in timings), max(c for _, c in timings)
+
+
+@contextlib.contextmanager
+def _composite_only(active: bool):
+    """Batches without the compiled regressor (its fallback path), in this process."""
+    if not active:
+        yield
+        return
+    saved = os.environ.get("ARSMC_NATIVE")
+    os.environ["ARSMC_NATIVE"] = "0"
+    native._library.cache_clear()
+    try:
+        yield
+    finally:
+        if saved is None:
+            os.environ.pop("ARSMC_NATIVE")
+        else:
+            os.environ["ARSMC_NATIVE"] = saved
+        native._library.cache_clear()
 
 
 def _warm(study, executor) -> None:
@@ -119,13 +143,16 @@ def main(argv: list[str] | None = None) -> int:
         "single": (1, args.single),
         "batched": (args.batch, args.runs),
         "batched large": (args.large_batch, max(args.runs, args.large_batch)),
+        "batched, composite": (args.batch, args.runs),
     }
     large = _study(max(args.runs, args.large_batch), args.duration)
     rounds: dict[str, list[tuple[float, float]]] = {name: [] for name in in_process}
+    print(f"compiled batch regressor: {'built' if native.available() else 'NOT built'}")
     for _ in range(args.repeat):
         for name, (batch, limit) in in_process.items():
             chosen = large if name == "batched large" else study
-            rounds[name].append(_timed(chosen, inline, batch, limit))
+            with _composite_only(name == "batched, composite"):
+                rounds[name].append(_timed(chosen, inline, batch, limit))
     for name, timings in rounds.items():
         results[name] = max(w for w, _ in timings)
         cpu[name] = max(c for _, c in timings)
@@ -157,7 +184,7 @@ def main(argv: list[str] | None = None) -> int:
         own = f"{cpu[name]:>12.2f}" if name in cpu else f"{'':>12}"
         print(f"{name:<20}{value:>10.2f}{value * args.duration:>11.2f}{own}")
     print()
-    for name in ("batched", "batched large"):
+    for name in ("batched", "batched large", "batched, composite"):
         batch = in_process[name][0]
         wall = [b[0] / a[0] for a, b in zip(rounds["single"], rounds[name], strict=True)]
         own = [b[1] / a[1] for a, b in zip(rounds["single"], rounds[name], strict=True)]
