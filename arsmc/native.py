@@ -55,7 +55,7 @@ def _library() -> ctypes.CDLL | None:
         path = folder / f"batch_regressor{suffix}"
         if path.is_file():
             try:
-                lib = ctypes.CDLL(str(path))
+                lib = ctypes.PyDLL(str(path))  # holds the GIL: a short call, no hand-off
             except OSError as exc:
                 warnings.warn(f"{path} does not load ({exc}); batches use composites", stacklevel=2)
                 return None
