@@ -44,6 +44,7 @@ _TYPES = {
     "JointModelRevoluteUnboundedUnaligned": (11, True),
 }
 _P, _INT = ctypes.c_void_p, ctypes.POINTER(ctypes.c_int)
+_ABI = 1  # arsmc_abi_version() of the C++ side this module speaks to
 
 
 @lru_cache(maxsize=1)
@@ -58,6 +59,14 @@ def _library() -> ctypes.CDLL | None:
                 lib = ctypes.PyDLL(str(path))  # holds the GIL: a short call, no hand-off
             except OSError as exc:
                 warnings.warn(f"{path} does not load ({exc}); batches use composites", stacklevel=2)
+                return None
+            version = getattr(lib, "arsmc_abi_version", None)
+            if version is None or version() != _ABI:
+                warnings.warn(
+                    f"{path} is a build of another version (rebuild with pip install); "
+                    "batches use composites",
+                    stacklevel=2,
+                )
                 return None
             lib.arsmc_arm_create.restype = _P
             lib.arsmc_arm_create.argtypes = [ctypes.c_int, _P, _P, _P, _P, _P]

@@ -173,3 +173,20 @@ def test_native_refuses_what_it_cannot_rebuild(robots, monkeypatch):
     robot = robots.get("kelly_2dof")
     evaluator = BasisRegressor(robot.model, paper.paper_basis(robot), batch=4)
     assert evaluator.backend == "composite"
+
+
+@native
+def test_native_that_disagrees_with_pinocchio_is_not_used(robots, monkeypatch):
+    from arsmc import native as native_module
+
+    original = native_module.NativeTriples.__call__
+
+    def off_by_a_bit(self, q, v_plus, v_minus, a, raw):
+        original(self, q, v_plus, v_minus, a, raw)
+        raw[:, 0] *= 1 + 1e-9
+
+    monkeypatch.setattr(native_module.NativeTriples, "__call__", off_by_a_bit)
+    robot = robots.get("kelly_2dof")
+    with pytest.warns(UserWarning, match="disagrees with Pinocchio"):
+        evaluator = BasisRegressor(robot.model, paper.paper_basis(robot), batch=4)
+    assert evaluator.backend == "composite"

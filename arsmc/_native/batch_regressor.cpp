@@ -28,6 +28,10 @@ using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::Ro
 
 extern "C" {
 
+// The interface's version: arsmc/native.py loads a library only if it matches (a stale
+// build from another version of this file is ignored, not called).
+int arsmc_abi_version() { return 1; }
+
 // Joint types: 0-2 revolute about x, y, z; 3 revolute about ``axis``; 4-6 prismatic
 // along x, y, z; 7 prismatic along ``axis``; 8-10 continuous about x, y, z;
 // 11 continuous about ``axis``. ``placements``: per joint a row-major rotation (9)
