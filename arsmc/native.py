@@ -11,22 +11,24 @@ types, axes, placements and parents.
 :class:`NativeTriples` checks the rebuilt arms against the Python model at random
 states before it is used; an arm it cannot rebuild (a joint type it does not know)
 or a failed check gives None and the batch takes the composite-model path. Set
-``ARSMC_NATIVE=0`` to turn the extension off.
+``ARSMC_NATIVE=0`` to turn the extension off, or build inside :func:`disabled`.
 """
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import importlib.machinery
 import os
 import warnings
+from collections.abc import Iterator
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["NativeTriples", "available"]
+__all__ = ["NativeTriples", "available", "disabled"]
 
 # Joint types the C++ side rebuilds (its arsmc_arm_create), with whether they carry an axis.
 _TYPES = {
@@ -47,10 +49,29 @@ _P, _INT = ctypes.c_void_p, ctypes.POINTER(ctypes.c_int)
 _ABI = 1  # arsmc_abi_version() of the C++ side this module speaks to
 
 
-@lru_cache(maxsize=1)
+_enabled = True  # off inside disabled()
+
+
+@contextlib.contextmanager
+def disabled() -> Iterator[None]:
+    """Batches built inside the block do without the extension (its fallback path)."""
+    global _enabled
+    saved, _enabled = _enabled, False
+    try:
+        yield
+    finally:
+        _enabled = saved
+
+
 def _library() -> ctypes.CDLL | None:
-    if os.environ.get("ARSMC_NATIVE", "1") == "0":
+    """The loaded extension, or None (not built, turned off, or another version)."""
+    if not _enabled or os.environ.get("ARSMC_NATIVE", "1") == "0":
         return None
+    return _load()
+
+
+@lru_cache(maxsize=1)
+def _load() -> ctypes.CDLL | None:
     folder = Path(__file__).parent / "_native"
     for suffix in importlib.machinery.EXTENSION_SUFFIXES:
         path = folder / f"batch_regressor{suffix}"
@@ -134,7 +155,7 @@ class NativeTriples:
 
     def __init__(self, lib, plus: pin.Model, free: pin.Model, gravity: pin.Model | None):
         self._lib = lib
-        self._arms = [_Arm(lib, m) for m in (plus, free)]
+        self._arms: list[_Arm | None] = [_Arm(lib, m) for m in (plus, free)]
         self._arms.append(_Arm(lib, gravity) if gravity is not None else None)
         self._handles = [a.handle if a is not None else None for a in self._arms]
 
@@ -155,18 +176,11 @@ class NativeTriples:
 
     def __call__(self, q, v_plus, v_minus, a, raw) -> None:
         """Fill ``raw`` from C-contiguous float64 arrays (B, nq) and (B, nv)."""
-        self._lib.arsmc_regressor_triples(
-            *self._handles,
-            raw.shape[0],
-            q.ctypes.data,
-            v_plus.ctypes.data,
-            v_minus.ctypes.data,
-            a.ctypes.data,
-            raw.ctypes.data,
-        )
+        self.bind(q, v_plus, v_minus, a, raw)()
 
     def bind(self, q, v_plus, v_minus, a, raw):
-        """``fill()``: :meth:`__call__` on fixed C-contiguous buffers."""
+        """``fill()``: the triples into ``raw`` from fixed C-contiguous buffers, with the
+        pointers taken once."""
         for x in (q, v_plus, v_minus, a, raw):
             if not (x.flags.c_contiguous and x.dtype == np.float64):
                 raise ValueError("native triples need C-contiguous float64 buffers")

@@ -79,25 +79,6 @@ def _throughput(study, executor, batch: int, limit: int, repeat: int) -> tuple[f
     return max(w for w, _ in timings), max(c for _, c in timings)
 
 
-@contextlib.contextmanager
-def _composite_only(active: bool):
-    """Batches without the compiled regressor (its fallback path), in this process."""
-    if not active:
-        yield
-        return
-    saved = os.environ.get("ARSMC_NATIVE")
-    os.environ["ARSMC_NATIVE"] = "0"
-    native._library.cache_clear()
-    try:
-        yield
-    finally:
-        if saved is None:
-            os.environ.pop("ARSMC_NATIVE")
-        else:
-            os.environ["ARSMC_NATIVE"] = saved
-        native._library.cache_clear()
-
-
 def _warm(study, executor) -> None:
     with tempfile.TemporaryDirectory() as folder:
         run_sweep(
@@ -151,7 +132,8 @@ def main(argv: list[str] | None = None) -> int:
     for _ in range(args.repeat):
         for name, (batch, limit) in in_process.items():
             chosen = large if name == "batched large" else study
-            with _composite_only(name == "batched, composite"):
+            off = name == "batched, composite"
+            with native.disabled() if off else contextlib.nullcontext():
                 rounds[name].append(_timed(chosen, inline, batch, limit))
     for name, timings in rounds.items():
         results[name] = max(w for w, _ in timings)

@@ -169,10 +169,15 @@ def test_native_refuses_what_it_cannot_rebuild(robots, monkeypatch):
     joint = model.addJoint(0, pin.JointModelSpherical(), pin.SE3.Identity(), "ball")
     model.appendBodyToJoint(joint, pin.Inertia.Random(), pin.SE3.Identity())
     assert native_module.NativeTriples.create(model, model, None) is None
-    monkeypatch.setattr(native_module, "_library", lambda: None)  # as with ARSMC_NATIVE=0
     robot = robots.get("kelly_2dof")
+    with native_module.disabled():
+        evaluator = BasisRegressor(robot.model, paper.paper_basis(robot), batch=4)
+    assert evaluator.backend == "composite"
+    monkeypatch.setenv("ARSMC_NATIVE", "0")
     evaluator = BasisRegressor(robot.model, paper.paper_basis(robot), batch=4)
     assert evaluator.backend == "composite"
+    monkeypatch.delenv("ARSMC_NATIVE")
+    assert BasisRegressor(robot.model, paper.paper_basis(robot), batch=4).backend == "native"
 
 
 @native
