@@ -1,7 +1,7 @@
 """The Slotine-Li regressor in a parameter basis, for a batch of states.
 
 A controller needs Y(q, dq, dq_r, ddq_r) in its own coordinates at every stage. This
-evaluator makes the three Pinocchio calls of the polarization identity (NOTES 3), then
+evaluator makes the three Pinocchio calls of the polarization identity (decisions §13), then
 selects and combines the basis columns in one compiled call. It holds a kinematic copy
 of the model: the regressor depends on the kinematics only, and the controller must
 not carry the true inertias.

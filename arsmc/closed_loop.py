@@ -2,7 +2,7 @@
 
 :class:`ClosedLoop` evaluates dX/dt for a batch of states: the plant's forces, the
 controller's torque and state derivative, the plant's acceleration under that torque
-(the K_D dS loop closed exactly, NOTES 2.4). Plant and controller are bound once to each
+(the K_D dS loop closed exactly, decisions §4). Plant and controller are bound once to each
 (state, derivative) buffer pair the integrator uses, so a stage makes no per-call
 argument handling. :class:`PlantOnly` is the plant alone under a held command, for the
 sampled mode.

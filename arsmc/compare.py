@@ -6,7 +6,7 @@ after minutes of simulation). :func:`run_comparison` runs them; a run that diver
 kept, marked, not raised.
 
 Step size per controller. The compared method with the paper's Γ is stiff: fixed-step
-RK4 diverges at dt = 1e-3 s and needs 1e-4 s (NOTES 2.12). So does any sliding law whose
+RK4 diverges at dt = 1e-3 s and needs 1e-4 s (decisions §12). So does any sliding law whose
 gain K_p on S is large against the inertia it acts on without the K_D armature (the
 Slotine-Li law with the paper's K_p diverges at 1e-3 s on the paper's arm). Unless the
 user set ``simulator.dt`` (in the file or with ``--set``), each run's dt is the smallest
@@ -183,7 +183,7 @@ def _step(experiment: Experiment, raw: dict[str, Any]) -> tuple[dict, str]:
     reasons, bound = [], base
     if controller in STIFF_STEPS and STIFF_STEPS[controller] < bound:
         bound = STIFF_STEPS[controller]
-        reasons.append("stiff with its Γ, NOTES 2.12")
+        reasons.append("stiff with its Γ, docs/decisions.md §12")
     rate = velocity_rate(experiment)
     if rate and _RK4_MARGIN / rate < bound:
         bound = _RK4_MARGIN / rate

@@ -1,7 +1,7 @@
 """External disturbance torques τ_d(t) acting on the plant's joints [N m].
 
 The controller never sees them; the plant adds them to the motor torque and reports
-the lumped perturbation to an ``oracle`` estimator only (NOTES 2.3).
+the lumped perturbation to an ``oracle`` estimator only (decisions §3).
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ and sampled.
 Configurations step with ``pin.integrate`` when nq differs from nv (continuous joints);
 otherwise compiled kernels combine the stages. ``integrate_continuous`` evaluates the
 controller at every stage; ``integrate_sampled`` runs it every ``control_dt`` with a
-zero-order hold and a filtered-difference acceleration (NOTES 2.4).
+zero-order hold and a filtered-difference acceleration (decisions §4).
 """
 
 from __future__ import annotations

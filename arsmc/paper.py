@@ -5,9 +5,9 @@ the paper's own equations, kept to check Pinocchio against them and to express �
 the paper's coordinates. Everything that runs uses the URDF ``kelly_2dof`` through
 Pinocchio like any other arm.
 
-θ = [θ1, θ2, θ3, b1, b2, θ4, θ5] (NOTES 2.6): inertia terms, viscous friction, then
+θ = [θ1, θ2, θ3, b1, b2, θ4, θ5] (decisions §6): inertia terms, viscous friction, then
 gravity terms. The paper's C(q, dq) gives the right C dq but is not the Christoffel
-factorization (NOTES 2.5); the regressor here uses the Christoffel one, as the
+factorization (decisions §5); the regressor here uses the Christoffel one, as the
 adaptive law needs.
 """
 
@@ -59,7 +59,7 @@ def closed_form_mass(q: np.ndarray, theta: np.ndarray = THETA) -> np.ndarray:
 
 
 def closed_form_coriolis(q: np.ndarray, dq: np.ndarray, theta: np.ndarray = THETA) -> np.ndarray:
-    """C(q, dq) as the paper prints it (right C dq, not skew-compatible; NOTES 2.5)."""
+    """C(q, dq) as the paper prints it (right C dq, not skew-compatible; decisions §5)."""
     h = theta[1] * np.sin(q[1])
     return np.array([[-2 * h * dq[1], -h * dq[1]], [h * dq[0], 0.0]])
 
@@ -89,7 +89,7 @@ def closed_form_regressor(
 
 
 def paper_basis(robot, samples: int = 50, seed: int = 0) -> ParameterBasis:
-    """θ in the paper's coordinates for an arm with the paper's structure (NOTES 2.10).
+    """θ in the paper's coordinates for an arm with the paper's structure (decisions §10).
 
     The split-gravity base set of the URDF (5 inertial/gravity parameters plus two
     viscous ones) spans the same regressor space as the paper's θ; the constant map

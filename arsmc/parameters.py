@@ -10,7 +10,7 @@ A :class:`ParameterBasis` holds P and K, so a regressor in base coordinates cost
 selection (and, for a basis other than the QR one, one small product) after the
 three Pinocchio calls.
 
-Two choices shape the set (NOTES 2.10):
+Two choices shape the set (decisions §10):
 
 * ``known_zeros``: standard inertial parameters that the URDF gives as exactly zero
   (products of inertia of a symmetric link, a centre of mass on the link axis) are

@@ -6,7 +6,7 @@ controller sees the state, and (``oracle`` estimator only) the lumped perturbati
 the plant chooses to report.
 
 The continuous-time law of the paper feeds the acceleration back (u = w - K_D ddq,
-NOTES 2.4). The plant closes that loop exactly: with diagonal K_D,
+decisions §4). The plant closes that loop exactly: with diagonal K_D,
 
     M ddq + h = w - K_D ddq   <=>   (M + K_D) ddq + h = w,
 
@@ -66,7 +66,7 @@ class Plant:
         disturbance_scale: Per-run factor on τ_d, (batch,); ones by default.
         saturate: Clip the motor torque at the URDF effort limits.
         perturbation: What the plant reports as F̃: ``"lumped"`` = τ_d - F_c (case a)
-            or ``"disturbance"`` = τ_d alone (case b) (NOTES 2.9).
+            or ``"disturbance"`` = τ_d alone (case b) (decisions §9).
     """
 
     def __init__(

@@ -112,7 +112,7 @@ def _per_term(value, shape: tuple[int, int]) -> np.ndarray:
 
 
 def paper_reference(omega: float = 1.0) -> Sinusoid:
-    """Eq. (20): q_d = (π/2 + sin(ω t), cos(ω t)) [rad]; ω is not given (NOTES 2.1)."""
+    """Eq. (20): q_d = (π/2 + sin(ω t), cos(ω t)) [rad]; ω is not given (decisions §1)."""
     return Sinusoid(
         offset=[math.pi / 2, 0.0],
         amplitude=[1.0, 1.0],

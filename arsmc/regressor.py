@@ -1,4 +1,4 @@
-"""The exact Slotine-Li regressor from three Pinocchio calls (NOTES 3).
+"""The exact Slotine-Li regressor from three Pinocchio calls (decisions §13).
 
 ``pin.computeJointTorqueRegressor(q, v, a)`` gives Y with Y π = M a + C(q, v) v + g.
 Passing (q, dq_r, ddq_r) would give C(q, dq_r) dq_r, the wrong term for an adaptive

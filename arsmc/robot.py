@@ -185,7 +185,7 @@ class Robot:
     def regressor(
         self, q: np.ndarray, dq: np.ndarray, dq_r: np.ndarray, ddq_r: np.ndarray
     ) -> np.ndarray:
-        """The exact Slotine-Li regressor Y(q, dq, dq_r, ddq_r) (NOTES 3).
+        """The exact Slotine-Li regressor Y(q, dq, dq_r, ddq_r) (decisions §13).
 
         ``Y @ robot.parameters`` equals M ddq_r + C(q, dq) dq_r + g + damping dq
         + coulomb sign(dq). Columns: the 10 standard inertial parameters of every body

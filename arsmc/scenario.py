@@ -122,11 +122,11 @@ _PAPER_ARM = "kelly_2dof"
 
 
 def paper_scenario(case: str = "a") -> dict[str, Any]:
-    """The paper's §5 worst condition on its arm, for case (a), (b) or (c) (NOTES 2.9).
+    """The paper's §5 worst condition on its arm, for case (a), (b) or (c) (decisions §9).
 
     (a) the proposed law, F̃ = τ_d - F_c; (b) the proposed law, F̃ = τ_d alone (Coulomb
     acts but the estimate does not target it); (c) the compared method (dt = 1e-4 s,
-    NOTES 2.12). λ_min = 1 reproduces the published bound (NOTES 2.2).
+    decisions §12). λ_min = 1 reproduces the published bound (decisions §2).
     """
     from . import paper
 

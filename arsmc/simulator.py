@@ -1,6 +1,6 @@
 """Fixed-step simulation of a plant under a controller, for one run or a batch.
 
-Two modes (NOTES 2.4):
+Two modes (decisions §4):
 
 * ``continuous``: the controller is evaluated at every integration stage and its
   acceleration feedback (the K_D dS term) is closed exactly by the plant. This is the

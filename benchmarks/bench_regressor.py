@@ -1,6 +1,6 @@
 """Cost of the exact Slotine-Li regressor against the raw Pinocchio calls it is built on.
 
-``SlotineLiRegressor.evaluate`` polarizes ``pin.computeJointTorqueRegressor`` (NOTES 3):
+``SlotineLiRegressor.evaluate`` polarizes ``pin.computeJointTorqueRegressor`` (decisions §13):
 the textbook form takes three calls, Y(q, (dq+dq_r)/2, ddq_r), Y(q, (dq-dq_r)/2, 0) and
 Y(q, 0, 0). The baseline here is those three raw calls with their velocities computed
 beforehand, so the ratio is what the evaluator costs on top of plain Pinocchio: the

@@ -121,7 +121,7 @@ def test_stiff_laws_get_a_smaller_step_unless_dt_is_set():
     assert plan["arsmc"].scenario["simulator"]["dt"] == 1e-3 and plan["arsmc"].note == ""
     compared = plan["compared"].scenario["simulator"]
     assert (compared["dt"], compared["output_dt"]) == (1e-4, 1e-3)
-    assert "NOTES 2.12" in plan["compared"].note
+    assert "docs/decisions.md §12" in plan["compared"].note
     slotine = plan["slotine-li"].scenario["simulator"]
     assert (slotine["dt"], slotine["output_dt"]) == (5e-4, 1e-3)
     assert "eig" in plan["slotine-li"].note

@@ -163,23 +163,64 @@ def test_method_md_covers_the_modules_of_the_law():
         "paper.py",
     ):
         assert f"`arsmc/{module}`" in text, module
-    cited = {
-        n for group in re.findall(r"NOTES ((?:2\.\d+(?:, )?)+)", text) for n in group.split(", ")
-    }
-    assert {
-        "2.1",
-        "2.2",
-        "2.3",
-        "2.4",
-        "2.5",
-        "2.6",
-        "2.7",
-        "2.8",
-        "2.9",
-        "2.10",
-        "2.11",
-        "2.12",
-    } <= cited
+    cited = {int(n) for n in re.findall(r"§(\d+)", " ".join(_decision_citations(text)))}
+    assert set(range(1, 14)) <= cited
+
+
+def _decision_citations(text: str) -> list[str]:
+    """Each "docs/decisions.md §N[, §M...]" citation of a text, as the run of sections."""
+    return re.findall(r"decisions(?:\.md)? (§\d+(?:(?:, | and |-)§\d+)*)", text)
+
+
+# -- decisions.md -------------------------------------------------------------------------
+def _decision_sections() -> dict[int, str]:
+    text = (DOCS / "decisions.md").read_text()
+    parts = re.split(r"^## §(\d+) ", text, flags=re.M)
+    return {int(n): body for n, body in zip(parts[1::2], parts[2::2], strict=True)}
+
+
+def test_decisions_md_has_thirteen_sections_each_with_paper_decision_and_numbers():
+    sections = _decision_sections()
+    assert list(sections) == list(range(1, 14))
+    for n, body in sections.items():
+        for part in ("**The paper.**", "**Decided.**", "**In numbers.**"):
+            assert part in body, f"§{n} lacks {part}"
+        numbers = body.split("**In numbers.**")[1]
+        assert re.search(r"\d", numbers), f"§{n} gives no number"
+
+
+def _repository_text_files() -> list[Path]:
+    skip = {".git", ".venv", "__pycache__", ".ruff_cache", ".mypy_cache", ".pytest_cache"}
+    files = []
+    for path in ROOT.rglob("*"):
+        parts = set(path.relative_to(ROOT).parts)
+        if parts & skip or any(p.endswith(".egg-info") or p == "build" for p in parts):
+            continue
+        if path.is_file() and path.suffix in {".py", ".md", ".toml", ".txt", ".cfg", ".sh", ""}:
+            files.append(path)
+    return files
+
+
+def test_every_decision_citation_names_an_existing_section():
+    sections = _decision_sections()
+    for path in _repository_text_files():
+        text = path.read_text(errors="replace")
+        for run in _decision_citations(text):
+            for n in re.findall(r"§(\d+)", run):
+                assert int(n) in sections, f"{path.relative_to(ROOT)} cites decisions §{n}"
+
+
+def test_the_repository_cites_nothing_outside_itself():
+    """No reference to the paper's notes or to a path outside the repository."""
+    pattern = re.compile(
+        "NO" + "TES|" + re.escape("../" + "shared") + "|" + re.escape("/" + "work/")
+    )
+    offenders = []
+    for path in _repository_text_files():
+        for number, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
+            if pattern.search(line):
+                offenders.append(f"{path.relative_to(ROOT)}:{number}: {line.strip()}")
+    assert not offenders, "\n".join(offenders)
 
 
 # -- quickstart.md, README ----------------------------------------------------------------

@@ -1,4 +1,4 @@
-"""The paper's section-5 results, run for real on the shipped arm (NOTES 2.2, 2.8, 2.9).
+"""The paper's section-5 results, run for real on the shipped arm (decisions §2, §8, §9).
 
 Measured here (20 s, ω = 1, RK4 at 1 ms): case (a) max|e| over the second half is
 (0.046, 0.011) rad with λ_min = 1 and (0.165, 0.062) rad with λ_min = 70.
@@ -55,7 +55,7 @@ def test_observer_tracks_within_20_percent_of_the_oracle(case_a):
 
 
 def test_torques_exceed_the_motor_limits_whatever_the_law(case_a):
-    """NOTES 2.8: rejecting a ~500 N m disturbance takes more than a 200 N m motor."""
+    """decisions §8: rejecting a ~500 N m disturbance takes more than a 200 N m motor."""
     peak = np.array(case_a.metrics["peak_torque"])
     assert peak[0] > 400.0 and peak[1] > 15.0
     compared = paper_scenario("c")

@@ -1,7 +1,7 @@
-"""The Kelly arm (kelly_2dof) against the paper's closed forms and its θ (§5, NOTES 2.5-2.7).
+"""The Kelly arm (kelly_2dof) against the paper's closed forms and its θ (§5, decisions §5-§7).
 
 Two comparisons: the closed forms with θ computed from the arm's physical constants
-(NOTES 2.7) must agree with Pinocchio to rounding, which checks their structure; with
+(decisions §7) must agree with Pinocchio to rounding, which checks their structure; with
 the paper's printed θ (three decimals) they agree to what that printing allows.
 """
 
@@ -13,7 +13,7 @@ from conftest import random_states, reference_torque_terms, relative_error
 
 from arsmc import paper
 
-# NOTES 2.7, SI units.
+# decisions §7, SI units.
 M1, M2, L1, LC1, LC2, I1, I2, G0 = 23.902, 3.880, 0.45, 0.091, 0.048, 1.266, 0.093, 9.81
 THETA_EXACT = np.array(
     [
@@ -123,7 +123,7 @@ def _mdot(mass, q, dq, h=1e-6):
 
 
 def test_printed_coriolis_is_not_skew_compatible(kelly, states):
-    """NOTES 2.5: the paper's C gives the right C dq, but Mdot - 2C is not skew with it."""
+    """decisions §5: the paper's C gives the right C dq, but Mdot - 2C is not skew with it."""
     for q, dq, _, _ in states:
         M_dot = _mdot(lambda x: paper.closed_form_mass(x, THETA_EXACT), q, dq)
         printed = paper.closed_form_coriolis(q, dq, THETA_EXACT)

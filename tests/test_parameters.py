@@ -92,7 +92,7 @@ def test_kelly_base_sizes(bases, split_gravity, known_zeros, rigid):
     """The planar 2R arm: 4 inertial/gravity parameters, 5 when gravity has its own.
 
     With its centres of mass on the link lines (known zeros), the arm has θ1, θ2 = θ5 g0/l1,
-    θ3, θ4 (NOTES 2.6): 4; split, the elbow's m2 lc2 enters inertia and gravity as two
+    θ3, θ4 (decisions §6): 4; split, the elbow's m2 lc2 enters inertia and gravity as two
     parameters: 5. Without known zeros, each link's centre of mass has a second
     coordinate across the link, one more gravity parameter per link: 6 and 8.
     """

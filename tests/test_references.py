@@ -102,7 +102,7 @@ def test_paper_disturbance_is_eq_21():
         ]
         np.testing.assert_allclose(d(t), expected, rtol=1e-10, atol=1e-9)
     peak = max(abs(d(t)[0]) for t in np.linspace(0, 20, 20001))
-    assert 480 < peak < 500  # NOTES 2.8: about 500 N m on joint 1
+    assert 480 < peak < 500  # decisions §8: about 500 N m on joint 1
 
 
 def test_sum_of_sines_offset():

@@ -1,4 +1,4 @@
-"""The Slotine-Li regressor against Pinocchio's M, C and g (NOTES 3).
+"""The Slotine-Li regressor against Pinocchio's M, C and g (decisions §13).
 
 Y(q, dq, dq_r, ddq_r) π must equal M ddq_r + C(q, dq) dq_r + g + damping dq
 + coulomb sign(dq) with the Christoffel C, on every arm, as shipped and with friction

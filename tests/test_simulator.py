@@ -92,7 +92,7 @@ def test_settings_steps():
 
 
 def test_divergence_is_reported_with_the_partial_result():
-    # The compared method is stiff: RK4 at 1 ms diverges (NOTES 2.12).
+    # The compared method is stiff: RK4 at 1 ms diverges (decisions §12).
     scenario = paper_scenario("c")
     scenario["simulator"].update(dt=1e-3, duration=5.0)
     scenario["simulator"].pop("output_dt")
@@ -111,7 +111,7 @@ def test_sampled_mode_refuses_an_unrealizable_kd_and_names_the_bound():
     with pytest.raises(RealizabilityError) as info:
         simulate({"simulator": {"mode": "sampled", "control_dt": 1e-3, "duration": 1.0}})
     assert info.value.key == "controller.KD"
-    assert info.value.bound > 100  # the paper's K_D is two orders beyond M (NOTES 2.4)
+    assert info.value.bound > 100  # the paper's K_D is two orders beyond M (decisions §4)
     assert "max|eig(M⁻¹K_D)|" in str(info.value)
     with pytest.warns(UserWarning, match="cannot realize"):
         result = simulate(

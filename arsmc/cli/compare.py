@@ -20,10 +20,10 @@ def register(sub: argparse._SubParsersAction) -> None:
             "Run each SCENARIO under each controller of --controllers (or, without it, each "
             "SCENARIO as written), then write DIR/metrics.csv, DIR/metrics.md and overlaid "
             "plots in the layout of the paper's figures 2-4. Unless simulator.dt is set, "
-            "a stiff law gets a smaller step: the compared method 1e-4 s (NOTES 2.12), a "
-            "sliding law whose K_p is large against the arm's inertia 1.4 / max "
-            "|eig((M + K_D)^-1 K_p)|; the output says so. A run that diverges is a row "
-            "saying so."
+            "a stiff law gets a smaller step: the compared method 1e-4 s "
+            "(docs/decisions.md §12), a sliding law whose K_p is large against the arm's "
+            "inertia 1.4 / max |eig((M + K_D)^-1 K_p)|; the output says so. A run that "
+            "diverges is a row saying so."
         ),
     )
     parser.add_argument(

@@ -66,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
             print(
                 "the paper's case (a): eq. (21) disturbance plus Coulomb 50 / 30 N m; "
                 "lambda_min = 1 is the value that reproduces the published bound "
-                "|e1| <= 0.06, |e2| <= 0.03 rad (NOTES 2.2)"
+                "|e1| <= 0.06, |e2| <= 0.03 rad (docs/decisions.md §2)"
             )
         print(format_metrics(result))
         written = ", ".join(p.name for p in plots)

@@ -5,14 +5,14 @@
     dF_est/dt = -(Γ/λ_min) diag(sign(E)) |S|,    E = F_est - F̃               (11, 12)
 
 The K_D dS term feeds back the acceleration: u = w - K_D ddq with
-w = Y θ̂ - K_p S + K_D ddq_r - F_est (NOTES 2.4). sign(E) needs the true perturbation
-F̃, which a real robot does not measure (NOTES 2.3); the estimator provides it:
+w = Y θ̂ - K_p S + K_D ddq_r - F_est (decisions §4). sign(E) needs the true perturbation
+F̃, which a real robot does not measure (decisions §3); the estimator provides it:
 ``oracle`` (the simulator's true F̃; simulation only) or ``observer`` (a momentum
 observer's residual r on the controller's own model, E ≈ F_est - r).
 
 λ_min is a positive design constant. The paper defines it as the smallest eigenvalue
 of μ_m I + K_D (at least 70 for its gains), but its published figures are reached
-only with λ_min near 1 (NOTES 2.2); the default is 1.
+only with λ_min near 1 (decisions §2); the default is 1.
 """
 
 from __future__ import annotations
@@ -64,7 +64,7 @@ class ArsmcController(AdaptiveSliding):
 
     Args:
         robot: The arm (kinematics and sizes only).
-        basis: Coordinates of θ̂ (the paper's θ for its arm, NOTES 2.10).
+        basis: Coordinates of θ̂ (the paper's θ for its arm, decisions §10).
         theta0: θ̂(0), (p,) or (B, p).
         Lambda, beta, Kp, KD, Gamma: Per-joint diagonals.
         gamma: Per-parameter diagonal, (p,).

@@ -7,7 +7,7 @@ and many in lock-step.
 
 The torque is returned in two parts, u = w - diag(K_a) ddq: ``w`` from the state, and
 a constant acceleration-feedback gain K_a (the K_D dS term of the paper's law,
-NOTES 2.4). Continuous mode closes that loop exactly in the plant; sampled mode feeds
+decisions §4). Continuous mode closes that loop exactly in the plant; sampled mode feeds
 back a filtered measured acceleration instead.
 """
 

@@ -3,7 +3,7 @@
     u = Y θ̂ - K_p S - F_est,     dθ̂/dt = -γ Yᵀ S,     dF_est/dt = Γ S.
 
 No acceleration feedback and no λ_min. With the paper's Γ = diag(15000, 10000) the
-closed loop is stiff: fixed-step RK4 needs dt = 1e-4 s (NOTES 2.12).
+closed loop is stiff: fixed-step RK4 needs dt = 1e-4 s (decisions §12).
 """
 
 from __future__ import annotations

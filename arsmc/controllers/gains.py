@@ -3,7 +3,7 @@
 Every gain is the diagonal of a diagonal matrix, one value per joint (or per parameter
 for γ). Validation names the key (``controller.Kp``) and says what was expected.
 
-γ is diagonal in the coordinates of θ̂, so the law depends on that basis (NOTES 2.10).
+γ is diagonal in the coordinates of θ̂, so the law depends on that basis (decisions §10).
 For the paper's arm θ̂ is the paper's θ = [θ1, θ2, θ3, b1, b2, θ4, θ5] (``basis =
 "paper"``), with θ̂(0) and γ as published. For any other arm the default basis
 (``basis = "auto"`` → ``"base"``) is the QR base set of the URDF's inertial
@@ -16,13 +16,13 @@ arm they are scaled by its inertia at the home posture, m_j = M(q_home)_jj (floo
 
     Λ_j = 5 1/s, β_j = 6 1/s² (e converges like (s + 2)(s + 3) once S = 0),
     K_D,j = 0.3 μ with μ the smallest eigenvalue of M(q_home) (so |eig(M⁻¹K_D)| stays
-        near 0.3 and a sampled 1 kHz loop can realize the K_D dS term, NOTES 2.4),
+        near 0.3 and a sampled 1 kHz loop can realize the K_D dS term, decisions §4),
     K_p,j = 50 (m_j + K_D,j) (S decays at about 50 1/s),
     Γ_j = 5000 m_j (the paper's Γ is about 6000 times its arm's inertia),
     γ_i = 0.02 max(|θ̂_i(0)|, 1e-3 max_k |θ̂_k(0)|): each parameter adapts at a rate in
         proportion to its own size. A uniform γ = 1 lets the light wrist links'
         estimates run away (kinova diverges in 0.8 s); with 0.5 |θ̂(0)| kinova drifts
-        off after 4 s (the published θ̂ law does not identify, NOTES 2.11); 0.02 gave
+        off after 4 s (the published θ̂ law does not identify, decisions §11); 0.02 gave
         max|e| over the second half of 10 s of 0.006 (panda), 0.002 (ur5), 0.02
         (kinova) rad. λ_min = 1,
     computed torque: ω_n = 10 rad/s, critically damped (K_p = 100, K_d = 20 per joint),

@@ -1,4 +1,4 @@
-"""A generalized-momentum disturbance observer on the controller's own model (NOTES 2.3).
+"""A generalized-momentum disturbance observer on the controller's own model (decisions §3).
 
 De Luca and Mattone (2003); Haddadin et al. (2017), "Robot collisions: a survey". With
 p̂ = M̂(q) dq,

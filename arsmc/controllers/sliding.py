@@ -32,7 +32,7 @@ class SlidingSurface:
     """Evaluates e, S, dq_r and ddq_r for a batch, into its own buffers.
 
     It also gives (dq + dq_r)/2 and (dq - dq_r)/2, the velocities of the regressor's
-    polarization identity (NOTES 3), from the same pass over the data.
+    polarization identity (decisions §13), from the same pass over the data.
 
     Args:
         Lambda: Diagonal of Λ [1/s], (nv,).

@@ -23,7 +23,7 @@ def plot_parameter_estimates(
 
     1 is the true value (the URDF's parameters in the controller's basis), so
     parameters of very different sizes share one axis; a parameter whose true value is
-    zero is drawn unscaled. The paper's θ̂ law does not identify θ (NOTES 2.11): drift
+    zero is drawn unscaled. The paper's θ̂ law does not identify θ (decisions §11): drift
     and sign changes are what it does.
     """
     names = result.info.get("parameter_names") or [
@@ -48,7 +48,7 @@ def plot_perturbation_estimates(
 ) -> Figure:
     """F_est,j(t) against the true lumped perturbation F̃_j(t) for every joint [N m].
 
-    F̃ is what the plant reports (τ_d - F_c in case a, τ_d in case b, NOTES 2.9);
+    F̃ is what the plant reports (τ_d - F_c in case a, τ_d in case b, decisions §9);
     the control law subtracts F_est, so F_est ≈ F̃ is the aim of eq. (11).
     """
     names = result.joint_names

@@ -152,7 +152,7 @@ def figure7(moved: SimulationResult, robot: Robot | None = None) -> Figure:
 def figure_lambda_min(
     paper_value: SimulationResult, defined_value: SimulationResult, bounds: Sequence[float]
 ) -> Figure:
-    """Tracking errors of case (a) with the two values of λ_min (NOTES 2.2), zoomed."""
+    """Tracking errors of case (a) with the two values of λ_min (decisions §2), zoomed."""
     runs = {
         f"λ_min = {paper_value.info.get('lambda_min'):g}": paper_value,
         f"λ_min = {defined_value.info.get('lambda_min'):g}": defined_value,

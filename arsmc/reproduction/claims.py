@@ -81,7 +81,7 @@ def _lambda_70(m: Metrics) -> Verdict:
     return Verdict(
         verdict.status,
         verdict.measured,
-        f"{verdict.note}; NOTES 2.2 predicts about (0.17, 0.065) rad",
+        f"{verdict.note}; docs/decisions.md §2 predicts about (0.17, 0.065) rad",
     )
 
 
@@ -155,7 +155,7 @@ CLAIMS: tuple[Claim, ...] = (
         "uub_observer",
         "The same bound when sign(E) comes from a momentum observer instead of the true "
         "perturbation (the oracle, which a real robot does not have).",
-        "project check (NOTES 2.3)",
+        "project check (docs/decisions.md §3)",
         _BOUND_TEXT,
         ("observer", "case_a"),
         _observer,

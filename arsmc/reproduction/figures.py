@@ -97,7 +97,7 @@ FIGURES: tuple[ReportFigure, ...] = (
         "extra_lambda_min.png",
         "λ_min = 1 against λ_min = 70",
         "Not in the paper: case (a) with the λ_min that reproduces the published "
-        "bound and with the paper's own definition of λ_min (NOTES 2.2)",
+        "bound and with the paper's own definition of λ_min (docs/decisions.md §2)",
         ("case_a", "lambda_min_70"),
         "arsmc compare scenarios/paper_case_a.toml scenarios/paper_lambda_min_70.toml "
         "(tracking_and_sliding_zoom.png)",
@@ -106,7 +106,7 @@ FIGURES: tuple[ReportFigure, ...] = (
         "extra_observer.png",
         "Observer against oracle",
         "Not in the paper: F_est and the error of case (a) when sign(E) comes from "
-        "the true perturbation (oracle) and from a momentum observer (NOTES 2.3)",
+        "the true perturbation (oracle) and from a momentum observer (docs/decisions.md §3)",
         ("case_a", "observer"),
         "arsmc compare scenarios/paper_case_a.toml scenarios/paper_observer.toml "
         "(tracking_and_sliding.png); arsmc simulate scenarios/paper_observer.toml "

@@ -131,7 +131,7 @@ def _lambda_section(study: Study, claims: list[ClaimResult]) -> list[str]:
         f"Measured tail max abs e: λ_min = 1 gives {one.measured} ({_MARK[one.status]}), "
         f"λ_min = 70 gives {seventy.measured} ({_MARK[seventy.status]}), against the "
         f"published {numbers(PAPER_BOUND, 'rad')}. {conclusion} Every other run of this "
-        "report uses λ_min = 1 (NOTES 2.2).",
+        "report uses λ_min = 1 (docs/decisions.md §2).",
         "",
     ]
 
@@ -200,7 +200,7 @@ def _decisions(study: Study) -> list[str]:
     steps = (
         f"- Fixed-step RK4 at {_ms(study, 'case_a')}; the compared method at "
         f"{_ms(study, 'case_c')}, because its Γ makes it stiff (it diverges at 1 ms, "
-        f"NOTES 2.12). Samples recorded every {spacing}."
+        f"docs/decisions.md §12). Samples recorded every {spacing}."
     )
     return [*_DECISIONS, steps, _OMEGA, ""]
 
@@ -208,21 +208,23 @@ def _decisions(study: Study) -> list[str]:
 _DECISIONS = [
     "## Decisions behind these numbers",
     "",
-    "Where the paper is silent or inconsistent the project decided (see docs/method.md "
-    "and the paper notes):",
+    "Where the paper is silent or inconsistent the project decided (docs/decisions.md gives "
+    "each decision with its reasons and numbers):",
     "",
-    "- λ_min = 1 unless stated: the value that reaches the published bound (NOTES 2.2).",
+    "- λ_min = 1 unless stated: the value that reaches the published bound (docs/decisions.md §2).",
     "- sign(E) needs the true perturbation F̃; the paper's runs use it (the *oracle*). The "
     "observer row shows what a momentum observer, which a real robot can run, gives "
-    "(NOTES 2.3).",
+    "(docs/decisions.md §3).",
     "- K_D dS is closed exactly in continuous time, as the paper's analysis does, through "
-    "the joint armature (M + K_D) ddq (NOTES 2.4).",
-    "- C(q, dq) is the Christoffel factorization (NOTES 2.5); θ̂ is adapted in the paper's "
-    "own seven coordinates (NOTES 2.6, 2.10).",
+    "the joint armature (M + K_D) ddq (docs/decisions.md §4).",
+    "- C(q, dq) is the Christoffel factorization (docs/decisions.md §5); θ̂ is adapted in "
+    "the paper's own seven coordinates (docs/decisions.md §6, §10).",
     "- No torque saturation: the paper claims the torques stay within the limits; the "
-    "simulation reports what they are (NOTES 2.8).",
+    "simulation reports what they are (docs/decisions.md §8).",
 ]
-_OMEGA = "- ω = 1 rad/s in the reference (20), which the paper does not give (NOTES 2.1)."
+_OMEGA = (
+    "- ω = 1 rad/s in the reference (20), which the paper does not give (docs/decisions.md §1)."
+)
 
 
 def render_report(
