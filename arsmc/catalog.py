@@ -27,7 +27,7 @@ class RobotEntry:
         path: Its URDF file.
         package_dirs: Folders that ``package://`` mesh paths are resolved against.
         origin: ``"arsmc"`` for shipped robots, ``"example-robot-data"`` otherwise.
-        lock_joints: Joints locked by default (the panda's fingers).
+        lock_joints: Joints locked by default; None: the gripper's (see :mod:`arsmc.urdf`).
         description: One line for listings.
     """
 
@@ -35,36 +35,30 @@ class RobotEntry:
     path: Path
     package_dirs: tuple[Path, ...]
     origin: str
-    lock_joints: tuple[str, ...] = ()
+    lock_joints: tuple[str, ...] | None = None
     description: str = ""
 
 
-# name -> (file below the robots folder, default locked joints, description). Left out:
-# so101 and finger_edu (a link with a singular inertia), talos_left_arm (mimic gripper).
-_EXAMPLE_ARMS: dict[str, tuple[str, tuple[str, ...], str]] = {
-    "panda": (
-        "panda_description/urdf/panda.urdf",
-        ("panda_finger_joint1", "panda_finger_joint2"),
-        "Franka Emika Panda, fingers locked",
-    ),
-    "ur3": ("ur_description/urdf/ur3_robot.urdf", (), "Universal Robots UR3"),
-    "ur5": ("ur_description/urdf/ur5_robot.urdf", (), "Universal Robots UR5"),
-    "ur10": ("ur_description/urdf/ur10_robot.urdf", (), "Universal Robots UR10"),
-    "double_pendulum": (
-        "double_pendulum_description/urdf/double_pendulum.urdf",
-        (),
-        "double pendulum",
-    ),
+# name -> (file below the robots folder, description). Their gripper joints are locked
+# by the general rule of arsmc.urdf (fingers, joints below a hand), not listed here.
+_EXAMPLE_ARMS: dict[str, tuple[str, str]] = {
+    "panda": ("panda_description/urdf/panda.urdf", "Franka Emika Panda"),
+    "ur3": ("ur_description/urdf/ur3_robot.urdf", "Universal Robots UR3"),
+    "ur5": ("ur_description/urdf/ur5_robot.urdf", "Universal Robots UR5"),
+    "ur10": ("ur_description/urdf/ur10_robot.urdf", "Universal Robots UR10"),
+    "double_pendulum": ("double_pendulum_description/urdf/double_pendulum.urdf", "double pendulum"),
     "double_pendulum_continuous": (
         "double_pendulum_description/urdf/double_pendulum_continuous.urdf",
-        (),
         "double pendulum with continuous joints",
     ),
-    "so100": ("so_arm_description/urdf/so100.urdf", (), "SO-100 arm"),
-    "z1": ("z1_description/urdf/z1.urdf", (), "Unitree Z1"),
-    "xarm7": ("xarm_description/urdf/xarm7.urdf", (), "UFactory xArm 7"),
-    "kinova": ("kinova_description/robots/kinova.urdf", (), "Kinova Jaco"),
-    "asr_twodof": ("asr_twodof_description/urdf/TwoDofs.urdf", (), "ASR planar 2-DOF arm"),
+    "so100": ("so_arm_description/urdf/so100.urdf", "SO-100 arm"),
+    "so101": ("so_arm_description/urdf/so101.urdf", "SO-101 arm"),
+    "finger_edu": ("finger_edu_description/robots/finger_edu.urdf", "TriFinger finger (edu)"),
+    "talos_left_arm": ("talos_data/robots/talos_left_arm.urdf", "TALOS left arm"),
+    "z1": ("z1_description/urdf/z1.urdf", "Unitree Z1"),
+    "xarm7": ("xarm_description/urdf/xarm7.urdf", "UFactory xArm 7"),
+    "kinova": ("kinova_description/robots/kinova.urdf", "Kinova Jaco"),
+    "asr_twodof": ("asr_twodof_description/urdf/TwoDofs.urdf", "ASR planar 2-DOF arm"),
 }
 
 _SHIPPED: dict[str, str] = {
@@ -100,15 +94,15 @@ def known_robots() -> dict[str, RobotEntry]:
     shipped = _shipped_dir()
     for name, description in _SHIPPED.items():
         entries[name] = RobotEntry(
-            name, shipped / f"{name}.urdf", (shipped,), "arsmc", (), description
+            name, shipped / f"{name}.urdf", (shipped,), "arsmc", None, description
         )
     erd = example_robot_data_dir()
     if erd is not None:
-        for name, (relative, locked, description) in _EXAMPLE_ARMS.items():
+        for name, (relative, description) in _EXAMPLE_ARMS.items():
             path = erd / relative
             if path.is_file():
                 entries[name] = RobotEntry(
-                    name, path, _package_dirs(erd), "example-robot-data", locked, description
+                    name, path, _package_dirs(erd), "example-robot-data", None, description
                 )
     return entries
 

@@ -14,7 +14,6 @@ reads the true parameters; see :mod:`arsmc.plant`).
 from __future__ import annotations
 
 import warnings
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -24,19 +23,10 @@ import pinocchio as pin
 
 from . import regressor as _regressor
 from .catalog import resolve_robot
-from .errors import (
-    InvalidInertiaError,
-    RobotFileError,
-    UnknownJointError,
-    UnsupportedRobotError,
-)
+from .errors import RobotFileError, UnsupportedRobotError
+from .urdf import Problem, read_urdf
 
 __all__ = ["Robot", "load_robot"]
-
-_MOVABLE = {"revolute", "continuous", "prismatic"}
-_REJECTED = {"floating": "a floating base joint", "planar": "a planar joint"}
-_URDF_TYPES = (*sorted(_MOVABLE), "fixed", *sorted(_REJECTED))
-_INERTIA_TOL = 1e-12
 
 
 @dataclass
@@ -56,7 +46,10 @@ class Robot:
         effort_limit: Effort limits [N m or N]; inf if absent.
         damping: Viscous friction coefficients from ``<dynamics damping>`` [N m s/rad].
         coulomb: Coulomb friction levels from ``<dynamics friction>`` [N m].
-        notes: What loading changed or noticed (degenerate limits treated as absent).
+        notes: What loading changed or noticed, one line per problem.
+        problems: The same as :class:`arsmc.urdf.Problem` records (element, reason, action).
+        content_hash: SHA-256 of the URDF file's bytes (results store it).
+        joint_kinds: ``"revolute"``, ``"continuous"`` or ``"prismatic"`` per joint.
     """
 
     name: str
@@ -72,11 +65,33 @@ class Robot:
     damping: np.ndarray
     coulomb: np.ndarray
     notes: tuple[str, ...] = ()
+    problems: tuple[Problem, ...] = ()
+    content_hash: str = ""
     full_model: pin.Model | None = field(default=None, repr=False)
+    geometry_xml: str = field(default="", repr=False)
     data: pin.Data = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         self.data = self.model.createData()
+
+    @property
+    def joint_kinds(self) -> tuple[str, ...]:
+        """Kind of each joint: ``"prismatic"``, ``"continuous"`` or ``"revolute"``."""
+        kinds = []
+        for i in range(1, self.model.njoints):
+            shortname = self.model.joints[i].shortname()
+            if "Prismatic" in shortname or shortname.startswith("JointModelP"):
+                kinds.append("prismatic")
+            elif "Unbounded" in shortname or shortname.startswith("JointModelRUB"):
+                kinds.append("continuous")
+            else:
+                kinds.append("revolute")
+        return tuple(kinds)
+
+    @property
+    def units(self) -> tuple[str, ...]:
+        """Unit of each joint coordinate: ``"m"`` for prismatic joints, else ``"rad"``."""
+        return tuple("m" if k == "prismatic" else "rad" for k in self.joint_kinds)
 
     # -- geometry, built on first use (meshes take most of the loading time) -----------
     @cached_property
@@ -95,11 +110,17 @@ class Robot:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # pinocchio warns about its own package_dirs use
             try:
-                geometry = pin.buildGeomFromUrdf(full, str(self.path), kind, package_dirs=dirs)
-            except ValueError as exc:
-                raise RobotFileError(
-                    str(self.path), f"geometry could not be loaded: {exc}"
-                ) from None
+                if self.geometry_xml:  # meshes already resolved to absolute paths
+                    geometry = pin.buildGeomFromUrdfString(full, self.geometry_xml, kind, dirs)
+                else:
+                    geometry = pin.buildGeomFromUrdf(full, str(self.path), kind, dirs)
+            except (ValueError, RuntimeError) as exc:
+                warnings.warn(
+                    f"{self.path.name}: geometry could not be loaded ({exc}); "
+                    "the robot is drawn without it",
+                    stacklevel=3,
+                )
+                return pin.GeometryModel()
         if self.locked_joints:
             ids = [full.getJointId(name) for name in self.locked_joints]
             _, geometry = pin.buildReducedModel(full, geometry, ids, pin.neutral(full))
@@ -216,31 +237,46 @@ class Robot:
         return _regressor.standard_parameter_names(self.model)
 
 
-def load_robot(source: str | Path, lock_joints: tuple[str, ...] | list[str] | None = None) -> Robot:
-    """Load a fixed-base serial arm.
+def load_robot(
+    source: str | Path,
+    lock_joints: tuple[str, ...] | list[str] | None = None,
+    *,
+    strict: bool = False,
+    package_dirs: tuple[str | Path, ...] | list[str | Path] = (),
+) -> Robot:
+    """Load a fixed-base arm (a chain or a tree) as its vendor ships it.
+
+    The file is read and checked by :func:`arsmc.urdf.read_urdf`: what is harmless is
+    tolerated, what is almost right is repaired with a warning, and every problem that
+    cannot be simulated is named in one error. The problems that were handled are kept
+    in :attr:`Robot.problems` and given as warnings, one line each.
 
     Args:
         source: A path to a URDF file, a shipped robot (``kelly_2dof``) or an
             example-robot-data arm (``panda``, ``ur5``, ...). ``arsmc robots`` lists them.
-        lock_joints: Joints to freeze at their neutral position. None takes the robot's
-            default (the panda's fingers); an empty tuple locks nothing.
+        lock_joints: Joints to freeze at their neutral position. None locks the
+            gripper's joints (finger-like names, or below a hand-like link, and the
+            mimic joints that follow them); an empty tuple locks nothing.
+        strict: Refuse what would otherwise be repaired (``robot.strict``).
+        package_dirs: More folders to resolve ``package://`` meshes against
+            (``robot.package_dirs``).
 
     Raises:
         UnknownRobotError: ``source`` is neither a file nor a known robot.
-        RobotFileError: The file is missing or not well-formed XML.
-        UnsupportedRobotError: Floating or planar base, mimic joints, no movable joint.
-        InvalidInertiaError: A link with non-positive mass or non-physical inertia.
+        RobotFileError: The file is missing, malformed, or cannot be simulated.
+        UnsupportedRobotError: Floating or planar joint, closed loop, no movable joint.
+        InvalidInertiaError: A link whose inertia is non-physical beyond repair.
         UnknownJointError: A joint to lock that the model does not have.
     """
     entry = resolve_robot(source)
     path = entry.path
-    locked = tuple(entry.lock_joints if lock_joints is None else lock_joints)
-    root = _parse_xml(path)
-    _validate(path, root, locked)
-    notes: list[str] = []
+    dirs = tuple(Path(p).expanduser().resolve() for p in package_dirs) + entry.package_dirs
+    chosen = entry.lock_joints if lock_joints is None else tuple(lock_joints)
+    description = read_urdf(path, lock_joints=chosen, strict=strict, package_dirs=dirs)
+    locked = description.locked
     try:
-        full_model = pin.buildModelFromUrdf(str(path))
-    except ValueError as exc:
+        full_model = pin.buildModelFromXML(description.model_xml)
+    except (ValueError, RuntimeError) as exc:
         raise RobotFileError(str(path), f"Pinocchio could not build it: {exc}") from None
     model = full_model
     if locked:
@@ -253,123 +289,33 @@ def load_robot(source: str | Path, lock_joints: tuple[str, ...] | list[str] | No
                 str(path), f"joint '{model.names[i]}' has {model.joints[i].nv} DOF, expected 1"
             )
     limits, limit_notes = _limits(model)
-    notes.extend(limit_notes)
+    problems = list(description.problems)
+    problems.extend(Problem(f"joint '{j}'", reason, action) for j, reason, action in limit_notes)
     robot = Robot(
         name=entry.name,
-        path=path,
+        path=path.resolve(),
         model=model,
         full_model=full_model,
-        package_dirs=entry.package_dirs,
+        package_dirs=dirs,
         joint_names=joint_names,
         locked_joints=locked,
         damping=np.array(model.damping, dtype=float),
         coulomb=np.array(model.friction, dtype=float),
-        notes=tuple(notes),
+        notes=tuple(str(p) for p in problems),
+        problems=tuple(problems),
+        content_hash=description.text_hash,
+        geometry_xml=description.geometry_xml,
         **limits,
     )
     _check_mass_matrix(robot)
-    for note in notes:
-        warnings.warn(f"{path.name}: {note}", stacklevel=2)
+    for problem in problems:  # one line each, every problem of the file at once
+        warnings.warn(f"{path.name}: {problem}", stacklevel=2)
     return robot
 
 
-def _parse_xml(path: Path) -> ET.Element:
-    if not path.is_file():
-        raise RobotFileError(str(path), "no such file")
-    try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as exc:
-        raise RobotFileError(str(path), f"malformed XML: {exc}") from None
-    if root.tag != "robot":
-        raise RobotFileError(str(path), f"root element is <{root.tag}>, expected <robot>")
-    return root
-
-
-def _validate(path: Path, root: ET.Element, locked: tuple[str, ...]) -> None:
-    """Reject what is not a fixed-base serial arm, before Pinocchio sees the file."""
-    where = str(path)
-    joints = root.findall("joint")
-    names = [j.get("name", "") for j in joints]
-    types = {j.get("name", ""): j.get("type", "") for j in joints}
-    for joint in joints:
-        kind = joint.get("type", "")
-        if kind not in _URDF_TYPES:
-            raise RobotFileError(
-                where,
-                f"joint '{joint.get('name')}' has type '{kind}', "
-                f"expected one of {', '.join(_URDF_TYPES)}",
-            )
-        if kind in _REJECTED:
-            raise UnsupportedRobotError(
-                where, f"joint '{joint.get('name')}' is {_REJECTED[kind]}; only fixed-base arms"
-            )
-    movable = [n for n in names if types[n] in _MOVABLE]
-    for name in locked:
-        if name not in movable:
-            raise UnknownJointError(where, name, movable)
-    for joint in joints:
-        name = joint.get("name", "")
-        if joint.find("mimic") is not None and name not in locked:
-            raise UnsupportedRobotError(
-                where, f"joint '{name}' is a mimic joint; lock it (lock_joints) or remove the mimic"
-            )
-    if not [n for n in movable if n not in locked]:
-        raise UnsupportedRobotError(where, "no movable joint (revolute, continuous, prismatic)")
-    children = {child.get("link", "") for j in joints if (child := j.find("child")) is not None}
-    roots = {link.get("name", "") for link in root.findall("link")} - children
-    if len(roots) != 1:
-        raise UnsupportedRobotError(where, f"expected one root link, found {sorted(roots)}")
-    for link in root.findall("link"):
-        _check_inertial(where, link)
-
-
-def _check_inertial(where: str, link: ET.Element) -> None:
-    inertial = link.find("inertial")
-    if inertial is None:
-        return
-    name = link.get("name", "?")
-    mass_el = inertial.find("mass")
-    inertia_el = inertial.find("inertia")
-    try:
-        mass = float(mass_el.get("value", "")) if mass_el is not None else 0.0
-        keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
-        v = {k: float(inertia_el.get(k, 0.0)) if inertia_el is not None else 0.0 for k in keys}
-    except (TypeError, ValueError) as exc:
-        raise InvalidInertiaError(where, name, f"unreadable inertial value ({exc})") from None
-    inertia = np.array(
-        [
-            [v["ixx"], v["ixy"], v["ixz"]],
-            [v["ixy"], v["iyy"], v["iyz"]],
-            [v["ixz"], v["iyz"], v["izz"]],
-        ]
-    )
-    values = [mass, *inertia.ravel()]
-    if not np.all(np.isfinite(values)):
-        raise InvalidInertiaError(where, name, "mass or inertia is not finite")
-    if mass == 0.0 and not inertia.any():
-        return  # a massless frame marker
-    if mass <= 0.0:
-        raise InvalidInertiaError(where, name, f"mass must be positive, got {mass:g} kg")
-    eig = np.linalg.eigvalsh(inertia)
-    scale = max(abs(eig).max(), 1e-300)
-    if eig[0] <= _INERTIA_TOL * scale:
-        raise InvalidInertiaError(
-            where,
-            name,
-            f"inertia is not positive definite (eigenvalues {np.round(eig, 9).tolist()})",
-        )
-    if eig[0] + eig[1] < eig[2] * (1.0 - 1e-9):
-        raise InvalidInertiaError(
-            where,
-            name,
-            "inertia violates the triangle inequality "
-            f"({eig[0]:.6g} + {eig[1]:.6g} < {eig[2]:.6g} kg m^2)",
-        )
-
-
-def _limits(model: pin.Model) -> tuple[dict, list[str]]:
+def _limits(model: pin.Model) -> tuple[dict, list[tuple[str, str, str]]]:
     """Limits per joint, with degenerate ones (effort 0, lower = upper) treated as absent."""
-    notes: list[str] = []
+    notes: list[tuple[str, str, str]] = []
     lower = np.full(model.nv, -np.inf)
     upper = np.full(model.nv, np.inf)
     velocity = np.array(model.velocityLimit, dtype=float)
@@ -384,18 +330,16 @@ def _limits(model: pin.Model) -> tuple[dict, list[str]]:
             if np.isfinite(lo) and np.isfinite(hi) and hi > lo:
                 lower[iv], upper[iv] = lo, hi
             elif hi == lo:
-                notes.append(f"joint '{name}' has position limits lower = upper = {lo:g}; ignored")
+                notes.append((name, f"position limits lower = upper = {lo:g}", "ignored"))
             elif hi < lo:
-                notes.append(
-                    f"joint '{name}' has position limits lower {lo:g} > upper {hi:g}; ignored"
-                )
+                notes.append((name, f"position limits lower {lo:g} > upper {hi:g}", "ignored"))
         if not effort[iv] > 0.0 or not np.isfinite(effort[iv]):
             if effort[iv] == 0.0:
-                notes.append(f"joint '{name}' has effort limit 0; treated as no limit")
+                notes.append((name, "no effort limit (0 or absent)", "none applied"))
             effort[iv] = np.inf
         if not velocity[iv] > 0.0 or not np.isfinite(velocity[iv]):
             if velocity[iv] == 0.0:
-                notes.append(f"joint '{name}' has velocity limit 0; treated as no limit")
+                notes.append((name, "no velocity limit (0 or absent)", "none applied"))
             velocity[iv] = np.inf
     limits = dict(
         position_lower=lower, position_upper=upper, velocity_limit=velocity, effort_limit=effort
@@ -407,7 +351,7 @@ def _check_mass_matrix(robot: Robot) -> None:
     M = robot.mass_matrix(robot.neutral())
     eig = np.linalg.eigvalsh(M)
     if not eig[0] > 1e-12 * max(eig[-1], 1e-300):
-        weak = robot.joint_names[int(np.argmin(np.diag(M)))]
+        weak = robot.joint_names[int(np.argmax(np.abs(np.linalg.eigh(M)[1][:, 0])))]
         raise UnsupportedRobotError(
             str(robot.path),
             f"the mass matrix is singular (smallest eigenvalue {eig[0]:.3g}): "

@@ -60,7 +60,7 @@ REJECTED = {
     "unknown_type": (
         urdf(*TWO_LINKS, joint("j2", "hinge", "l1", "l2")),
         RobotFileError,
-        "joint 'j2' has type 'hinge', expected one of continuous, prismatic, revolute",
+        "joint 'j2': has type 'hinge', expected one of continuous, prismatic, revolute",
     ),
     "floating": (
         urdf(*TWO_LINKS, joint("j2", "floating", "l1", "l2", "")),
@@ -71,11 +71,6 @@ REJECTED = {
         urdf(*TWO_LINKS, joint("j2", "planar", "l1", "l2", '<axis xyz="0 0 1"/>')),
         UnsupportedRobotError,
         "joint 'j2' is a planar joint",
-    ),
-    "mimic": (
-        urdf(*TWO_LINKS, joint("j2", "revolute", "l1", "l2", LIMIT + '<mimic joint="j1"/>')),
-        UnsupportedRobotError,
-        "joint 'j2' is a mimic joint; lock it (lock_joints)",
     ),
     "no_movable": (
         urdf(link("l1"), joint("j1", "fixed", "base", "l1", "")),
@@ -92,10 +87,10 @@ REJECTED = {
         InvalidInertiaError,
         "link 'l2': mass must be positive, got -1 kg",
     ),
-    "zero_mass_with_inertia": (
+    "zero_mass_with_inertia": (  # taken as massless, and then j2 moves nothing
         urdf(link("l1"), joint("j1", "revolute", "base", "l1"), link("l2", mass="0"), J2),
-        InvalidInertiaError,
-        "link 'l2': mass must be positive, got 0 kg",
+        UnsupportedRobotError,
+        "joint 'j2' moves no mass",
     ),
     "unreadable_mass": (
         urdf(link("l1", mass="heavy"), joint("j1", "revolute", "base", "l1")),
@@ -105,12 +100,14 @@ REJECTED = {
     "not_positive_definite": (
         urdf(link("l1", inertia=("0.1", "-0.1", "0.1")), joint("j1", "revolute", "base", "l1")),
         InvalidInertiaError,
-        "link 'l1': inertia is not positive definite",
+        "link 'l1': inertia is not physically consistent (principal moments -0.1, 0.1, 0.1 kg "
+        "m^2, one negative); the nearest consistent inertia differs by 58 %",
     ),
     "triangle_inequality": (
-        urdf(link("l1", inertia=("0.1", "0.1", "0.3")), joint("j1", "revolute", "base", "l1")),
+        urdf(link("l1", inertia=("0.1", "0.1", "0.5")), joint("j1", "revolute", "base", "l1")),
         InvalidInertiaError,
-        "link 'l1': inertia violates the triangle inequality (0.1 + 0.1 < 0.3 kg m^2)",
+        "link 'l1': inertia is not physically consistent (principal moments 0.1, 0.1, 0.5 kg "
+        "m^2: 0.1 + 0.1 < 0.5); the nearest consistent inertia differs by 33 %, beyond the 20 %",
     ),
     "massless_joint": (
         urdf(link("l1"), joint("j1", "revolute", "base", "l1"), '<link name="l2"/>', J2),
@@ -183,16 +180,16 @@ def test_degenerate_limits_are_absent_with_a_warning():
     assert len(robot.notes) == 6  # position, effort, velocity for each of the two joints
     assert np.all(np.isinf(robot.effort_limit)) and np.all(np.isinf(robot.velocity_limit))
     assert np.all(np.isinf(robot.position_lower)) and np.all(np.isinf(robot.position_upper))
-    for joint_name in ("joint1", "joint2"):
-        assert f"joint '{joint_name}' has effort limit 0; treated as no limit" in robot.notes
-        assert f"joint '{joint_name}' has position limits lower = upper = 0; ignored" in robot.notes
-        assert f"joint '{joint_name}' has velocity limit 0; treated as no limit" in robot.notes
+    for name in ("joint1", "joint2"):
+        assert f"joint '{name}': no effort limit (0 or absent) (none applied)" in robot.notes
+        assert f"joint '{name}': position limits lower = upper = 0 (ignored)" in robot.notes
+        assert f"joint '{name}': no velocity limit (0 or absent) (none applied)" in robot.notes
 
 
 def test_inverted_position_limits_are_absent_with_a_warning(write_urdf):
     inverted = '<axis xyz="0 1 0"/><limit lower="1" upper="-1" effort="10" velocity="2"/>'
     path = write_urdf("inverted", urdf(*TWO_LINKS, joint("j2", "revolute", "l1", "l2", inverted)))
-    with pytest.warns(UserWarning, match="joint 'j2' has position limits lower 1 > upper -1"):
+    with pytest.warns(UserWarning, match="joint 'j2': position limits lower 1 > upper -1 [(]ignored[)]"):
         robot = load_robot(path)
     np.testing.assert_array_equal(robot.position_lower, [-3, -np.inf])
     np.testing.assert_array_equal(robot.position_upper, [3, np.inf])
@@ -223,9 +220,11 @@ def test_panda_fingers_are_locked_by_default(robots):
     assert robot.joint_names == tuple(f"panda_joint{i}" for i in range(1, 8))
 
 
-def test_panda_without_locks_hits_the_mimic_finger():
-    with pytest.raises(UnsupportedRobotError, match="joint 'panda_finger_joint2' is a mimic joint"):
-        load_robot("panda", lock_joints=())
+def test_panda_without_locks_simulates_the_mimic_finger_as_a_joint():
+    with pytest.warns(UserWarning, match="joint 'panda_finger_joint2': mimics 'panda_finger_joint1'"):
+        robot = load_robot("panda", lock_joints=())
+    assert robot.nv == 9 and robot.joint_kinds[-2:] == ("prismatic", "prismatic")
+    assert robot.units == ("rad",) * 7 + ("m", "m")
 
 
 def test_locking_a_joint_freezes_it_at_zero(robots):
