@@ -189,7 +189,8 @@ def test_degenerate_limits_are_absent_with_a_warning():
 def test_inverted_position_limits_are_absent_with_a_warning(write_urdf):
     inverted = '<axis xyz="0 1 0"/><limit lower="1" upper="-1" effort="10" velocity="2"/>'
     path = write_urdf("inverted", urdf(*TWO_LINKS, joint("j2", "revolute", "l1", "l2", inverted)))
-    with pytest.warns(UserWarning, match="joint 'j2': position limits lower 1 > upper -1 [(]ignored[)]"):
+    message = "joint 'j2': position limits lower 1 > upper -1 [(]ignored[)]"
+    with pytest.warns(UserWarning, match=message):
         robot = load_robot(path)
     np.testing.assert_array_equal(robot.position_lower, [-3, -np.inf])
     np.testing.assert_array_equal(robot.position_upper, [3, np.inf])
@@ -221,7 +222,8 @@ def test_panda_fingers_are_locked_by_default(robots):
 
 
 def test_panda_without_locks_simulates_the_mimic_finger_as_a_joint():
-    with pytest.warns(UserWarning, match="joint 'panda_finger_joint2': mimics 'panda_finger_joint1'"):
+    message = "joint 'panda_finger_joint2': mimics 'panda_finger_joint1'"
+    with pytest.warns(UserWarning, match=message):
         robot = load_robot("panda", lock_joints=())
     assert robot.nv == 9 and robot.joint_kinds[-2:] == ("prismatic", "prismatic")
     assert robot.units == ("rad",) * 7 + ("m", "m")
