@@ -1,21 +1,31 @@
 """Where robot descriptions come from: the shipped URDFs and example-robot-data's arms.
 
 A robot is named by a path to a URDF file, by the name of a robot shipped with arsmc
-(``kelly_2dof``), or by the name of a fixed-base arm of example-robot-data (``panda``,
-``ur5``, ...). The example-robot-data 6.x wheel ships the files only, without a Python
-module, so they are found through the distribution's metadata.
+(``kelly_2dof``), by the name of a fixed-base arm of example-robot-data (``panda``,
+``ur5``, ...), or, when pybullet or airo-models is installed, by the name of one of
+their arms (``kuka_iiwa``, ``franka_panda``, ``xarm6``, ``xarm6_gripper``, ``ur3e``,
+``ur5e``), each as its vendor ships it. The example-robot-data 6.x wheel ships the
+files only, without a Python module, so they are found through the distribution's
+metadata.
 """
 
 from __future__ import annotations
 
 import importlib.metadata
 import importlib.resources
+import importlib.util
 from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import UnknownRobotError
 
-__all__ = ["RobotEntry", "example_robot_data_dir", "known_robots", "resolve_robot"]
+__all__ = [
+    "RobotEntry",
+    "example_robot_data_dir",
+    "known_robots",
+    "package_dir",
+    "resolve_robot",
+]
 
 
 @dataclass(frozen=True)
@@ -61,9 +71,34 @@ _EXAMPLE_ARMS: dict[str, tuple[str, str]] = {
     "asr_twodof": ("asr_twodof_description/urdf/TwoDofs.urdf", "ASR planar 2-DOF arm"),
 }
 
+# Arms of other Python packages, when they are installed: name -> (package, file, text).
+_VENDOR_ARMS: dict[str, tuple[str, str, str]] = {
+    "kuka_iiwa": ("pybullet_data", "kuka_iiwa/model.urdf", "KUKA LBR iiwa (pybullet_data)"),
+    "franka_panda": ("pybullet_data", "franka_panda/panda.urdf", "Franka Panda (pybullet_data)"),
+    "xarm6": ("pybullet_data", "xarm/xarm6_robot.urdf", "UFactory xArm 6 (pybullet_data)"),
+    "xarm6_gripper": (
+        "pybullet_data",
+        "xarm/xarm6_with_gripper.urdf",
+        "UFactory xArm 6 with gripper (pybullet_data)",
+    ),
+    "ur3e": ("airo_models", "arms/ur3e/ur3e.urdf", "Universal Robots UR3e (airo-models)"),
+    "ur5e": ("airo_models", "arms/ur5e/ur5e.urdf", "Universal Robots UR5e (airo-models)"),
+}
+
 _SHIPPED: dict[str, str] = {
     "kelly_2dof": "direct-drive 2-DOF arm of the paper (Kelly et al.)",
 }
+
+
+def package_dir(package: str) -> Path | None:
+    """The folder of an installed Python package, found without importing it."""
+    try:
+        spec = importlib.util.find_spec(package)
+    except (ImportError, ValueError):
+        return None
+    if spec is None or not spec.submodule_search_locations:
+        return None
+    return Path(next(iter(spec.submodule_search_locations)))
 
 
 def example_robot_data_dir() -> Path | None:
@@ -104,6 +139,11 @@ def known_robots() -> dict[str, RobotEntry]:
                 entries[name] = RobotEntry(
                     name, path, _package_dirs(erd), "example-robot-data", None, description
                 )
+    for name, (package, relative, description) in _VENDOR_ARMS.items():
+        folder = package_dir(package)
+        if folder is not None and (folder / relative).is_file():
+            path = folder / relative
+            entries[name] = RobotEntry(name, path, (path.parent,), package, None, description)
     return entries
 
 

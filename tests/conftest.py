@@ -12,6 +12,7 @@ import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Callable
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -138,3 +139,68 @@ def write_urdf(tmp_path: Path) -> Callable[[str, str], Path]:
         return path
 
     return write
+
+
+# The vendor corpus: name -> (joints tracked, joints locked by default). pybullet's and
+# airo-models' arms are skipped, with the reason, when the package is absent.
+VENDOR_ARMS: dict[str, tuple[int, tuple[str, ...]]] = {
+    "kelly_2dof": (2, ()),
+    "panda": (7, ("panda_finger_joint1", "panda_finger_joint2")),
+    "ur3": (6, ()),
+    "ur5": (6, ()),
+    "ur10": (6, ()),
+    "double_pendulum": (2, ()),
+    "double_pendulum_continuous": (2, ()),
+    "so100": (5, ("gripper",)),
+    "so101": (5, ("gripper",)),
+    "finger_edu": (3, ()),
+    "talos_left_arm": (7, ()),
+    "z1": (6, ("jointGripper",)),
+    "xarm7": (7, ()),
+    "kinova": (6, ()),
+    "asr_twodof": (2, ()),
+    "kuka_iiwa": (7, ()),
+    "franka_panda": (7, ("panda_finger_joint1", "panda_finger_joint2")),
+    "xarm6": (6, ()),
+    "xarm6_gripper": (
+        6,
+        (
+            "drive_joint",
+            "left_finger_joint",
+            "left_inner_knuckle_joint",
+            "right_outer_knuckle_joint",
+            "right_finger_joint",
+            "right_inner_knuckle_joint",
+        ),
+    ),
+    "ur3e": (6, ()),
+    "ur5e": (6, ()),
+}
+
+
+class VendorArm(NamedTuple):
+    name: str
+    path: Path
+    nv: int
+    locked: tuple[str, ...]
+
+
+@pytest.fixture(params=sorted(VENDOR_ARMS))
+def vendor_arm(request: pytest.FixtureRequest) -> VendorArm:
+    """Each arm of the corpus, as shipped (skipped if its package is not installed)."""
+    from arsmc.catalog import known_robots
+
+    name = request.param
+    known = known_robots()
+    if name not in known:
+        package = {
+            "kuka_iiwa": "pybullet",
+            "franka_panda": "pybullet",
+            "xarm6": "pybullet",
+            "xarm6_gripper": "pybullet",
+            "ur3e": "airo-models",
+            "ur5e": "airo-models",
+        }
+        pytest.skip(f"{name}: {package.get(name, 'example-robot-data')} is not installed")
+    nv, locked = VENDOR_ARMS[name]
+    return VendorArm(name, known[name].path, nv, locked)
