@@ -14,6 +14,12 @@ of the scenario's, :data:`STIFF_STEPS` for its controller, and 1.4 / λ with λ 
 :func:`velocity_rate`, rounded down to 1, 2 or 5 times a power of ten; samples are
 recorded at the scenario's spacing, so every run shares one time grid. Each run's
 :attr:`PlannedRun.note` says what was chosen and why.
+
+Gains. By default (``gains = "matched"``) every law's feedback gains that the scenario
+file and the overrides do not set are matched to the same closed-loop error dynamics
+(:mod:`arsmc.matching`: the same ω_n and damping, integral action where the law has
+it); :attr:`PlannedRun.gains` lists what was set. ``gains = "defaults"`` keeps each
+law's own defaults. The paper's case (a), run when no file is given, counts as set.
 """
 
 from __future__ import annotations
@@ -21,7 +27,7 @@ from __future__ import annotations
 import sys
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -30,8 +36,9 @@ import numpy as np
 from .controllers import ADAPTIVE, CONTROLLERS
 from .errors import ConfigError
 from .experiment import Experiment, build, simulate
+from .matching import MATCHED_KEYS, RULE, matched_gains, reference_inertia
 from .result import SimulationResult
-from .scenario import apply_overrides, load_scenario, resolve
+from .scenario import apply_overrides, load_scenario, paper_scenario, resolve
 from .simulator import SimulatorSettings
 
 if sys.version_info >= (3, 11):
@@ -40,14 +47,20 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 __all__ = [
+    "GAIN_MODES",
     "STIFF_STEPS",
     "Comparison",
     "PlannedRun",
+    "gain_rule",
+    "match_gains",
     "parse_controllers",
     "plan_comparison",
     "run_comparison",
     "velocity_rate",
 ]
+
+GAIN_MODES = ("matched", "defaults")
+"""How :func:`plan_comparison` sets the gains a scenario leaves open."""
 
 STIFF_STEPS: dict[str, float] = {"compared": 1e-4}
 """Integration step [s] of the controllers that need a smaller one than the scenario's."""
@@ -68,6 +81,7 @@ class PlannedRun:
         scenario: The resolved scenario (what is run).
         source: The scenario file, or None for the paper's case (a).
         note: How the step size was chosen, when it differs from the scenario's.
+        gains: The gains matched to the common error dynamics (empty if none were).
     """
 
     label: str
@@ -75,6 +89,7 @@ class PlannedRun:
     scenario: dict[str, Any]
     source: str | None
     note: str = ""
+    gains: dict[str, list[float]] = field(default_factory=dict)
 
 
 @dataclass
@@ -126,11 +141,37 @@ def parse_controllers(text: str | Sequence[str] | None) -> list[str] | None:
 
 
 def _raw(path: str | None, overrides: Sequence[str]) -> dict[str, Any]:
-    """What the user wrote (file plus overrides), before defaults are merged in."""
-    data: dict[str, Any] = {}
+    """What the user wrote (file plus overrides), before defaults are merged in; with no
+    file, the paper's case (a), whose gains are the paper's choice."""
+    data: dict[str, Any] = paper_scenario("a") if path is None else {}
     if path is not None:
         data = tomllib.loads(Path(path).read_text())
     return apply_overrides(data, list(overrides))
+
+
+def match_gains(
+    experiment: Experiment, raw: dict[str, Any], omega_n: float, damping: float
+) -> dict[str, list[float]]:
+    """The matched gains (:mod:`arsmc.matching`) of the experiment's law that ``raw``
+    (what the user wrote) leaves open."""
+    name = experiment.controller.name
+    given = raw.get("controller", {})
+    open_keys = [k for k in MATCHED_KEYS.get(name, ()) if k not in given]
+    if not open_keys:
+        return {}
+    times = np.linspace(0.0, experiment.settings.duration, 16)
+    robot = experiment.robot
+    postures = [robot.configuration(experiment.reference.sample(t)[0]) for t in times]
+    KD = getattr(experiment.controller, "KD", None)
+    gains = matched_gains(
+        name, reference_inertia(robot, postures), omega_n=omega_n, damping=damping, KD=KD
+    )
+    return {k: gains[k] for k in open_keys if k in gains}
+
+
+def gain_rule(omega_n: float = 10.0, damping: float = 1.0) -> str:
+    """The matching rule in one line, as ``arsmc compare`` prints it."""
+    return RULE.format(omega_n=omega_n, damping=damping)
 
 
 def velocity_rate(experiment: Experiment, samples: int = 16) -> float | None:
@@ -207,6 +248,10 @@ def plan_comparison(
     scenarios: Sequence[str | Path | None] = (None,),
     controllers: str | Sequence[str] | None = None,
     overrides: Sequence[str] = (),
+    *,
+    gains: str = "matched",
+    omega_n: float = 10.0,
+    damping: float = 1.0,
 ) -> list[PlannedRun]:
     """The runs of a comparison, each resolved and built once to check it.
 
@@ -215,10 +260,16 @@ def plan_comparison(
         controllers: Controller names (a list or ``"a,b"``); each scenario runs under
             each. None runs each scenario with its own controller.
         overrides: ``SECTION.KEY=VALUE`` strings applied to every run.
+        gains: ``"matched"``: the gains no file or override sets are matched to the
+            same error dynamics (:func:`gain_rule`); ``"defaults"``: each law's own.
+        omega_n: Natural frequency of the matched error dynamics [rad/s].
+        damping: Damping ratio of the matched error dynamics [-].
 
     Raises:
         ConfigError: Any bad file, key or controller name, before anything runs.
     """
+    if gains not in GAIN_MODES:
+        raise ConfigError("--gains", f"expected one of {', '.join(GAIN_MODES)}, got '{gains}'")
     scenarios = list(scenarios) or [None]
     if controllers is not None:
         controllers = parse_controllers(controllers)
@@ -231,20 +282,27 @@ def plan_comparison(
         stem = Path(source).stem if source else "paper_case_a"
         for name in names:
             scenario = resolve({**base, "controller": {**base["controller"], "name": name}})
-            simulator, note = _step(build(scenario), raw)  # build: bad keys fail now
+            experiment = build(scenario)  # bad keys fail now
+            matched = {}
+            if gains == "matched":
+                matched = match_gains(experiment, raw, omega_n, damping)
+                if matched:
+                    scenario["controller"].update(matched)
+                    experiment = build(scenario)
+            simulator, note = _step(experiment, raw)
             scenario["simulator"] = simulator
             if len(scenarios) > 1 and controllers is not None and len(controllers) > 1:
                 label = f"{stem} {name}"
             else:
                 label = stem if len(scenarios) > 1 else name
             SimulatorSettings(**{k: v for k, v in simulator.items() if k in _SETTINGS})
-            planned.append(PlannedRun(label, name, scenario, source, note))
+            planned.append(PlannedRun(label, name, scenario, source, note, matched))
     seen: dict[str, int] = {}
     unique = []
     for run in planned:
         count = seen[run.label] = seen.get(run.label, 0) + 1
         label = run.label if count == 1 else f"{run.label} ({count})"
-        unique.append(PlannedRun(label, run.controller, run.scenario, run.source, run.note))
+        unique.append(replace(run, label=label))
     return unique
 
 

@@ -24,6 +24,7 @@ from .controllers.base import Controller
 from .errors import ConfigError, OracleUnavailableError, SimulationDivergedError
 from .metrics import compute_metrics
 from .parameters import ParameterBasis, base_parameters
+from .payload import parse_plant_difference, plant_model, true_base_parameters
 from .plant import Plant
 from .result import SimulationResult
 from .robot import Robot, load_robot
@@ -247,8 +248,11 @@ def build(
 
     scale = float(plant_cfg.get("disturbance_scale", 1.0))
     per_run = np.ones(batch) if disturbance_scale is None else np.asarray(disturbance_scale, float)
+    difference = parse_plant_difference(plant_cfg, robot.model)
+    true_model = None if difference is None else plant_model(robot.model, difference)
     plant = Plant(
         robot,
+        model=true_model,
         batch=batch,
         coulomb=plant_cfg.get("coulomb"),
         coulomb_smoothing=float(plant_cfg.get("coulomb_smoothing", 0.0)),
@@ -296,6 +300,9 @@ def build(
         info.update(
             basis=basis.name, parameter_names=list(basis.names), theta_true=basis.values.tolist()
         )
+        if true_model is not None:
+            truth, residual = true_base_parameters(robot, basis, true_model)
+            info.update(theta_true=truth.tolist(), theta_true_residual=residual)
     elif name in ("computed-torque", "pd-gravity"):
         factor = float(ctrl_cfg.get("model_error", 1.2))
         if not (math.isfinite(factor) and factor > 0):

@@ -67,6 +67,8 @@ class Plant:
         saturate: Clip the motor torque at the URDF effort limits.
         perturbation: What the plant reports as F̃: ``"lumped"`` = τ_d - F_c (case a)
             or ``"disturbance"`` = τ_d alone (case b) (decisions §9).
+        model: The plant's true model, when it differs from the URDF's (a payload,
+            other link masses: :func:`arsmc.payload.plant_model`); None: the robot's.
     """
 
     def __init__(
@@ -81,6 +83,7 @@ class Plant:
         disturbance_scale=None,
         saturate: bool = False,
         perturbation: str = "lumped",
+        model: pin.Model | None = None,
     ) -> None:
         nv = robot.nv
         if perturbation not in _PERTURBATIONS:
@@ -90,7 +93,7 @@ class Plant:
         self.robot = robot
         self.batch = int(batch)
         self.nq, self.nv = robot.nq, nv
-        self.model = robot.model.copy()
+        self.model = (robot.model if model is None else model).copy()
         self.data = self.model.createData()
         self._loop_model = self.model
         self._loop_data = self.data

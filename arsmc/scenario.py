@@ -67,6 +67,14 @@ SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], str]]] = {
         "report_perturbation": ((bool,), "the plant can hand F̃ to an oracle estimator"),
         "q0": (_LIST_OR_NUMBER, "initial joint coordinates [rad]"),
         "dq0": (_LIST_OR_NUMBER, "initial joint velocities [rad/s]"),
+        "payload": ((dict,), "a payload the controller does not know: mass, com, inertia, link"),
+        "mass_factor": (_LIST_OR_NUMBER, "plant: factor on each link's mass, per link [-]"),
+        "inertia_factor": (
+            _LIST_OR_NUMBER,
+            "plant: factor on each link's inertia about its centre of mass, per link [-]",
+        ),
+        "parameter_spread": (_NUMBER, "plant: seeded random spread of the factors [-]"),
+        "seed": ((int,), "plant: seed of parameter_spread's draws"),
     },
     "reference": {
         "kind": ((str,), "paper | sinusoid | quintic | waypoints | hold"),

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..compare import Comparison, plan_comparison, run_comparison
+from ..compare import Comparison, gain_rule, plan_comparison, run_comparison
 from ..plots import plot_comparison
 from ..reproduction.claims import PAPER_BOUND
 from ..tables import metrics_table
@@ -23,7 +23,11 @@ def register(sub: argparse._SubParsersAction) -> None:
             "a stiff law gets a smaller step: the compared method 1e-4 s "
             "(docs/decisions.md §12), a sliding law whose K_p is large against the arm's "
             "inertia 1.4 / max |eig((M + K_D)^-1 K_p)|; the output says so. A run that "
-            "diverges is a row saying so."
+            "diverges is a row saying so. By default every law's feedback gains that the scenario and --set "
+            "leave open are matched to the same closed-loop error dynamics "
+            "e'' + 2 zeta omega_n e' + omega_n^2 e = 0 (sliding laws: Lambda = 2 zeta "
+            "omega_n, beta = omega_n^2, S decays at omega_n; computed torque: Kp = "
+            "omega_n^2, Kd = 2 zeta omega_n); --gains defaults keeps each law's own."
         ),
     )
     parser.add_argument(
@@ -38,6 +42,27 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="NAMES",
         help="comma-separated controller names, e.g. arsmc,compared,slotine-li "
         "(default: arsmc,compared with one scenario, each scenario's own with several)",
+    )
+    parser.add_argument(
+        "--gains",
+        choices=("matched", "defaults"),
+        default="matched",
+        help="matched: the same error dynamics for every law (default); defaults: each "
+        "law's own default gains",
+    )
+    parser.add_argument(
+        "--omega-n",
+        type=float,
+        default=10.0,
+        metavar="RAD_S",
+        help="natural frequency of the matched error dynamics [rad/s] (default 10)",
+    )
+    parser.add_argument(
+        "--damping",
+        type=float,
+        default=1.0,
+        metavar="ZETA",
+        help="damping ratio of the matched error dynamics (default 1)",
     )
     add_common_options(parser, out_help="output folder (default: out/compare_<scenario names>)")
     parser.add_argument(
@@ -74,10 +99,21 @@ def run(args: argparse.Namespace) -> int:
     controllers = args.controllers
     if controllers is None and len(scenarios) <= 1:
         controllers = "arsmc,compared"
-    plan = plan_comparison(scenarios or [None], controllers, args.overrides)
+    plan = plan_comparison(
+        scenarios or [None],
+        controllers,
+        args.overrides,
+        gains=args.gains,
+        omega_n=args.omega_n,
+        damping=args.damping,
+    )
     out = output_folder(args.out or _default_out(scenarios))
+    rule = _rule(plan, args)
     if not args.quiet:
+        print(rule)
         for run_ in plan:
+            if run_.gains:
+                print(f"{run_.label}: {_gain_text(run_.gains)}")
             if run_.note:
                 print(run_.note)
     comparison = run_comparison(plan, lambda r: progress_bar(r.label, args.quiet))
@@ -89,7 +125,9 @@ def run(args: argparse.Namespace) -> int:
     if args.save_results:
         written += [result.save(out / _file_name(label)) for label, result in labelled]
     written.append(write_text(out / "metrics.csv", table.to_csv()))
-    written.append(write_text(out / "metrics.md", _markdown(comparison, table.to_markdown())))
+    written.append(
+        write_text(out / "metrics.md", _markdown(comparison, table.to_markdown(), rule))
+    )
     if not args.quiet:
         print(table.to_text())
         for label in comparison.diverged:
@@ -98,12 +136,33 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _markdown(comparison: Comparison, table: str) -> str:
-    lines = ["# Comparison", "", "| run | controller | scenario | step |", "|---|---|---|---|"]
+def _rule(plan, args) -> str:
+    if args.gains == "defaults":
+        return "gains: each law's own defaults (--gains defaults), and what the scenario sets"
+    if not any(run_.gains for run_ in plan):
+        return "gains: as the scenarios set them (nothing left open to match)"
+    return gain_rule(args.omega_n, args.damping)
+
+
+def _gain_text(gains: dict[str, list[float]]) -> str:
+    return ", ".join(
+        f"{k} = [{', '.join(f'{v:.4g}' for v in values)}]" for k, values in gains.items()
+    )
+
+
+def _markdown(comparison: Comparison, table: str, rule: str = "") -> str:
+    lines = ["# Comparison", ""]
+    if rule:
+        lines += [rule[0].upper() + rule[1:] + ".", ""]
+    lines += [
+        "| run | controller | scenario | step | matched gains |",
+        "|---|---|---|---|---|",
+    ]
     for run in comparison.runs:
         simulator = run.scenario["simulator"]
         step = f"dt = {simulator['dt']:g} s" + (f" ({run.note})" if run.note else "")
         lines.append(
-            f"| {run.label} | {run.controller} | {run.source or 'paper case a'} | {step} |"
+            f"| {run.label} | {run.controller} | {run.source or 'paper case a'} | {step} "
+            f"| {_gain_text(run.gains) or '-'} |"
         )
     return "\n".join(lines) + "\n\nMetrics, one row per joint:\n\n" + table
