@@ -120,7 +120,9 @@ def _factors(key: str, value, size: int) -> np.ndarray:
     if array.ndim == 0:
         array = np.full(size, float(array))
     if array.shape != (size,):
-        raise ConfigError(key, f"expected one value or {size} (one per moving link), got {array.size}")
+        raise ConfigError(
+            key, f"expected one value or {size} (one per moving link), got {array.size}"
+        )
     if not np.all(np.isfinite(array)) or np.any(array <= 0):
         raise ConfigError(key, f"factors must be positive and finite, got {array.tolist()}")
     return array
@@ -142,7 +144,8 @@ def _inertia(value) -> np.ndarray:
     if not np.all(np.isfinite(matrix)):
         raise ConfigError("plant.payload.inertia", "values must be finite")
     eig = np.linalg.eigvalsh(matrix)
-    if eig[0] < -1e-12 or any(eig[i] > eig[(i + 1) % 3] + eig[(i + 2) % 3] + 1e-12 for i in range(3)):
+    triangle = all(eig[i] <= eig[(i + 1) % 3] + eig[(i + 2) % 3] + 1e-12 for i in range(3))
+    if eig[0] < -1e-12 or not triangle:
         raise ConfigError(
             "plant.payload.inertia",
             f"not the inertia of a real body (principal moments {np.round(eig, 6).tolist()} "
@@ -168,12 +171,16 @@ def _payload(table: Any, model: pin.Model, draw: float) -> Payload:
         raise ConfigError("plant.payload.mass", f"must not be negative, got {mass}")
     com = np.asarray(table.get("com", [0.0, 0.0, 0.0]), dtype=float)
     if com.shape != (3,) or not np.all(np.isfinite(com)):
-        raise ConfigError("plant.payload.com", f"expected 3 finite values [m], got {table.get('com')!r}")
+        raise ConfigError(
+            "plant.payload.com", f"expected 3 finite values [m], got {table.get('com')!r}"
+        )
     inertia = _inertia(table["inertia"]) if "inertia" in table else np.zeros((3, 3))
     link = table.get("link") or last_moving_link(model)
     if not isinstance(link, str) or not model.existFrame(link):
         bodies = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
-        raise ConfigError("plant.payload.link", f"no link '{link}'; expected one of {', '.join(bodies)}")
+        raise ConfigError(
+            "plant.payload.link", f"no link '{link}'; expected one of {', '.join(bodies)}"
+        )
     return Payload(float(mass) * draw, com, inertia, link)
 
 

@@ -125,9 +125,7 @@ def run(args: argparse.Namespace) -> int:
     if args.save_results:
         written += [result.save(out / _file_name(label)) for label, result in labelled]
     written.append(write_text(out / "metrics.csv", table.to_csv()))
-    written.append(
-        write_text(out / "metrics.md", _markdown(comparison, table.to_markdown(), rule))
-    )
+    written.append(write_text(out / "metrics.md", _markdown(comparison, table.to_markdown(), rule)))
     if not args.quiet:
         print(table.to_text())
         for label in comparison.diverged:
