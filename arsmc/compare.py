@@ -143,8 +143,10 @@ def parse_controllers(text: str | Sequence[str] | None) -> list[str] | None:
 def _raw(path: str | None, overrides: Sequence[str]) -> dict[str, Any]:
     """What the user wrote (file plus overrides), before defaults are merged in; with no
     file, the paper's case (a), whose gains are the paper's choice."""
-    data: dict[str, Any] = paper_scenario("a") if path is None else {}
-    if path is not None:
+    data: dict[str, Any] = {}
+    if path is None:
+        data = {"controller": paper_scenario("a")["controller"]}
+    else:
         data = tomllib.loads(Path(path).read_text())
     return apply_overrides(data, list(overrides))
 

@@ -31,10 +31,12 @@ __all__ = [
     "SCHEMA",
     "apply_overrides",
     "defaults_for",
+    "is_key",
     "load_scenario",
     "paper_scenario",
     "parse_override",
     "resolve",
+    "set_key",
 ]
 
 _NUMBER = (int, float)
@@ -281,11 +283,36 @@ def parse_override(text: str) -> tuple[str, str, Any]:
     return section, key, value
 
 
+def is_key(section: str, key: str) -> bool:
+    """True for a key of the schema, or ``table.sub`` under a table-valued key
+    (``plant.payload.mass``: the sub-table's own keys are checked where it is used)."""
+    table = SCHEMA.get(section, {})
+    head, dot, _ = key.partition(".")
+    if not dot:
+        return key in table
+    return head in table and dict in table[head][0]
+
+
+def set_key(data: dict[str, Any], section: str, key: str, value: Any) -> None:
+    """``data[section][key] = value``; ``table.sub`` keys go into the sub-table."""
+    head, dot, sub = key.partition(".")
+    if dot and is_key(section, key):
+        table = data.setdefault(section, {}).get(head)
+        table = dict(table) if isinstance(table, dict) else {}
+        table[sub] = value
+        data[section][head] = table
+    else:
+        data.setdefault(section, {})[key] = value
+
+
 def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
-    """Apply ``--set SECTION.KEY=VALUE`` overrides (checked like file keys)."""
+    """Apply ``--set SECTION.KEY=VALUE`` overrides (checked like file keys);
+    ``--set plant.payload.mass=2`` sets one key of a sub-table."""
     data = copy.deepcopy(data)
     for text in overrides:
         section, key, value = parse_override(text)
-        _check_types({section: {key: value}}, "--set")
-        data.setdefault(section, {})[key] = value
+        check: dict[str, Any] = {}
+        set_key(check, section, key, value)
+        _check_types(check, "--set")
+        set_key(data, section, key, value)
     return data

@@ -37,8 +37,15 @@ def _toml(value) -> str:
 
 
 def _type_name(types: tuple[type, ...]) -> str:
-    words = {"str": "string", "list": "list", "int": "number", "float": "number", "bool": "boolean"}
-    order = ["number", "string", "boolean", "list"]
+    words = {
+        "str": "string",
+        "list": "list",
+        "int": "number",
+        "float": "number",
+        "bool": "boolean",
+        "dict": "table",
+    }
+    order = ["number", "string", "boolean", "list", "table"]
     names = {words[t.__name__] for t in types}
     return " or ".join(sorted(names, key=order.index))
 

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..errors import ConfigError, StudyError
-from ..scenario import SCHEMA, resolve
+from ..scenario import SCHEMA, is_key, resolve, set_key
 
 __all__ = ["AXIS_KEYS", "DISTRIBUTIONS", "PER_RUN", "Axis", "check_keys", "parse_axis"]
 
@@ -142,7 +142,7 @@ def parse_axis(i: int, spec: dict[str, Any], joints, parameters, source) -> Axis
         label = vary
     else:
         section, dot, key = vary.partition(".")
-        if not dot or section not in SCHEMA or key not in SCHEMA[section]:
+        if not dot or section not in SCHEMA or not is_key(section, key):
             raise StudyError(
                 f"{where}.vary",
                 f"expected {', '.join(PER_RUN)} or a scenario key SECTION.KEY, got '{vary}'",
@@ -251,6 +251,8 @@ def _check_values(axis: Axis, where: str, source) -> None:
     )
     for value in samples:
         try:
-            resolve({section: {key: value}})
+            data: dict[str, Any] = {}
+            set_key(data, section, key, value)
+            resolve(data)
         except ConfigError as exc:
             raise StudyError(f"{where}.values", f"{exc.reason} (as {axis.vary})", source) from None

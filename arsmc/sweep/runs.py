@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from ..scenario import set_key
 from .axes import Axis
 from .study import Study
 
@@ -106,7 +107,7 @@ def _scenario_for(study: Study, run: Run) -> dict[str, Any]:
     for axis in study.axes:
         if not axis.per_run:
             section, _, key = axis.vary.partition(".")
-            scenario.setdefault(section, {})[key] = copy.deepcopy(run.values[axis.label])
+            set_key(scenario, section, key, copy.deepcopy(run.values[axis.label]))
     return scenario
 
 
