@@ -1,0 +1,338 @@
+"""The digital controller: a law as a robot runs it, one sample per period.
+
+:class:`SampledController` is one period of any registered law for B runs in
+lock-step; :class:`DigitalController` is that step for one run, with numpy (nv,)
+arrays in and out, for a robot's loop or another simulator. ``simulator.mode =
+"sampled"`` runs :class:`SampledController` itself between the plant's steps, so a
+sampled simulation tests the code a robot would run.
+
+One period at t_k, from what a robot has at that instant:
+
+1. the encoder pipeline (:mod:`arsmc.sensors`) turns the true (q, dq) into the
+   measured coordinates x_k and velocity v_k;
+2. the acceleration of the K_D dS term is estimated from the controller's own velocity
+   samples, â_k = â_(k-1) + α ((v_k - v_(k-1))/T - â_(k-1)), α = 1 - exp(-2π f_a T)
+   with f_a = ``simulator.acceleration_cutoff`` (docs/decisions.md §14);
+3. the law gives w_k and dz_k from (x_k, v_k, q_d(t_k), z_k); the command is
+   u_k = w_k - K_D â_k, clipped at the effort limits when the plant saturates and
+   rounded to the drive's torque step;
+4. the torque applied over [t_k, t_(k+1)) is u_(k-d) (d = ``actuators.delay``; zero
+   before the first command), and an observer is completed with it: the controller
+   knows the torque it sent;
+5. the state advances by forward Euler over the period: z_(k+1) = z_k + T dz_k.
+
+It never reads the plant: an ``oracle`` estimator (the plant's true perturbation) is
+refused.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numba
+import numpy as np
+
+from .controllers.base import Controller
+from .errors import OracleUnavailableError
+from .references import Reference
+from .sensors import VELOCITY_SOURCES, Actuators, Sensors, measure
+
+__all__ = ["DigitalController", "SampledController", "digital_controller"]
+
+
+@numba.njit(cache=True)
+def _actuate(
+    w, v, last_v, accel, alpha, period, gain, update, saturate, limit, resolution, queue, head, out, unsaturated
+):  # pragma: no cover
+    """Steps 2-4 for a batch: the acceleration estimate, the command, its delay.
+
+    ``queue`` (d, B, nv) holds the d commands not yet applied, oldest at ``head``.
+    Returns the new head.
+    """
+    B, n = w.shape
+    d = queue.shape[0]
+    for b in range(B):
+        for j in range(n):
+            if update:
+                accel[b, j] += alpha * ((v[b, j] - last_v[b, j]) / period - accel[b, j])
+            last_v[b, j] = v[b, j]
+            u = w[b, j] - gain[j] * accel[b, j]
+            unsaturated[b, j] = u
+            step = resolution[j]
+            if step > 0.0:
+                u = step * np.floor(u / step + 0.5)
+            if saturate:
+                u = min(max(u, -limit[j]), limit[j])
+            if d == 0:
+                out[b, j] = u
+            else:
+                out[b, j] = queue[head, b, j]
+                queue[head, b, j] = u
+    return head if d == 0 else (head + 1) % d
+
+
+@numba.njit(cache=True)
+def _advance(z, dz, period):  # pragma: no cover
+    B, n = z.shape
+    for b in range(B):
+        for i in range(n):
+            z[b, i] += period * dz[b, i]
+
+
+class SampledController:
+    """One period of a law for B runs: measure, estimate, command, delay, advance.
+
+    Args:
+        robot: The arm (sizes; coordinates of continuous joints).
+        controller: The law, built for B runs; not an ``oracle`` estimator.
+        reference: q_d, dq_d, ddq_d of t.
+        period: Controller period T [s].
+        sensors: The encoder pipeline.
+        actuators: Delay, torque step, saturation.
+        acceleration_cutoff: f_a of the acceleration estimate [Hz].
+
+    Raises:
+        OracleUnavailableError: The law needs the plant's true perturbation.
+    """
+
+    def __init__(
+        self,
+        robot,
+        controller: Controller,
+        reference: Reference,
+        period: float,
+        sensors: Sensors,
+        actuators: Actuators,
+        acceleration_cutoff: float = 50.0,
+    ) -> None:
+        if controller.needs_perturbation:
+            raise OracleUnavailableError(
+                "controller.estimator",
+                "a digital controller sees only what a robot measures (positions, velocities, "
+                "its own torques); the 'oracle' estimator reads the plant's true perturbation "
+                "F̃. Use estimator = 'observer' (or mode = 'continuous' for the oracle)",
+            )
+        B, nq, nv = controller.batch, robot.nq, robot.nv
+        self.robot, self.controller, self.reference = robot, controller, reference
+        self.period = float(period)
+        self.sensors, self.actuators = sensors, actuators
+        self.batch, self.nq, self.nv = B, nq, nv
+        self.euclidean = nq == nv
+        self.alpha = 1.0 - math.exp(-2.0 * math.pi * acceleration_cutoff * self.period)
+        self.alpha_v = sensors.velocity_alpha(self.period)
+        self._source = VELOCITY_SOURCES.index(sensors.velocity)
+        self._rng = np.random.default_rng(sensors.seed)
+        scale = np.stack(
+            [
+                sensors.position_noise,
+                sensors.velocity_noise
+                if sensors.velocity_noise is not None
+                else np.zeros(nv),
+            ]
+        )
+        self._noise_scale = scale[:, None, :]
+        self._no_noise = np.zeros((0, B, nv))
+        self.x = np.zeros((B, nv))  # measured coordinates
+        self.q = self.x if self.euclidean else np.zeros((B, nq))  # measured configuration
+        self.v = np.zeros((B, nv))  # velocity estimate
+        self._x_true = np.zeros((B, nv))
+        self._previous = np.zeros((B, nv))
+        self._velocity = np.zeros((B, nv))
+        self._last_v = np.zeros((B, nv))
+        self.acceleration = np.zeros((B, nv))
+        self.z = np.zeros((B, controller.state_size))
+        self.dz = np.zeros_like(self.z)
+        self.w = np.zeros((B, nv))
+        self.tau = np.zeros((B, nv))
+        self.unsaturated = np.zeros((B, nv))
+        self._queue = np.zeros((actuators.delay, B, nv))
+        self._head = 0
+        self._started = False
+        self.ref = np.zeros((3, nv))
+        self._gain = np.ascontiguousarray(controller.acceleration_gain, dtype=float)
+        self._control = controller.bind(self.q, self.x, self.v, self.z, self.dz, self.w)
+        self._complete = controller.complete if controller.needs_applied_torque else None
+
+    def _coordinates(self, q: np.ndarray) -> np.ndarray:
+        if self.euclidean:
+            return q
+        for b in range(self.batch):
+            self._x_true[b] = self.robot.coordinates(q[b])
+        return self._x_true
+
+    def reset(self, q: np.ndarray, dq: np.ndarray, t: float = 0.0) -> None:
+        """Start at configurations q (B, nq) and velocities dq (B, nv) at time t [s].
+
+        The law's state is its initial state there; the velocity pipeline starts at dq
+        (the encoder's previous sample is taken one period back along dq), the
+        acceleration estimate at zero, the delay line empty (zero torque).
+        """
+        q = np.asarray(q, dtype=float).reshape(self.batch, self.nq)
+        dq = np.asarray(dq, dtype=float).reshape(self.batch, self.nv)
+        x = self._coordinates(q)
+        self._previous[:] = x - self.period * dq
+        self._velocity[:] = dq
+        self._last_v[:] = dq
+        self.acceleration[:] = 0.0
+        self.z[:] = self.controller.initial_state(q, dq)
+        self.dz[:] = 0.0
+        self._queue[:] = 0.0
+        self._head = 0
+        self._started = False
+        self._rng = np.random.default_rng(self.sensors.seed)
+        self.t = float(t)
+
+    def __call__(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """One period at t [s] from the true q (B, nq), dq (B, nv); the torque (B, nv).
+
+        Returns ``self.tau``, the torque to hold over [t, t + T) (overwritten by the
+        next call).
+        """
+        sensors = self.sensors
+        noise = (
+            self._rng.standard_normal((2, self.batch, self.nv)) * self._noise_scale
+            if sensors.noisy
+            else self._no_noise
+        )
+        measure(
+            self._coordinates(q),
+            dq,
+            noise,
+            sensors.resolution,
+            self._source,
+            self.alpha_v,
+            self.period,
+            self._previous,
+            self._velocity,
+            self.x,
+            self.v,
+        )
+        if not self.euclidean:
+            for b in range(self.batch):
+                self.q[b] = self.robot.configuration(self.x[b])
+        self.reference.sample_into(t, self.ref)
+        self._control(t, self.ref, None)
+        actuators = self.actuators
+        self._head = _actuate(
+            self.w,
+            self.v,
+            self._last_v,
+            self.acceleration,
+            self.alpha,
+            self.period,
+            self._gain,
+            self._started,
+            actuators.saturation,
+            actuators.effort_limit,
+            actuators.torque_resolution,
+            self._queue,
+            self._head,
+            self.tau,
+            self.unsaturated,
+        )
+        self._started = True
+        if self._complete is not None:
+            self._complete(self.q, self.v, self.z, self.tau, self.dz)
+        _advance(self.z, self.dz, self.period)
+        self.t = t
+        return self.tau
+
+
+class DigitalController:
+    """A law for one robot's loop: ``tau = step(t, q, dq)`` once per :attr:`period`.
+
+    Build it with :func:`digital_controller`. Call :meth:`reset` with the first
+    measurement, then :meth:`step` at every sampling instant; hold the returned torque
+    until the next.
+
+    Attributes:
+        period: The sampling period T [s] it was designed for.
+        sampled: The batched step it runs (B = 1), the one sampled simulations run.
+    """
+
+    def __init__(self, sampled: SampledController) -> None:
+        if sampled.batch != 1:
+            raise ValueError(f"a digital controller runs one arm, got a batch of {sampled.batch}")
+        self.sampled = sampled
+        self.period = sampled.period
+        self.nq, self.nv = sampled.nq, sampled.nv
+        self._q = np.zeros((1, self.nq))
+        self._dq = np.zeros((1, self.nv))
+        self._tau = sampled.tau[0]
+        self.reset(sampled.robot.neutral(), np.zeros(self.nv))
+
+    def reset(self, q, dq, t: float = 0.0) -> None:
+        """Start from the measured configuration q (nq,) [rad] and velocity dq (nv,) at t [s]."""
+        self.sampled.reset(self._row(q, self.nq, "q"), self._row(dq, self.nv, "dq"), t)
+
+    @staticmethod
+    def _row(value, size: int, name: str) -> np.ndarray:
+        array = np.asarray(value, dtype=float)
+        if array.shape != (size,):
+            raise ValueError(f"{name}: expected shape ({size},), got {array.shape}")
+        return array.reshape(1, size)
+
+    def step(self, t: float, q, dq) -> np.ndarray:
+        """The torque [N m], (nv,), to apply from t [s] for one period.
+
+        Args:
+            t: The sampling instant [s].
+            q: The joint configuration the robot reports (nq,) [rad or m].
+            dq: The joint velocities the drives report (nv,) [rad/s]; used only when
+                ``sensors.velocity = "measured"``.
+        """
+        self._q[0] = q
+        self._dq[0] = dq
+        self.sampled(t, self._q, self._dq)
+        return self._tau.copy()
+
+    @property
+    def state(self) -> dict[str, np.ndarray]:
+        """The law's state by part (``integral`` = ∫e, ``theta_hat``, ``F_est``,
+        ``observer_*``), copies, as it stands for the next step."""
+        return {k: v.copy() for k, v in self.sampled.controller.parts(self.sampled.z[0]).items()}
+
+    @property
+    def last(self) -> dict[str, np.ndarray]:
+        """What the last step computed, for logging: ``e`` [rad], ``S`` [rad/s], ``q_d``
+        [rad], ``dq_measured`` [rad/s], ``acceleration`` (its estimate) [rad/s²],
+        ``tau_unsaturated`` (before the clip, rounding and delay) [N m], ``tau`` [N m]."""
+        s = self.sampled
+        return {
+            "e": s.x[0] - s.ref[0],
+            "S": s.controller.sliding[0].copy(),
+            "q_d": s.ref[0].copy(),
+            "dq_measured": s.v[0].copy(),
+            "acceleration": s.acceleration[0].copy(),
+            "tau_unsaturated": s.unsaturated[0].copy(),
+            "tau": s.tau[0].copy(),
+        }
+
+
+def digital_controller(
+    scenario: Mapping[str, Any] | str | None = None, overrides: Sequence[str] = ()
+) -> DigitalController:
+    """The digital controller of a scenario (a dictionary, a TOML path, or None for the
+    paper's case (a)) with ``--set``-style overrides: its law, gains, reference,
+    ``[sensors]``, ``[actuators]`` and ``simulator.control_dt`` (the period; ``dt``
+    when not given).
+
+    Raises:
+        OracleUnavailableError: The scenario's law uses the ``oracle`` estimator.
+        RealizabilityError: The sampled loop cannot be stable at that period (unless
+            ``simulator.realizability = "warn"``).
+    """
+    from .experiment import build
+    from .scenario import apply_overrides, load_scenario, resolve
+
+    if scenario is None or isinstance(scenario, str) or hasattr(scenario, "__fspath__"):
+        resolved = load_scenario(scenario, list(overrides))
+    else:
+        resolved = resolve(apply_overrides(dict(scenario), list(overrides)))
+    experiment = build(resolved)
+    sampled = experiment.sampled_controller()
+    digital = DigitalController(sampled)
+    digital.reset(experiment.q0[0], experiment.dq0[0])
+    return digital
