@@ -152,11 +152,17 @@ class ClosedLoop:
 
 
 class PlantOnly:
-    """f(t, X) of the plant alone under a held motor command (sampled mode)."""
+    """f(t, X) of the plant alone under a held motor command (sampled mode).
 
-    def __init__(self, f: ClosedLoop) -> None:
+    Args:
+        f: The closed loop (plant, sizes, buffers).
+        command: The held command (B, nv), read at every stage: the digital
+            controller's torque buffer.
+    """
+
+    def __init__(self, f: ClosedLoop, command: np.ndarray) -> None:
         self.f = f
-        self.command = np.zeros_like(f.w)
+        self.command = command
         self.u = np.zeros_like(f.w)
         self._bound: dict = {}
 

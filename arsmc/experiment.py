@@ -29,6 +29,7 @@ from .plant import Plant
 from .result import SimulationResult
 from .robot import Robot, load_robot
 from .scenario import load_scenario, resolve
+from .sensors import Actuators, Sensors, actuators_from, sensors_from
 from .simulator import SimulatorSettings, Trajectory, run_batch
 
 __all__ = ["Experiment", "build", "simulate", "to_result"]
@@ -69,6 +70,8 @@ class Experiment:
     dq0: np.ndarray
     basis: ParameterBasis | None = None
     info: dict[str, Any] = field(default_factory=dict)
+    sensors: Sensors | None = None
+    actuators: Actuators | None = None
 
     def run(self, progress: Callable[[int, int], None] | None = None) -> Trajectory:
         """Integrate the batch (:func:`~arsmc.simulator.run_batch`)."""
@@ -81,6 +84,46 @@ class Experiment:
             self.q0,
             self.dq0,
             progress,
+            sensors=self.sensors,
+            actuators=self.actuators,
+            rescale=self.rescaled_controller,
+        )
+
+    def rescaled_controller(self, factors: dict[str, float]) -> Controller:
+        """The same law with some feedback gains (``{"Kp": 0.5}``) scaled, for the
+        realizability search (:mod:`arsmc.realizability`)."""
+        from .realizability import FEEDBACK_GAINS
+        from .scenario import apply_overrides
+
+        name = self.info["controller"]
+        accepted = set(inspect.signature(CONTROLLERS[name].__init__).parameters)
+        gains = default_gains(self.robot, name, getattr(self.controller, "theta0", None))
+        gains.update(self.scenario.get("controller", {}))
+        scaled = [
+            f"controller.{k}={(np.asarray(gains[k], dtype=float) * factors[k]).tolist()}"
+            for k in FEEDBACK_GAINS
+            if k in gains and k in accepted and k in factors
+        ]
+        return build(
+            apply_overrides(self.scenario, scaled), batch=self.controller.batch, robot=self.robot
+        ).controller
+
+    def sampled_controller(self):
+        """The law as a digital controller for this batch
+        (:class:`~arsmc.digital.SampledController`), its realizability checked."""
+        from .simulator import sampled_controller
+
+        return sampled_controller(
+            self.robot,
+            self.plant,
+            self.controller,
+            self.reference,
+            self.settings,
+            self.q0,
+            self.dq0,
+            self.sensors,
+            self.actuators,
+            self.rescaled_controller,
         )
 
 
@@ -330,8 +373,30 @@ def build(
         lambda_min=getattr(controller, "lambda_min", None),
         effort_limit=[float(x) for x in robot.effort_limit],
     )
+    sensors = sensors_from(scenario.get("sensors"), robot)
+    actuators = actuators_from(scenario.get("actuators"), robot, plant.saturate)
+    if settings.mode == "continuous":
+        for section in ("sensors", "actuators"):
+            if scenario.get(section):
+                key = next(iter(scenario[section]))
+                raise ConfigError(
+                    f"{section}.{key}",
+                    "sensors and actuators act in sampled mode only "
+                    "(simulator.mode = 'sampled'); continuous mode sees the exact state",
+                )
     return Experiment(
-        scenario, robot, plant, controller, reference, settings, q0_config, dq0, basis, info
+        scenario,
+        robot,
+        plant,
+        controller,
+        reference,
+        settings,
+        q0_config,
+        dq0,
+        basis,
+        info,
+        sensors,
+        actuators,
     )
 
 

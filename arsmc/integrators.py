@@ -20,6 +20,7 @@ from .closed_loop import ClosedLoop, PlantOnly
 from .recording import Recorder
 
 if TYPE_CHECKING:
+    from .digital import SampledController
     from .simulator import SimulatorSettings
 
 __all__ = ["integrate_continuous", "integrate_sampled", "rk4_step", "semi_implicit_step"]
@@ -152,69 +153,58 @@ def semi_implicit_step(f: ClosedLoop, X, h, K) -> None:
 
 
 def integrate_sampled(
-    f: ClosedLoop, X, settings: SimulatorSettings, rec: Recorder, progress
+    f: ClosedLoop,
+    X,
+    settings: SimulatorSettings,
+    rec: Recorder,
+    progress,
+    controller: SampledController,
 ) -> None:
-    """The plant by RK4 or Euler; the controller every ``control_dt``, held between."""
+    """The plant by RK4 or Euler; the digital controller every ``control_dt``, its
+    torque held between (:class:`~arsmc.digital.SampledController`, already reset to X).
+
+    The controller's state lives in the controller; X's controller part is only the
+    record's copy (z at the last sampling instant, the state the torque came from).
+    """
     h, steps, every = settings.dt, settings.steps, settings.output_every
     period = settings.control_every
-    T = h * period
     limit = settings.divergence_limit
     nq, nv = f.nq, f.nv
     B = X.shape[0]
-    controller, plant = f.controller, f.plant
     X0 = X.copy()
-    nk = 2 * nv  # the plant state alone is integrated between control ticks
     P = np.ascontiguousarray(X[:, : nq + nv])
-    k = tuple(np.zeros((B, nk)) for _ in range(4))
+    k = tuple(np.zeros((B, 2 * nv)) for _ in range(4))
     Ps = np.empty_like(P)
-    z = np.ascontiguousarray(X[:, nq + nv :])
-    dz = np.zeros_like(z)
-    plant_only = PlantOnly(f)
-    alpha = 1.0 - math.exp(-2.0 * math.pi * settings.acceleration_cutoff * T)
-    dq_previous = P[:, nq:].copy()
-    accel = np.zeros((B, nv))
-    gain = controller.acceleration_gain
+    plant_only = PlantOnly(f, controller.tau)
     rk4 = settings.integrator == "rk4"
     report = max(1, steps // 100)
     Xview = np.empty_like(X)
+    z_used = Xview[:, nq + nv :]
+    z_used[:] = controller.z
     f.use_time_grid(h)
+    f.ref = controller.ref
     q, dq = P[:, :nq], P[:, nq:]
-    control = controller.bind(q, q if f.euclidean else f.x, dq, z, dz, f.w)
-    perturbation = plant.perturbation if controller.needs_perturbation else None
-    table = f.table
-    assert table is not None  # set by use_time_grid
     for n in range(steps + 1):
         t = n * h
         if n % period == 0:
-            if n > 0:
-                accel += alpha * ((dq - dq_previous) / T - accel)
-            dq_previous[:] = dq
-            f.ref = table[2 * n]
-            plant.forces(t, dq, 2 * n)
-            if not f.euclidean:
-                f.coordinates(q)
-            control(t, f.ref, perturbation)
-            np.subtract(f.w, gain * accel, out=plant_only.command)
+            z_used[:] = controller.z
+            controller(t, q, dq)
         plant_only(t, P, k[0], True, 2 * n)
         f.u[:] = plant_only.u
-        if n % period == 0 and controller.needs_applied_torque:
-            controller.complete(q, dq, z, f.u, dz)
         if n % every == 0:
-            Xview[:, : nq + nv], Xview[:, nq + nv :] = P, z
+            Xview[:, : nq + nv] = P
             rec.record(t, Xview, k[0][:, nv:], f)
         if n == steps:
             break
-        if n % period == 0:
-            z += T * dz
         if rk4:
             worst = rk4_step(f, plant_only, t, P, h, k, Ps, 2 * n)
         else:
             semi_implicit_step(f, P, h, k[0])
             worst = worst_speed(P, nq, nv)
         if _over(worst, limit):
-            state = np.concatenate([P, z], axis=1)
+            state = np.concatenate([P, controller.z], axis=1)
             rec.check(t + h, worst, limit, state, X0)
-            P[:], z[:] = state[:, : nq + nv], state[:, nq + nv :]
+            P[:], controller.z[:] = state[:, : nq + nv], state[:, nq + nv :]
         if progress is not None and n % report == 0:
             progress(n, steps)
     if progress is not None:

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
@@ -38,7 +38,9 @@ from .sensors import Actuators, Sensors
 
 __all__ = [
     "FEEDBACK_GAINS",
+    "Linearization",
     "Realizability",
+    "linearize",
     "largest_scale",
     "loop_radius",
     "sampled_loop_matrix",
@@ -181,7 +183,120 @@ def _jacobians(robot, controller: Controller, t, ref, x, dq, z):
     return J["x"], J["dq"], J.get("I")
 
 
-def loop_radius(
+@dataclass(frozen=True)
+class Linearization:
+    """The sampled loop linearized at its postures, ready for any scale of the gains.
+
+    Attributes:
+        postures: Per posture: label (reference time [s], None for an initial
+            state), Φ, Γ (plant), J_x, J_v, J_i (law; J_i None without ∫e).
+        gain: The acceleration gain K_a (nv,); it scales with ``acceleration_key``.
+        period, sensors, delay, alpha: The loop's sampling, pipeline, delay, filter.
+        slopes: Per feedback-gain key, per posture, the change of (J_x, J_v, J_i) per
+            unit of that gain's scale (the law's torque is affine in its gains).
+        acceleration_key: The gain key K_a belongs to (``KD``), or None.
+    """
+
+    postures: list
+    gain: np.ndarray
+    period: float
+    sensors: Sensors
+    delay: int
+    alpha: float
+    slopes: dict = field(default_factory=dict)
+    acceleration_key: str | None = None
+
+    def radius(self, scales: dict[str, float] | float = 1.0) -> Realizability:
+        """The worst spectral radius with the feedback gains scaled: one factor for
+        all of them, or one per key (missing keys: 1)."""
+        if not isinstance(scales, dict):
+            scales = dict.fromkeys(self.slopes, float(scales))
+        unknown = [k for k, v in scales.items() if v != 1.0 and k not in self.slopes]
+        if unknown:
+            raise ValueError(f"no slope for {unknown}: linearize with the rescaled laws")
+        k_a = scales.get(self.acceleration_key, 1.0) if self.acceleration_key else 1.0
+        worst, when = 0.0, None
+        for k, (label, Phi, Gamma, Jx, Jv, Ji) in enumerate(self.postures):
+            for key, factor in scales.items():
+                if factor == 1.0:
+                    continue
+                dJx, dJv, dJi = self.slopes[key][k]
+                Jx, Jv = Jx + (factor - 1.0) * dJx, Jv + (factor - 1.0) * dJv
+                Ji = None if Ji is None else Ji + (factor - 1.0) * dJi
+            A = sampled_loop_matrix(
+                Phi,
+                Gamma,
+                Jx,
+                Jv,
+                Ji,
+                self.gain * k_a,
+                self.period,
+                self.sensors,
+                self.delay,
+                self.alpha,
+            )
+            radius = float(np.max(np.abs(np.linalg.eigvals(A))))
+            if not radius <= worst:  # NaN counts as the worst
+                worst, when = radius, label
+        return Realizability(worst, when, self.period)
+
+    def passes(self, scales: dict[str, float] | float = 1.0) -> bool:
+        return self.radius(scales).passes
+
+    def gain_margin(self, high: float = 1e4) -> float:
+        """The largest common factor on the feedback gains that still passes (below
+        one: the gains as they are fail; 0: even 1e-4 of them fails)."""
+        return largest_scale(lambda s: self.radius(s).radius, high=high)
+
+    def nearest(self, margin: float = 2.0, points: int = 25) -> dict[str, float]:
+        """The per-key factors nearest the gains as they are (in log distance) whose
+        loop still passes with every gain ``margin`` times larger."""
+        keys = list(self.slopes)
+        if not keys:
+            return {}
+        if len(keys) == 1:
+            factor = largest_scale(lambda s: self.radius(s * margin).radius)
+            return {keys[0]: factor}
+        first, second = keys[0], keys[1]
+        best, best_distance = None, math.inf
+        for log_a in np.linspace(math.log(1e-4), 0.0, points):
+            a = math.exp(log_a)
+
+            def radius_at(b, a=a):
+                return self.radius({first: a * margin, second: b * margin}).radius
+
+            b = largest_scale(radius_at)
+            if b <= 0:
+                continue
+            distance = log_a**2 + math.log(b) ** 2
+            if distance < best_distance:
+                best, best_distance = {first: a, second: b}, distance
+        return best or dict.fromkeys(keys, 0.0)
+
+
+def _postures(robot, controller, reference, duration, q0, dq0, samples):
+    nv, B = robot.nv, controller.batch
+    postures = []
+    if q0 is not None:
+        q0 = np.atleast_2d(q0)
+        dq0 = np.zeros((q0.shape[0], nv)) if dq0 is None else np.atleast_2d(dq0)
+        z0 = controller.initial_state(np.repeat(q0[:1], B, 0), np.repeat(dq0[:1], B, 0))[0]
+        ref0 = np.zeros((3, nv))
+        reference.sample_into(0.0, ref0)
+        for q, dq in sorted({(tuple(a), tuple(b)) for a, b in zip(q0, dq0, strict=True)}):
+            postures.append((None, 0.0, ref0.copy(), np.array(q), np.array(dq), np.zeros(nv), z0))
+    z_ref = None
+    for t in np.linspace(0.0, duration, samples):
+        ref = np.zeros((3, nv))
+        reference.sample_into(float(t), ref)
+        q = robot.configuration(ref[0])
+        if z_ref is None:
+            z_ref = controller.initial_state(np.repeat(q[None], B, 0), np.repeat(ref[1:2], B, 0))[0]
+        postures.append((float(t), float(t), ref, q, ref[1].copy(), ref[2].copy(), z_ref))
+    return postures
+
+
+def linearize(
     robot,
     controller: Controller,
     reference: Reference,
@@ -193,9 +308,11 @@ def loop_radius(
     q0: np.ndarray | None = None,
     dq0: np.ndarray | None = None,
     damping: np.ndarray | None = None,
+    halved: dict[str, Controller] | None = None,
+    acceleration_key: str | None = None,
     samples: int = 21,
-) -> Realizability:
-    """The largest spectral radius of the sampled loop over the postures.
+) -> Linearization:
+    """The sampled loop linearized at the initial states and along the reference.
 
     Args:
         robot: The arm; its model is the plant's (``damping``: its viscous friction,
@@ -206,57 +323,56 @@ def loop_radius(
         sensors, actuators: The encoder pipeline and the delay.
         acceleration_cutoff: Cut-off of the acceleration estimate [Hz].
         q0, dq0: Initial states (B, nq), (B, nv), also checked; None: none.
+        halved: Per feedback-gain key, the same law with that gain halved: gives
+            the Jacobians' slope in its scale, for :meth:`Linearization.radius` at
+            other scales.
+        acceleration_key: The key whose scale also scales K_a (``KD``).
     """
-    model = robot.model
-    nv = robot.nv
     damping = np.asarray(robot.damping if damping is None else damping, dtype=float)
     alpha = 1.0 - math.exp(-2.0 * math.pi * acceleration_cutoff * period)
-    gain = np.asarray(controller.acceleration_gain, dtype=float)
-    postures = []
-    if q0 is not None:
-        q0 = np.atleast_2d(q0)
-        dq0 = np.zeros((q0.shape[0], nv)) if dq0 is None else np.atleast_2d(dq0)
-        z0 = controller.initial_state(
-            np.repeat(q0[:1], controller.batch, 0), np.repeat(dq0[:1], controller.batch, 0)
-        )[0]
-        ref0 = np.zeros((3, nv))
-        reference.sample_into(0.0, ref0)
-        for q, dq in {(tuple(a), tuple(b)) for a, b in zip(q0, dq0, strict=True)}:
-            q, dq = np.array(q), np.array(dq)
-            postures.append((None, 0.0, ref0.copy(), q, dq, np.zeros(nv), z0))
-    z_ref = None
-    for t in np.linspace(0.0, duration, samples):
-        ref = np.zeros((3, nv))
-        reference.sample_into(float(t), ref)
-        q = robot.configuration(ref[0])
-        if z_ref is None:
-            B = controller.batch
-            z_ref = controller.initial_state(np.repeat(q[None], B, 0), np.repeat(ref[1:2], B, 0))[0]
-        postures.append((float(t), float(t), ref, q, ref[1].copy(), ref[2].copy(), z_ref))
-    worst, when = 0.0, None
-    for label, t, ref, q, dq, ddq, z in postures:
+    halved = halved or {}
+    postures: list = []
+    slopes: dict[str, list] = {key: [] for key in halved}
+    for label, t, ref, q, dq, ddq, z in _postures(
+        robot, controller, reference, duration, q0, dq0, samples
+    ):
         away = np.where(np.abs(dq) < _AWAY_FROM_REST, _AWAY_FROM_REST, dq)
         x = robot.coordinates(q)
         Jx, Jv, Ji = _jacobians(robot, controller, t, ref, x, away, z)
-        Phi, Gamma = _plant_map(model, damping, q, dq, ddq, period)
-        A = sampled_loop_matrix(Phi, Gamma, Jx, Jv, Ji, gain, period, sensors, actuators.delay, alpha)
-        radius = float(np.max(np.abs(np.linalg.eigvals(A))))
-        if not radius <= worst:  # NaN counts as the worst
-            worst, when = radius, label
-    return Realizability(worst, when, period)
+        Phi, Gamma = _plant_map(robot.model, damping, q, dq, ddq, period)
+        postures.append((label, Phi, Gamma, Jx, Jv, Ji))
+        for key, law in halved.items():
+            hx, hv, hi = _jacobians(robot, law, t, ref, x, away, z)
+            slopes[key].append(
+                (2 * (Jx - hx), 2 * (Jv - hv), None if Ji is None else 2 * (Ji - hi))
+            )
+    gain = np.asarray(controller.acceleration_gain, dtype=float)
+    return Linearization(
+        postures, gain, period, sensors, actuators.delay, alpha, slopes, acceleration_key
+    )
 
 
-def largest_scale(radius_at: Callable[[float], float], low: float = 1e-4, steps: int = 30) -> float:
-    """The largest factor s in [low, 1] on the feedback gains with radius_at(s) ≤ 1,
-    by bisection in log s (0.0 if even ``low`` fails)."""
-    if radius_at(1.0) <= 1.0 + TOLERANCE:
-        return 1.0
-    if radius_at(low) > 1.0 + TOLERANCE:
+def loop_radius(*args, **kwargs) -> Realizability:
+    """The worst spectral radius of the sampled loop (:func:`linearize`'s arguments)."""
+    return linearize(*args, **kwargs).radius()
+
+
+def largest_scale(
+    radius_at: Callable[[float], float], low: float = 1e-4, high: float = 1.0, steps: int = 30
+) -> float:
+    """The largest factor s in [low, high] with radius_at(s) ≤ 1, by bisection in log s
+    (the radius grows with the gains); 0.0 if even ``low`` fails."""
+    def ok(s: float) -> bool:
+        return radius_at(s) <= 1.0 + TOLERANCE
+
+    if ok(high):
+        return high
+    if not ok(low):
         return 0.0
-    lo, hi = math.log(low), 0.0
+    lo, hi = math.log(low), math.log(high)
     for _ in range(steps):
         mid = 0.5 * (lo + hi)
-        if radius_at(math.exp(mid)) <= 1.0 + TOLERANCE:
+        if ok(math.exp(mid)):
             lo = mid
         else:
             hi = mid

@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import ConfigError
+from .sensors import ACTUATOR_KEYS, SENSOR_KEYS
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -126,6 +127,8 @@ SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], str]]] = {
     "metrics": {
         "tail": (_NUMBER, "fraction of the run, at its end, that tail metrics cover [-]"),
     },
+    "sensors": SENSOR_KEYS,
+    "actuators": ACTUATOR_KEYS,
 }
 
 _PAPER_ARM = "kelly_2dof"

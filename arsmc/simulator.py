@@ -5,12 +5,13 @@ Two modes (decisions §4):
 * ``continuous``: the controller is evaluated at every integration stage and its
   acceleration feedback (the K_D dS term) is closed exactly by the plant. This is the
   paper's continuous-time closed loop.
-* ``sampled``: the controller runs at its own period ``control_dt`` with a zero-order
-  hold, its state advances by forward Euler at that period, and the acceleration it
-  feeds back is a low-pass-filtered difference of measured velocities. With a one-sample
-  delay that loop is ddq_k ≈ -M⁻¹K_D ddq_(k-1): unstable whenever max|eig(M⁻¹K_D)| ≥ 1.
-  The simulator checks this bound along the reference before it starts and refuses
-  (or warns, if asked) with the value named.
+* ``sampled``: the law runs as the digital controller a robot would run
+  (:mod:`arsmc.digital`): every ``control_dt`` it measures through the sensors,
+  estimates the acceleration of its K_D dS term from its own velocity samples, and
+  commands a torque held by a zero-order hold (after its delay); its state advances by
+  forward Euler over the period. Before it starts the simulator checks the spectral
+  radius of the linearized sampled loop along the reference (:mod:`arsmc.realizability`)
+  and refuses (or warns, if asked), naming the radius and the largest gains that pass.
 
 Integrators: classic RK4, or semi-implicit Euler. Configurations step with
 ``pin.integrate`` when nq differs from nv (continuous joints).
@@ -31,13 +32,16 @@ import numpy as np
 
 from .closed_loop import ClosedLoop
 from .controllers.base import Controller
+from .digital import SampledController
 from .errors import ConfigError, RealizabilityError
 from .integrators import integrate_continuous, integrate_sampled
 from .plant import Plant
+from .realizability import linearize
+from .sensors import Actuators, Sensors, actuators_from, sensors_from
 from .recording import Recorder, Trajectory
 from .references import Reference
 
-__all__ = ["SimulatorSettings", "Trajectory", "run_batch"]
+__all__ = ["SimulatorSettings", "Trajectory", "run_batch", "sampled_controller"]
 
 MODES = ("continuous", "sampled")
 INTEGRATORS = ("rk4", "euler")
@@ -56,7 +60,7 @@ class SimulatorSettings:
         output_dt: Spacing of the recorded samples [s]; a multiple of ``dt``.
         divergence_limit: A joint speed above this counts as divergence [rad/s].
         acceleration_cutoff: Cut-off of the sampled acceleration filter [Hz].
-        realizability: ``"error"`` or ``"warn"`` when sampled K_D dS cannot be stable.
+        realizability: ``"error"`` or ``"warn"`` when the sampled loop cannot be stable.
     """
 
     mode: str = "continuous"
@@ -124,21 +128,95 @@ class SimulatorSettings:
         return every
 
 
-def _realizability(robot, controller: Controller, reference: Reference, settings, q0) -> float:
-    """max |eig(M⁻¹ K_a)| at the initial states and along the reference."""
-    gain = controller.acceleration_gain
-    if not np.any(gain):
-        return 0.0
-    times = np.linspace(0.0, settings.duration, 41)
-    configurations = [row for row in q0]
-    configurations += [robot.configuration(reference.sample(t)[0]) for t in times]
-    worst = 0.0
-    for q in configurations:
-        M = robot.mass_matrix(q)
-        worst = max(
-            worst, float(np.max(np.abs(np.linalg.eigvals(np.linalg.solve(M, np.diag(gain))))))
+def sampled_controller(
+    robot,
+    plant: Plant | None,
+    controller: Controller,
+    reference: Reference,
+    settings: SimulatorSettings,
+    q0: np.ndarray,
+    dq0: np.ndarray,
+    sensors: Sensors | None = None,
+    actuators: Actuators | None = None,
+    rescale: Callable[[dict[str, float]], Controller] | None = None,
+) -> SampledController:
+    """The law as a digital controller at ``settings.control_dt``, its loop checked.
+
+    Refuses (``realizability = "error"``) or warns when the spectral radius of the
+    linearized sampled loop exceeds one (:mod:`arsmc.realizability`), naming the radius
+    and, if ``rescale({key: factor})`` can rebuild the law with a feedback gain scaled,
+    the largest gains that pass at this period.
+
+    Raises:
+        OracleUnavailableError: The law needs the plant's true perturbation.
+        RealizabilityError: The sampled loop is unstable and realizability = "error".
+    """
+    if sensors is None:
+        sensors = sensors_from(None, robot)
+    if actuators is None:
+        actuators = actuators_from(None, robot, bool(plant is not None and plant.saturate))
+    period = settings.dt * settings.control_every
+    sampled = SampledController(
+        robot, controller, reference, period, sensors, actuators, settings.acceleration_cutoff
+    )
+    damping = plant.damping if plant is not None else None
+
+    gains = _named_gains(controller)
+    key_a = "KD" if "KD" in gains and np.any(controller.acceleration_gain) else None
+
+    def loop(halved: dict[str, Controller] | None = None):
+        return linearize(
+            robot,
+            controller,
+            reference,
+            period,
+            sensors,
+            actuators,
+            settings.acceleration_cutoff,
+            settings.duration,
+            q0,
+            dq0,
+            damping,
+            halved,
+            key_a,
         )
-    return worst
+
+    verdict = loop().radius()
+    if not verdict.passes:
+        where = "an initial state" if verdict.time is None else f"t = {verdict.time:g} s"
+        message = (
+            f"the law cannot run sampled at control_dt = {period:g} s: the linearized sampled "
+            f"loop (plant, sensors, {settings.acceleration_cutoff:g} Hz acceleration filter, "
+            f"delay {actuators.delay}, every gain) has spectral radius {verdict.radius:.4g} > 1 "
+            f"(margin {verdict.margin:.3g}) at the posture of {where}"
+        )
+        if rescale is not None:
+            scaled_loop = loop({k: rescale({k: 0.5}) for k, v in gains.items() if np.any(v)})
+            factor = scaled_loop.gain_margin(high=1.0)
+            if factor > 0:
+                scaled = ", ".join(
+                    f"{k} = {np.round(v * factor, 4).tolist()}" for k, v in gains.items()
+                )
+                message += (
+                    f"; the largest gains that pass at this period, scaled together, are "
+                    f"{factor:.3g} times these: {scaled}"
+                )
+        message += "; or use mode = 'continuous', or a shorter control_dt"
+        key = "controller.KD" if np.any(controller.acceleration_gain) else "controller.Kp"
+        if settings.realizability == "error":
+            raise RealizabilityError(key, message, verdict.radius)
+        warnings.warn(message, stacklevel=3)
+    return sampled
+
+
+def _named_gains(controller: Controller) -> dict[str, np.ndarray]:
+    """The law's feedback gains by scenario key (K for slotine-li is its Kp)."""
+    gains = {}
+    for key, attribute in (("Kp", "Kp"), ("Kp", "K"), ("KD", "KD"), ("Kd", "Kd")):
+        value = getattr(controller, attribute, None)
+        if value is not None and key not in gains:
+            gains[key] = np.asarray(value, dtype=float)
+    return gains
 
 
 _RK4_REAL_LIMIT = 2.785  # RK4 is stable for h λ in [-2.785, 0] on the real axis
@@ -164,6 +242,10 @@ def run_batch(
     q0: np.ndarray,
     dq0: np.ndarray,
     progress: Callable[[int, int], None] | None = None,
+    *,
+    sensors: Sensors | None = None,
+    actuators: Actuators | None = None,
+    rescale: Callable[[dict[str, float]], Controller] | None = None,
 ) -> Trajectory:
     """Integrate B runs in lock-step and record them.
 
@@ -175,12 +257,18 @@ def run_batch(
         settings: Step, duration, mode and integrator.
         q0: Initial configurations (B, nq). dq0: initial velocities (B, nv).
         progress: Called as progress(step, steps) about a hundred times.
+        sensors, actuators: What the sampled controller measures and how its torque
+            is applied (sampled mode; ideal by default).
+        rescale: Rebuilds the law with feedback gains scaled (``{"Kp": 0.5}``), so
+            that a realizability refusal can name the largest gains that pass.
 
     Returns:
         The recorded :class:`Trajectory`; runs that diverged are marked in it.
 
     Raises:
-        RealizabilityError: Sampled mode with K_D beyond the bound and realizability="error".
+        RealizabilityError: Sampled mode whose linearized loop is unstable, with
+            realizability = "error".
+        OracleUnavailableError: Sampled mode with the ``oracle`` estimator.
     """
     B, nq, nv = plant.batch, plant.nq, plant.nv
     if controller.batch != B:
@@ -201,25 +289,22 @@ def run_batch(
             f"{_RK4_REAL_LIMIT / rate:.2g} s (a light link with a large URDF damping)",
             stacklevel=2,
         )
+    sampled = None
     if settings.mode == "continuous":
         plant.close_loop(controller.acceleration_gain)
     else:
         plant.close_loop(np.zeros(nv))
-        bound = _realizability(robot, controller, reference, settings, q0)
-        if bound >= 1.0:
-            message = (
-                f"sampled mode cannot realize the K_D dS term: max|eig(M⁻¹K_D)| = {bound:.3g} "
-                "≥ 1 along the reference, so the filtered-acceleration loop "
-                "ddq_k ≈ -M⁻¹K_D ddq_(k-1) is unstable; use mode = 'continuous' or a smaller K_D"
-            )
-            if settings.realizability == "error":
-                raise RealizabilityError("controller.KD", message, bound)
-            warnings.warn(message, stacklevel=2)
+        sampled = sampled_controller(
+            robot, plant, controller, reference, settings, q0, dq0, sensors, actuators, rescale
+        )
+        sampled.reset(q0, dq0)
 
     steps = settings.steps
     every = settings.output_every
     n_out = steps // every + 1
     rec = Recorder(B, n_out, nq, nv, nz)
-    stepper = integrate_continuous if settings.mode == "continuous" else integrate_sampled
-    stepper(f, X, settings, rec, progress)
+    if sampled is None:
+        integrate_continuous(f, X, settings, rec, progress)
+    else:
+        integrate_sampled(f, X, settings, rec, progress, sampled)
     return rec.trajectory()
