@@ -6,6 +6,8 @@ The Python API in a few names:
 - :func:`simulate` runs a scenario (a dictionary, a TOML path, or None for the paper's
   case (a)) and returns a :class:`SimulationResult`; :func:`paper_scenario` gives the
   paper's cases, :func:`load_scenario` reads a file with ``--set``-style overrides.
+- :func:`digital_controller` gives a law as a robot's loop runs it: ``tau =
+  step(t, q, dq)`` once per period (the code ``simulator.mode = "sampled"`` runs).
 - :func:`build` gives the objects of a run (robot, plant, controller, reference) for
   scripts that drive them directly; ``CONTROLLERS`` lists the laws by name.
 
@@ -15,6 +17,7 @@ Plots live in :mod:`arsmc.plots`, the browser viewer in :mod:`arsmc.viz`, studie
 
 from .catalog import known_robots
 from .controllers import CONTROLLERS
+from .digital import DigitalController, digital_controller
 from .errors import ArsmcError
 from .experiment import Experiment, build, simulate
 from .parameters import ParameterBasis, base_parameters, change_basis
@@ -25,6 +28,7 @@ from .scenario import load_scenario, paper_scenario
 __all__ = [
     "CONTROLLERS",
     "ArsmcError",
+    "DigitalController",
     "Experiment",
     "ParameterBasis",
     "Robot",
@@ -32,6 +36,7 @@ __all__ = [
     "base_parameters",
     "build",
     "change_basis",
+    "digital_controller",
     "known_robots",
     "load_robot",
     "load_scenario",

@@ -44,7 +44,21 @@ __all__ = ["DigitalController", "SampledController", "digital_controller"]
 
 @numba.njit(cache=True)
 def _actuate(
-    w, v, last_v, accel, alpha, period, gain, update, saturate, limit, resolution, queue, head, out, unsaturated
+    w,
+    v,
+    last_v,
+    accel,
+    alpha,
+    period,
+    gain,
+    update,
+    saturate,
+    limit,
+    resolution,
+    queue,
+    head,
+    out,
+    unsaturated,
 ):  # pragma: no cover
     """Steps 2-4 for a batch: the acceleration estimate, the command, its delay.
 
@@ -127,9 +141,7 @@ class SampledController:
         scale = np.stack(
             [
                 sensors.position_noise,
-                sensors.velocity_noise
-                if sensors.velocity_noise is not None
-                else np.zeros(nv),
+                sensors.velocity_noise if sensors.velocity_noise is not None else np.zeros(nv),
             ]
         )
         self._noise_scale = scale[:, None, :]

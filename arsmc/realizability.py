@@ -40,8 +40,8 @@ __all__ = [
     "FEEDBACK_GAINS",
     "Linearization",
     "Realizability",
-    "linearize",
     "largest_scale",
+    "linearize",
     "loop_radius",
     "sampled_loop_matrix",
 ]
@@ -240,6 +240,14 @@ class Linearization:
                 worst, when = radius, label
         return Realizability(worst, when, self.period)
 
+    @property
+    def feedback(self) -> bool:
+        """False for a law whose torque does not depend on the measured state (the
+        passive arm): then the loop is the plant's and nothing is to be realized."""
+        return bool(np.any(self.gain)) or any(
+            np.any(J) for _, _, _, *Js in self.postures for J in Js if J is not None
+        )
+
     def passes(self, scales: dict[str, float] | float = 1.0) -> bool:
         return self.radius(scales).passes
 
@@ -358,18 +366,26 @@ def loop_radius(*args, **kwargs) -> Realizability:
 
 
 def largest_scale(
-    radius_at: Callable[[float], float], low: float = 1e-4, high: float = 1.0, steps: int = 30
+    radius_at: Callable[[float], float], low: float = 1e-4, high: float = 1.0, steps: int = 24
 ) -> float:
-    """The largest factor s in [low, high] with radius_at(s) ≤ 1, by bisection in log s
-    (the radius grows with the gains); 0.0 if even ``low`` fails."""
+    """The largest factor s in [low, high] with radius_at(s) ≤ 1; 0.0 if none is found.
+
+    Halves s from ``high`` until the loop passes, then bisects in log s between that
+    factor and the failing one above it. (Very small gains need not pass either: with
+    θ̂(0) unlike θ the model's own feedforward can leave the loop marginally unstable.)
+    """
+
     def ok(s: float) -> bool:
         return radius_at(s) <= 1.0 + TOLERANCE
 
     if ok(high):
         return high
-    if not ok(low):
-        return 0.0
-    lo, hi = math.log(low), math.log(high)
+    above, below = high, high / 2.0
+    while not ok(below):
+        if below < low:
+            return 0.0
+        above, below = below, below / 2.0
+    lo, hi = math.log(below), math.log(above)
     for _ in range(steps):
         mid = 0.5 * (lo + hi)
         if ok(math.exp(mid)):

@@ -37,9 +37,9 @@ from .errors import ConfigError, RealizabilityError
 from .integrators import integrate_continuous, integrate_sampled
 from .plant import Plant
 from .realizability import linearize
-from .sensors import Actuators, Sensors, actuators_from, sensors_from
 from .recording import Recorder, Trajectory
 from .references import Reference
+from .sensors import Actuators, Sensors, actuators_from, sensors_from
 
 __all__ = ["SimulatorSettings", "Trajectory", "run_batch", "sampled_controller"]
 
@@ -181,8 +181,9 @@ def sampled_controller(
             key_a,
         )
 
-    verdict = loop().radius()
-    if not verdict.passes:
+    linear = loop()
+    verdict = linear.radius()
+    if linear.feedback and not verdict.passes:
         where = "an initial state" if verdict.time is None else f"t = {verdict.time:g} s"
         message = (
             f"the law cannot run sampled at control_dt = {period:g} s: the linearized sampled "
@@ -192,14 +193,14 @@ def sampled_controller(
         )
         if rescale is not None:
             scaled_loop = loop({k: rescale({k: 0.5}) for k, v in gains.items() if np.any(v)})
-            factor = scaled_loop.gain_margin(high=1.0)
+            factor = _round_down(scaled_loop.gain_margin(high=1.0))
             if factor > 0:
                 scaled = ", ".join(
-                    f"{k} = {np.round(v * factor, 4).tolist()}" for k, v in gains.items()
+                    f"{k} = {[_round_down(x) for x in v * factor]}" for k, v in gains.items()
                 )
                 message += (
                     f"; the largest gains that pass at this period, scaled together, are "
-                    f"{factor:.3g} times these: {scaled}"
+                    f"{factor:g} times these: {scaled}"
                 )
         message += "; or use mode = 'continuous', or a shorter control_dt"
         key = "controller.KD" if np.any(controller.acceleration_gain) else "controller.Kp"
@@ -207,6 +208,15 @@ def sampled_controller(
             raise RealizabilityError(key, message, verdict.radius)
         warnings.warn(message, stacklevel=3)
     return sampled
+
+
+def _round_down(value: float, digits: int = 3) -> float:
+    """``value`` cut (not rounded) to ``digits`` significant digits: a printed gain
+    that passes still passes."""
+    if value <= 0 or not math.isfinite(value):
+        return value
+    scale = 10.0 ** (digits - 1 - math.floor(math.log10(value)))
+    return math.floor(value * scale) / scale
 
 
 def _named_gains(controller: Controller) -> dict[str, np.ndarray]:

@@ -107,29 +107,35 @@ def test_divergence_is_reported_with_the_partial_result():
     assert "diverged at t =" in str(info.value)
 
 
-def test_sampled_mode_refuses_an_unrealizable_kd_and_names_the_bound():
+def test_sampled_mode_refuses_an_unrealizable_loop_and_names_the_radius():
+    observer = {"controller": {"estimator": "observer"}}
     with pytest.raises(RealizabilityError) as info:
-        simulate({"simulator": {"mode": "sampled", "control_dt": 1e-3, "duration": 1.0}})
+        simulate({**observer, "simulator": {"mode": "sampled", "duration": 1.0}})
     assert info.value.key == "controller.KD"
-    assert info.value.bound > 100  # the paper's K_D is two orders beyond M (decisions §4)
-    assert "max|eig(M⁻¹K_D)|" in str(info.value)
-    with pytest.warns(UserWarning, match="cannot realize"):
+    assert info.value.bound > 100  # the paper's gains are far beyond a 1 kHz loop (§14)
+    assert "spectral radius" in str(info.value)
+    with pytest.warns(UserWarning, match="cannot run sampled"):
         result = simulate(
             {
-                "simulator": {
-                    "mode": "sampled",
-                    "control_dt": 1e-3,
-                    "duration": 1.0,
-                    "realizability": "warn",
-                }
+                **observer,
+                "simulator": {"mode": "sampled", "duration": 1.0, "realizability": "warn"},
             },
             raise_on_divergence=False,
         )
-    assert result.status == "diverged"  # as the bound predicts
+    assert result.status == "diverged"  # as the radius predicts
+
+
+def test_sampled_mode_refuses_the_oracle():
+    with pytest.raises(OracleUnavailableError, match="what a robot measures"):
+        simulate({"simulator": {"mode": "sampled", "duration": 0.1}})
 
 
 def test_sampled_panda_tracks_like_continuous():
-    scenario = {"robot": {"source": "panda"}, "simulator": {"duration": 6.0}}
+    scenario = {
+        "robot": {"source": "panda"},
+        "controller": {"estimator": "observer"},
+        "simulator": {"duration": 6.0},
+    }
     continuous = simulate(scenario)
     sampled = simulate(
         {**scenario, "simulator": {"duration": 6.0, "mode": "sampled", "control_dt": 1e-3}}
