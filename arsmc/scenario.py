@@ -122,7 +122,7 @@ SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], str]]] = {
         "output_dt": (_NUMBER, "spacing of recorded samples, a multiple of dt [s]"),
         "divergence_limit": (_NUMBER, "joint speed that counts as divergence [rad/s]"),
         "acceleration_cutoff": (_NUMBER, "sampled: acceleration filter cut-off [Hz]"),
-        "realizability": ((str,), "sampled, K_D beyond its bound: error | warn"),
+        "realizability": ((str,), "sampled, the loop cannot be stable: error | warn"),
     },
     "metrics": {
         "tail": (_NUMBER, "fraction of the run, at its end, that tail metrics cover [-]"),

@@ -188,7 +188,8 @@ def _decision_sections() -> dict[int, str]:
 
 def test_decisions_md_has_thirteen_sections_each_with_paper_decision_and_numbers():
     sections = _decision_sections()
-    assert list(sections) == list(range(1, 14))
+    assert len(sections) >= 13  # §1-§13 as in the paper's notes, then the project's own
+    assert list(sections) == list(range(1, len(sections) + 1))
     for n, body in sections.items():
         for part in ("**The paper.**", "**Decided.**", "**In numbers.**"):
             assert part in body, f"§{n} lacks {part}"
