@@ -1,11 +1,12 @@
-"""The closed loop f(t, X) of a plant and a controller, as the integrators call it.
+"""The closed loop f(t, X) of a plant and a controller, bound to the integrator's buffers.
 
-:class:`ClosedLoop` evaluates dX/dt for a batch of states: the plant's forces, the
-controller's torque and state derivative, the plant's acceleration under that torque
-(the K_D dS loop closed exactly, decisions §4). Plant and controller are bound once to each
-(state, derivative) buffer pair the integrator uses, so a stage makes no per-call
-argument handling. :class:`PlantOnly` is the plant alone under a held command, for the
-sampled mode.
+:meth:`ClosedLoop.bind` gives a :class:`Stage`, dX/dt for one (state X, derivative K)
+buffer pair: the plant's forces, the controller's torque and state derivative, the
+plant's acceleration under that torque (the K_D dS loop closed exactly, decisions §4).
+A stage owns its outputs (the controller's :class:`~arsmc.controllers.base.ControlIO`,
+the applied torque, the force rows), so what the recorder reads after a stage is that
+stage's, by name. :class:`PlantOnly` is the plant alone under a held motor command,
+for the sampled mode.
 """
 
 from __future__ import annotations
@@ -13,149 +14,109 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .controllers.base import Controller
-from .plant import Plant
+from .controllers.base import ControlIO, Controller
+from .plant import PERTURBATION, Plant
 from .references import Reference, TimeTable
 
-__all__ = ["ClosedLoop", "PlantOnly"]
+__all__ = ["ClosedLoop", "PlantOnly", "Stage"]
 
 
 class ClosedLoop:
-    """The closed loop f(t, X) of plant and controller, with its buffers."""
+    """The closed loop of plant and controller: sizes, the reference, and its stages."""
 
     def __init__(self, plant: Plant, controller: Controller, reference: Reference) -> None:
         self.plant, self.controller, self.reference = plant, controller, reference
-        B, nq, nv = plant.batch, plant.nq, plant.nv
-        self.nq, self.nv = nq, nv
-        self.euclidean = nq == nv
+        self.batch, self.nq, self.nv = plant.batch, plant.nq, plant.nv
+        self.euclidean = self.nq == self.nv
         self.model = plant.model
-        self._ref_buffer = np.zeros((3, nv))
-        self.ref = self._ref_buffer
-        self.w = np.zeros((B, nv))
-        self.u = np.zeros((B, nv))
-        self.x = np.zeros((B, nv))
-        self.nx = nq + nv + controller.state_size
-        self.nk = 2 * nv + controller.state_size
-        self._cache: dict = {}
-        self._stages: dict = {}
+        self.nx = self.nq + self.nv + controller.state_size
+        self.nk = 2 * self.nv + controller.state_size
         self.table: TimeTable | None = None
-        self.worst = np.zeros(B)
-        self.always_torque = controller.needs_applied_torque or plant.saturate
-
-    def coordinates(self, q: np.ndarray) -> np.ndarray:
-        if self.euclidean:
-            return q
-        neutral = pin.neutral(self.model)
-        for b in range(q.shape[0]):
-            self.x[b] = pin.difference(self.model, neutral, q[b])
-        return self.x
-
-    def _views(self, X: np.ndarray, K: np.ndarray):
-        # The integrators pass the same few buffers over and over: slice them once.
-        key = (id(X), id(K))
-        views = self._cache.get(key)
-        if views is None:
-            nq, nv = self.nq, self.nv
-            views = (
-                X,
-                K,
-                X[:, :nq],
-                X[:, nq : nq + nv],
-                X[:, nq + nv :],
-                K[:, :nv],
-                K[:, nv : 2 * nv],
-                K[:, 2 * nv :],
-            )
-            self._cache[key] = views
-        return views
+        self._sample = np.zeros((3, self.nv))
 
     def use_time_grid(self, h: float) -> None:
         """Tabulate the reference (and the plant its disturbance) on the half-step grid."""
         self.table = TimeTable(self.reference.sample_many, h)
         self.plant.use_time_grid(h)
 
-    def _stage(self, X: np.ndarray, K: np.ndarray):
-        """f for one (state, derivative) buffer pair, with plant and controller bound."""
-        key = (id(X), id(K))
-        cached = self._stages.get(key)
-        if cached is not None:
-            return cached
-        _, _, q, dq, z, dq_out, ddq, dz = self._views(X, K)
-        plant, controller = self.plant, self.controller
-        x = q if self.euclidean else self.x
-        forces, accelerate = plant.bind(q, dq, ddq)
-        control = controller.bind(q, x, dq, z, dz, self.w)
-        w, u = self.w, self.u
-        perturbation = plant.perturbation if controller.needs_perturbation else None
-        always = self.always_torque
-        complete = controller.complete if controller.needs_applied_torque else None
-        coordinates = None if self.euclidean else self.coordinates
+    def reference_at(self, t: float, k: int | None = None) -> np.ndarray:
+        """q_d, dq_d, ddq_d (3, nv) at t (k: its index on the half-step grid, if tabulated);
+        a view that the next call may overwrite."""
+        table = self.table
+        if k is not None and table is not None:
+            i = k - table.start
+            return table.values[i] if 0 <= i < table.block else table[k]
+        self.reference.sample_into(t, self._sample)
+        return self._sample
 
-        def stage(t, torque, k):
-            table = self.table
-            if k is not None and table is not None:
-                i = k - table.start
-                self.ref = table.values[i] if 0 <= i < table.block else table[k]
-            else:
-                self.reference.sample_into(t, self._ref_buffer)
-                self.ref = self._ref_buffer
-            forces(t, k)
+    def coordinates(self, q: np.ndarray, out: np.ndarray) -> None:
+        """Joint coordinates of configurations q (B, nq) into ``out`` (B, nv)."""
+        neutral = pin.neutral(self.model)
+        for b in range(q.shape[0]):
+            out[b] = pin.difference(self.model, neutral, q[b])
+
+    def bind(self, X: np.ndarray, K: np.ndarray) -> Stage:
+        """The stage of the state buffer X (B, nx) writing dX/dt into K (B, nk)."""
+        return Stage(self, X, K)
+
+
+class Stage:
+    """f(t, X) for one buffer pair: ``stage.run(t, k, torque)`` writes dX/dt (tangent:
+    dq, ddq, dz) of the bound X into the bound K.
+
+    ``k``: the index of t on the half-step grid (:meth:`ClosedLoop.use_time_grid`), or
+    None. ``torque``: also write the applied torque ``u`` (records; skipped on the inner
+    RK4 stages).
+
+    Attributes (outputs of the last call):
+        io: The controller's buffers (w, dz, S).
+        u: The applied motor torque (B, nv), written when ``torque`` was asked for
+            (always if the controller integrates it or the plant saturates).
+        forces: The plant's force rows (4, B, nv).
+        ddq: The plant's acceleration, a view of K.
+    """
+
+    def __init__(self, f: ClosedLoop, X: np.ndarray, K: np.ndarray) -> None:
+        nq, nv, B = f.nq, f.nv, f.batch
+        plant, controller = f.plant, f.controller
+        q, dq, z = X[:, :nq], X[:, nq : nq + nv], X[:, nq + nv :]
+        dq_out, self.ddq, dz = K[:, :nv], K[:, nv : 2 * nv], K[:, 2 * nv :]
+        self.forces = plant.new_forces()
+        self.u = np.zeros((B, nv))
+        x = q if f.euclidean else np.zeros((B, nv))
+        perturbation = self.forces[PERTURBATION] if controller.needs_perturbation else None
+        self.io = ControlIO(q, x, dq, z, perturbation, np.zeros((B, nv)), dz, np.zeros((B, nv)))
+        apply_forces, accelerate = plant.bind(q, dq, self.ddq, self.forces)
+        step = controller.bind(self.io)
+        slot = controller.torque_slot(dz)
+        always = slot is not None or plant.saturate
+        w, u = self.io.w, self.u
+        reference_at, add = f.reference_at, np.add
+        coordinates = None if f.euclidean else f.coordinates
+
+        def stage(t, k=None, torque=True):
+            reference = reference_at(t, k)
+            apply_forces(t, k)
             if coordinates is not None:
-                coordinates(q)
-            control(t, self.ref, perturbation)
+                coordinates(q, x)
+            step(t, reference)
             accelerate(w, u if torque or always else None)
-            if complete is not None:
-                complete(q, dq, z, u, dz)
+            if slot is not None:
+                add(slot, u, out=slot)
             dq_out[:] = dq
 
-        self._stages[key] = stage
-        return stage
-
-    def __call__(
-        self, t: float, X: np.ndarray, K: np.ndarray, torque: bool = True, k: int | None = None
-    ) -> None:
-        """Write dX/dt (tangent: dq, ddq, dz) of the state X into K.
-
-        ``torque``: also compute the applied torque ``self.u`` (needed for records,
-        observers and saturation; skipped on the other RK4 stages). ``k``: the index of
-        t on the half-step grid, if :meth:`use_time_grid` was called.
-        """
-        self._stage(X, K)(t, torque, k)
-
-    def evaluate(
-        self, t: float, X: np.ndarray, K: np.ndarray, torque: bool = True, k: int | None = None
-    ) -> None:
-        """The same as calling f, through every object's general method (no binding)."""
-        _, _, q, dq, z, dq_out, ddq, dz = self._views(X, K)
-        plant, controller = self.plant, self.controller
-        if k is not None and self.table is not None:
-            self.ref = self.table[k]
-        else:
-            self.reference.sample_into(t, self._ref_buffer)
-            self.ref = self._ref_buffer
-        plant.forces(t, dq, k)
-        controller.evaluate(
-            t,
-            q,
-            q if self.euclidean else self.coordinates(q),
-            dq,
-            self.ref,
-            z,
-            plant.perturbation if controller.needs_perturbation else None,
-            self.w,
-            dz,
-        )
-        plant.acceleration(q, dq, self.w, ddq, self.u if torque or self.always_torque else None)
-        if controller.needs_applied_torque:
-            controller.complete(q, dq, z, self.u, dz)
-        dq_out[:] = dq
+        self.run = stage
 
 
 class PlantOnly:
     """f(t, X) of the plant alone under a held motor command (sampled mode).
 
+    :meth:`bind` gives the stage of a plant state buffer P = (q, dq), run as
+    ``stage.run(t, k, torque)``, with the applied torque in ``stage.u`` and the force
+    rows in ``stage.forces``.
+
     Args:
-        f: The closed loop (plant, sizes, buffers).
+        f: The closed loop (plant, sizes).
         command: The held command (B, nv), read at every stage: the digital
             controller's torque buffer.
     """
@@ -163,18 +124,27 @@ class PlantOnly:
     def __init__(self, f: ClosedLoop, command: np.ndarray) -> None:
         self.f = f
         self.command = command
-        self.u = np.zeros_like(f.w)
-        self._bound: dict = {}
 
-    def __call__(self, t, X, K, torque: bool = True, k: int | None = None) -> None:
-        key = (id(X), id(K))
-        bound = self._bound.get(key)
-        if bound is None:
-            nq, nv = self.f.nq, self.f.nv
-            q, dq = X[:, :nq], X[:, nq : nq + nv]
-            bound = (*self.f.plant.bind(q, dq, K[:, nv : 2 * nv]), dq, K[:, :nv])
-            self._bound[key] = bound
-        forces, accelerate, dq, dq_out = bound
-        forces(t, k)
-        accelerate(self.command, self.u)
-        dq_out[:] = dq
+    def bind(self, P: np.ndarray, K: np.ndarray) -> PlantStage:
+        return PlantStage(self, P, K)
+
+
+class PlantStage:
+    """The plant-only f for one (P, K) buffer pair (see :class:`PlantOnly`)."""
+
+    def __init__(self, owner: PlantOnly, P: np.ndarray, K: np.ndarray) -> None:
+        f = owner.f
+        nq, nv = f.nq, f.nv
+        q, dq = P[:, :nq], P[:, nq : nq + nv]
+        self.forces = f.plant.new_forces()
+        self.u = np.zeros((f.batch, nv))
+        self.ddq = K[:, nv : 2 * nv]
+        self.apply_forces, accelerate = f.plant.bind(q, dq, self.ddq, self.forces)
+        command, u, dq_out, apply_forces = owner.command, self.u, K[:, :nv], self.apply_forces
+
+        def stage(t, k=None, torque=True):
+            apply_forces(t, k)
+            accelerate(command, u)
+            dq_out[:] = dq
+
+        self.run = stage

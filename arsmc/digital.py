@@ -34,7 +34,7 @@ from typing import Any
 import numba
 import numpy as np
 
-from .controllers.base import Controller
+from .controllers.base import ControlIO, Controller
 from .errors import OracleUnavailableError
 from .references import Reference
 from .sensors import VELOCITY_SOURCES, Actuators, Sensors, measure
@@ -157,6 +157,7 @@ class SampledController:
         self.z = np.zeros((B, controller.state_size))
         self.dz = np.zeros_like(self.z)
         self.w = np.zeros((B, nv))
+        self.S = np.zeros((B, nv))
         self.tau = np.zeros((B, nv))
         self.unsaturated = np.zeros((B, nv))
         self._queue = np.zeros((actuators.delay, B, nv))
@@ -164,8 +165,9 @@ class SampledController:
         self._started = False
         self.ref = np.zeros((3, nv))
         self._gain = np.ascontiguousarray(controller.acceleration_gain, dtype=float)
-        self._control = controller.bind(self.q, self.x, self.v, self.z, self.dz, self.w)
-        self._complete = controller.complete if controller.needs_applied_torque else None
+        io = ControlIO(self.q, self.x, self.v, self.z, None, self.w, self.dz, self.S)
+        self._control = controller.bind(io)
+        self._torque_slot = controller.torque_slot(self.dz)
 
     def _coordinates(self, q: np.ndarray) -> np.ndarray:
         if self.euclidean:
@@ -225,7 +227,7 @@ class SampledController:
             for b in range(self.batch):
                 self.q[b] = self.robot.configuration(self.x[b])
         self.reference.sample_into(t, self.ref)
-        self._control(t, self.ref, None)
+        self._control(t, self.ref)
         actuators = self.actuators
         self._head = _actuate(
             self.w,
@@ -245,8 +247,8 @@ class SampledController:
             self.unsaturated,
         )
         self._started = True
-        if self._complete is not None:
-            self._complete(self.q, self.v, self.z, self.tau, self.dz)
+        if self._torque_slot is not None:
+            self._torque_slot += self.tau
         _advance(self.z, self.dz, self.period)
         self.t = t
         return self.tau
@@ -314,7 +316,7 @@ class DigitalController:
         s = self.sampled
         return {
             "e": s.x[0] - s.ref[0],
-            "S": s.controller.sliding[0].copy(),
+            "S": s.S[0].copy(),
             "q_d": s.ref[0].copy(),
             "dq_measured": s.v[0].copy(),
             "acceleration": s.acceleration[0].copy(),

@@ -71,33 +71,47 @@ def step_configuration(f: ClosedLoop, out, X, h, K) -> None:
     out[:, nq:] = X[:, nq:] + h * K[:, nv:]
 
 
-def rk4_step(f: ClosedLoop, func, t, X, h, k, Xs, g: int) -> np.ndarray:
+def rk4_step(f: ClosedLoop, stages, t, X, h, k, Xs, g: int, worst: np.ndarray) -> np.ndarray:
     """One RK4 step of X in place, k1 = k[0] already evaluated at (t, X).
 
-    ``g`` is the half-step grid index of t (2n). Returns the largest |dq| per run
-    (NaN where the state is not finite).
+    ``stages``: the stages bound to (X, k[0]) and (Xs, k[1..3]); ``g`` is the half-step
+    grid index of t (2n). Returns the largest |dq| per run (NaN where the state is not
+    finite), in ``worst`` (B,) where it can.
     """
     k1, k2, k3, k4 = k
+    s2, s3, s4 = stages[1].run, stages[2].run, stages[3].run
     nq, nv = f.nq, f.nv
     if f.euclidean:
         _axpy(Xs, X, 0.5 * h, k1)
-        func(t + 0.5 * h, Xs, k2, False, g + 1)
+        s2(t + 0.5 * h, g + 1, False)
         _axpy(Xs, X, 0.5 * h, k2)
-        func(t + 0.5 * h, Xs, k3, False, g + 1)
+        s3(t + 0.5 * h, g + 1, False)
         _axpy(Xs, X, h, k3)
-        func(t + h, Xs, k4, False, g + 2)
-        worst = f.worst
+        s4(t + h, g + 2, False)
         _rk4_finish(X, h, k1, k2, k3, k4, nq, nv, worst)
         return worst
     step_configuration(f, Xs, X, 0.5 * h, k1)
-    func(t + 0.5 * h, Xs, k2, False, g + 1)
+    s2(t + 0.5 * h, g + 1, False)
     step_configuration(f, Xs, X, 0.5 * h, k2)
-    func(t + 0.5 * h, Xs, k3, False, g + 1)
+    s3(t + 0.5 * h, g + 1, False)
     step_configuration(f, Xs, X, h, k3)
-    func(t + h, Xs, k4, False, g + 2)
+    s4(t + h, g + 2, False)
     step_configuration(f, Xs, X, h, (k1 + 2.0 * k2 + 2.0 * k3 + k4) / 6.0)
     X[:] = Xs
     return worst_speed(X, nq, nv)
+
+
+def _reporting(progress, rec: Recorder, steps: int) -> int:
+    """Steps between calls of ``progress(step, steps)``: its ``every`` attribute if it
+    has one, else about a hundred calls per run; ``progress.attach(rec)`` is called
+    first if it has it (a live viewer reads the samples recorded so far)."""
+    if progress is None:
+        return 0
+    attach = getattr(progress, "attach", None)
+    if attach is not None:
+        attach(rec)
+    every = getattr(progress, "every", None)
+    return max(1, int(every)) if every else max(1, steps // 100)
 
 
 def integrate_continuous(
@@ -106,25 +120,28 @@ def integrate_continuous(
     """RK4 or semi-implicit Euler with the controller evaluated at every stage."""
     h, steps, every = settings.dt, settings.steps, settings.output_every
     limit = settings.divergence_limit
-    nv = f.nv
     X0 = X.copy()
     k = tuple(np.zeros((X.shape[0], f.nk)) for _ in range(4))
     Xs = np.empty_like(X)
     rk4 = settings.integrator == "rk4"
-    report = max(1, steps // 100)
+    report = _reporting(progress, rec, steps)
     f.use_time_grid(h)
+    speeds = np.zeros(X.shape[0])
+    stages = (f.bind(X, k[0]), *(f.bind(Xs, k[i]) for i in (1, 2, 3)))
+    first = stages[0]
+    evaluate, S = first.run, first.io.S
     for n in range(steps + 1):
         t = n * h
-        f(t, X, k[0], True, 2 * n)
+        evaluate(t, 2 * n, True)
         if n % every == 0:
-            rec.record(t, X, k[0][:, nv : 2 * nv], f)
+            rec.record(t, f.reference_at(t, 2 * n), X, first.ddq, first.u, S, first.forces)
         if n == steps:
             break
         if rk4:
-            worst = rk4_step(f, f, t, X, h, k, Xs, 2 * n)
+            worst = rk4_step(f, stages, t, X, h, k, Xs, 2 * n, speeds)
         else:
             semi_implicit_step(f, X, h, k[0])
-            worst = worst_speed(X, f.nq, nv)
+            worst = worst_speed(X, f.nq, f.nv)
         if _over(worst, limit):
             rec.check(t + h, worst, limit, X, X0)
         if progress is not None and n % report == 0:
@@ -177,27 +194,28 @@ def integrate_sampled(
     Ps = np.empty_like(P)
     plant_only = PlantOnly(f, controller.tau)
     rk4 = settings.integrator == "rk4"
-    report = max(1, steps // 100)
+    report = _reporting(progress, rec, steps)
     Xview = np.empty_like(X)
     z_used = Xview[:, nq + nv :]
     z_used[:] = controller.z
     f.use_time_grid(h)
-    f.ref = controller.ref
+    speeds = np.zeros(B)
+    stages = (plant_only.bind(P, k[0]), *(plant_only.bind(Ps, k[i]) for i in (1, 2, 3)))
+    first = stages[0]
     q, dq = P[:, :nq], P[:, nq:]
     for n in range(steps + 1):
         t = n * h
         if n % period == 0:
             z_used[:] = controller.z
             controller(t, q, dq)
-        plant_only(t, P, k[0], True, 2 * n)
-        f.u[:] = plant_only.u
+        first.run(t, 2 * n, True)
         if n % every == 0:
             Xview[:, : nq + nv] = P
-            rec.record(t, Xview, k[0][:, nv:], f)
+            rec.record(t, controller.ref, Xview, first.ddq, first.u, controller.S, first.forces)
         if n == steps:
             break
         if rk4:
-            worst = rk4_step(f, plant_only, t, P, h, k, Ps, 2 * n)
+            worst = rk4_step(f, stages, t, P, h, k, Ps, 2 * n, speeds)
         else:
             semi_implicit_step(f, P, h, k[0])
             worst = worst_speed(P, nq, nv)

@@ -14,7 +14,9 @@ which is Pinocchio's ABA on a copy of the model with ``armature += diag(K_D)``.
 With torque saturation the loop is solved again with the saturated joints' torques
 fixed at their limits, until the set of saturated joints no longer changes.
 
-Every array has a leading batch axis (B runs of the same robot in lock-step).
+Every array has a leading batch axis (B runs of the same robot in lock-step). The
+plant is evaluated through :meth:`Plant.bind`, once per set of state buffers: its
+outputs (ddq, the applied torque, the force rows) go into buffers the caller owns.
 """
 
 from __future__ import annotations
@@ -27,7 +29,10 @@ from .disturbances import Disturbance, NoDisturbance
 from .errors import ConfigError
 from .references import TimeTable
 
-__all__ = ["Plant"]
+__all__ = ["DISTURBANCE", "EXTERNAL", "FRICTION", "PERTURBATION", "Plant"]
+
+# Rows of a forces buffer (Plant.new_forces): each (B, nv) [N m].
+FRICTION, PERTURBATION, EXTERNAL, DISTURBANCE = 0, 1, 2, 3
 
 _PERTURBATIONS = ("lumped", "disturbance")
 
@@ -120,15 +125,9 @@ class Plant:
         self.effort_limit = np.array(robot.effort_limit, dtype=float)
         self.perturbation_kind = perturbation
         self.supplies_perturbation = True
-        # Filled by forces(), read by the simulator (and by an oracle estimator).
-        self._forces = np.zeros((4, self.batch, nv))
-        self.friction, self.perturbation, self._external, self.disturbance_torque = self._forces
         self._coefficients = np.stack([self.damping, self.coulomb])
         self._lumped = perturbation == "lumped"
-        self._tau_d = np.zeros(nv)
         self._table: TimeTable | None = None
-        self._drive = np.zeros(nv)
-        self._tau = np.zeros((self.batch, nv))
         self._pool = None
 
     # -- the acceleration feedback loop ------------------------------------------------
@@ -145,7 +144,6 @@ class Plant:
         if self.batch > 1:
             # Batched ABA; one thread: the cores are better spent on parallel batches.
             self._pool = pin.ModelPool(self._loop_model, self.batch)
-            self._drives = np.zeros((self.batch, self.nv))
 
     # -- evaluation --------------------------------------------------------------------
     def use_time_grid(self, h: float) -> None:
@@ -153,99 +151,72 @@ class Plant:
         if not self.disturbance.is_zero:
             self._table = TimeTable(self.disturbance.values, h)
 
-    def forces(self, t: float, dq: np.ndarray, k: int | None = None) -> None:
-        """Disturbance, friction and reported perturbation at (t, dq), into the buffers.
+    def new_forces(self) -> np.ndarray:
+        """A (4, B, nv) buffer for the force rows FRICTION, PERTURBATION (the F̃ the plant
+        reports), EXTERNAL (τ_d - friction) and DISTURBANCE (τ_d)."""
+        return np.zeros((4, self.batch, self.nv))
 
-        ``k``: the index of t on the grid of :meth:`use_time_grid`, if t is on it.
+    def bind(self, q, dq, ddq, forces):
+        """``(apply_forces(t, k), accelerate(command, tau))`` for fixed state buffers.
+
+        ``apply_forces`` writes the force rows at (t, dq) into ``forces`` (k: the index
+        of t on the grid of :meth:`use_time_grid`, or None). ``accelerate`` then writes
+        ddq under the motor torque u = command - K ddq (K from :meth:`close_loop`) into
+        ``ddq`` and, if ``tau`` is given, the applied u (after saturation) into it. All
+        arrays are (B, n); the buffers must stay the same arrays.
         """
-        if k is not None and self._table is not None:
-            tau_d = self._table[k]
-        else:
-            tau_d = self._tau_d
-            if not self.disturbance.is_zero:
-                self.disturbance.value_into(t, tau_d)
-        _forces(
-            dq,
-            tau_d,
-            self.disturbance_scale,
-            self._coefficients,
-            self.coulomb_smoothing,
-            self._lumped,
-            self._forces,
-        )
-
-    def acceleration(
-        self,
-        q: np.ndarray,
-        dq: np.ndarray,
-        command: np.ndarray,
-        ddq: np.ndarray,
-        tau: np.ndarray | None = None,
-    ) -> None:
-        """ddq of the plant under motor torque u = command - K ddq (K from close_loop).
-
-        Call :meth:`forces` first at the same (t, dq). Writes ddq, and the applied motor
-        torque u (after saturation) if ``tau`` is given, into (B, nv) arrays.
-        """
-        external = self._external
-        if self.batch == 1:
-            np.add(command[0], external[0], out=self._drive)
-            ddq[0] = pin.aba(self._loop_model, self._loop_data, q[0], dq[0], self._drive)
-        else:
-            if self._pool is None:
-                self.close_loop(self.feedback_gain)
-            # Pinocchio reads and writes the (n, B) transposed views in place.
-            drive = self._drives
-            np.add(command, external, out=drive)
-            pin.abaInParallel(1, self._pool, q.T, dq.T, drive.T, ddq.T)
-        if tau is None and not self.saturate:
-            return
-        if tau is None:
-            tau = self._tau
-        np.multiply(self.feedback_gain, ddq, out=tau)
-        np.subtract(command, tau, out=tau)
-        if self.saturate:
-            limit = self.effort_limit
-            for b in np.nonzero(np.any(np.abs(tau) > limit, axis=1))[0]:
-                self._saturated(q[b], dq[b], command[b], external[b], ddq[b], tau[b])
-
-    def bind(self, q, dq, ddq):
-        """``(forces(t, k), accelerate(command, tau))`` for fixed state buffers.
-
-        The same as :meth:`forces` and :meth:`acceleration`, with the buffers (views of
-        the integrator's state) and every constant taken once; for one run the ABA call
-        gets its row views directly.
-        """
-        out, scale, coefficients = self._forces, self.disturbance_scale, self._coefficients
+        scale, coefficients = self.disturbance_scale, self._coefficients
         smoothing, lumped = self.coulomb_smoothing, self._lumped
+        disturbance, tau_d = self.disturbance, np.zeros(self.nv)
 
-        def forces(t, k=None):
+        def apply_forces(t, k=None):
             table = self._table
-            if k is not None and table is not None and 0 <= k - table.start < table.block:
-                tau_d = table.values[k - table.start]
+            if k is not None and table is not None:
+                i = k - table.start
+                row = table.values[i] if 0 <= i < table.block else table[k]
             else:
-                self.forces(t, dq, k)
-                return
-            _forces(dq, tau_d, scale, coefficients, smoothing, lumped, out)
+                row = tau_d
+                if not disturbance.is_zero:
+                    disturbance.value_into(t, row)
+            _forces(dq, row, scale, coefficients, smoothing, lumped, forces)
 
-        if self.batch != 1 or self.saturate:
-
-            def accelerate(command, tau=None):
-                self.acceleration(q, dq, command, ddq, tau)
-
-            return forces, accelerate
+        if self.batch > 1 and self._pool is None:
+            self.close_loop(self.feedback_gain)
         model, data, gain = self._loop_model, self._loop_data, self.feedback_gain
-        q0, dq0, ddq0, external0, drive = q[0], dq[0], ddq[0], self._external[0], self._drive
-        aba, add, multiply, subtract = pin.aba, np.add, np.multiply, np.subtract
+        external = forces[EXTERNAL]
+        add, multiply, subtract = np.add, np.multiply, np.subtract
+        if self.batch == 1:
+            aba = pin.aba
+            q0, dq0, ddq0, external0, drive0 = q[0], dq[0], ddq[0], external[0], np.zeros(self.nv)
+
+            def solve(command):
+                add(command[0], external0, out=drive0)
+                ddq0[:] = aba(model, data, q0, dq0, drive0)
+
+        else:
+            pool, drive, aba_batch = self._pool, np.zeros((self.batch, self.nv)), pin.abaInParallel
+
+            def solve(command):
+                add(command, external, out=drive)
+                # Pinocchio reads and writes the (n, B) transposed views in place.
+                aba_batch(1, pool, q.T, dq.T, drive.T, ddq.T)
+
+        saturate, scratch = self.saturate, np.zeros((self.batch, self.nv))
+        limit, saturated = self.effort_limit, self._saturated
 
         def accelerate(command, tau=None):
-            add(command[0], external0, out=drive)
-            ddq0[:] = aba(model, data, q0, dq0, drive)
-            if tau is not None:
-                multiply(gain, ddq, out=tau)
-                subtract(command, tau, out=tau)
+            solve(command)
+            if tau is None:
+                if not saturate:
+                    return
+                tau = scratch
+            multiply(gain, ddq, out=tau)
+            subtract(command, tau, out=tau)
+            if saturate:
+                for b in np.nonzero(np.any(np.abs(tau) > limit, axis=1))[0]:
+                    saturated(q[b], dq[b], command[b], external[b], ddq[b], tau[b])
 
-        return forces, accelerate
+        return apply_forces, accelerate
 
     def _saturated(self, q, dq, command, external, ddq, tau) -> None:
         limit = self.effort_limit

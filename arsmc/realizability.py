@@ -170,8 +170,7 @@ def _jacobians(robot, controller: Controller, t, ref, x, dq, z):
             else:
                 Z[r, integral.start + j] += s * _STEP
         Q = X if robot.nq == nv else np.array([robot.configuration(row) for row in X])
-        w, dz = np.zeros((B, nv)), np.zeros_like(Z)
-        controller.evaluate(t, Q, X, V, ref, Z, zeros, w, dz)
+        w = controller.evaluate(t, Q, X, V, ref, Z, zeros).w
         W[start : start + len(chunk)] = w[: len(chunk)]
     J = {}
     for g in groups:

@@ -8,13 +8,11 @@ and their records stay NaN from that time on.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numba
 import numpy as np
 
-if TYPE_CHECKING:
-    from .closed_loop import ClosedLoop
+from .plant import DISTURBANCE, PERTURBATION
 
 __all__ = ["Recorder", "Trajectory"]
 
@@ -47,12 +45,12 @@ class Trajectory:
 
 @numba.njit(cache=True)
 def _record(
-    i, t, ref, X, ddq, u, S, forces, alive, out_t, out_ref, out_state, out_signals
+    i, t, ref, X, ddq, u, S, forces, rows, alive, out_t, out_ref, out_state, out_signals
 ):  # pragma: no cover
     """Copy the state (B, nx) and the signals of the runs still alive into row i.
 
     Signals, in the order of ``Recorder.SIGNALS``: ddq, u, S, and from the plant's
-    force rows (friction, F̃, external, τ_d) the perturbation F̃ and τ_d.
+    force rows the perturbation F̃ and τ_d (rows ``perturbation`` and ``disturbance``).
     """
     B, n = ddq.shape
     out_t[i] = t
@@ -68,8 +66,8 @@ def _record(
             out_signals[b, i, 0, j] = ddq[b, j]
             out_signals[b, i, 1, j] = u[b, j]
             out_signals[b, i, 2, j] = S[b, j]
-            out_signals[b, i, 3, j] = forces[1, b, j]
-            out_signals[b, i, 4, j] = forces[3, b, j]
+            out_signals[b, i, 3, j] = forces[rows[0], b, j]
+            out_signals[b, i, 4, j] = forces[rows[1], b, j]
 
 
 class Recorder:
@@ -87,20 +85,24 @@ class Recorder:
         self.diverged_at = np.full(B, np.nan)
         self.reason = [""] * B
         self.alive = np.ones(B, dtype=bool)
+        self._rows = np.array([PERTURBATION, DISTURBANCE])
 
-    def record(self, t, X, ddq, f: ClosedLoop) -> None:
+    def record(self, t, reference, X, ddq, u, S, forces) -> None:
+        """Sample i at time t: the reference (3, nv), the state X (B, nx), ddq, the applied
+        torque u and the sliding variable S (B, nv), and the plant's force rows."""
         i = self.i
         if i >= self.t.shape[0]:
             return
         _record(
             i,
             t,
-            f.ref,
+            reference,
             X,
             ddq,
-            f.u,
-            f.controller.sliding,
-            f.plant._forces,
+            u,
+            S,
+            forces,
+            self._rows,
             self.alive,
             self.t,
             self.reference,

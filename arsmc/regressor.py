@@ -1,24 +1,17 @@
-"""The exact Slotine-Li regressor from three Pinocchio calls (decisions §13).
+"""The standard Slotine-Li regressor, its parameter vector and its column names.
 
 ``pin.computeJointTorqueRegressor(q, v, a)`` gives Y with Y π = M a + C(q, v) v + g.
 Passing (q, dq_r, ddq_r) would give C(q, dq_r) dq_r, the wrong term for an adaptive
-law. The Christoffel C(q, v) w is symmetric in (v, w), so polarization gives
-
-    Y_SL = Y(q, (dq + dq_r)/2, ddq_r) - Y(q, (dq - dq_r)/2, 0) + Y(q, 0, 0)
-
-with Y_SL π = M ddq_r + C(q, dq) dq_r + g. The first two terms carry no gravity
-(it cancels) and the last is gravity alone, so the same three calls also give the
-"split" regressor, in which the gravity part has parameters of its own (the paper's
-θ4, θ5 are such gravity-only parameters).
-
-Evaluation takes two calls when gravity is not split: the second term is evaluated
-on a copy of the model without gravity, so the gravity of the first call is kept
-instead of being cancelled and added back, and Y(q, 0, 0) is not needed.
+law; the exact regressor Y π = M ddq_r + C(q, dq) dq_r + g comes from the polarization
+identity of :mod:`arsmc.polarization` (decisions §13), whose calls this module makes
+through the same :class:`~arsmc.basis_regressor.BasisRegressor` as the controllers, in
+the standard basis (every column, no transform).
 
 Columns: the 10 standard parameters of every body (m, m c, Ixx, Ixy, Iyy, Ixz, Iyz,
 Izz about the joint frame, Pinocchio's ``toDynamicParameters`` order), twice when
-split (inertial part, then gravity part), then one viscous column diag(dq) and one
-Coulomb column diag(sign(dq)) per joint.
+split (inertial part, then gravity part: the paper's θ4, θ5 are such gravity-only
+parameters), then one viscous column diag(dq) and one Coulomb column diag(sign(dq))
+per joint.
 """
 
 from __future__ import annotations
@@ -63,10 +56,10 @@ def standard_parameter_names(model: pin.Model, split_gravity: bool = False) -> t
 
 
 class SlotineLiRegressor:
-    """Evaluates the Slotine-Li regressor, reusing its own Pinocchio data and buffers.
+    """Evaluates the standard Slotine-Li regressor of one state, in a buffer it reuses.
 
-    The model is copied once, without gravity, for the velocity-only term: later changes
-    to its kinematics are not seen (changes to ``model.gravity`` are).
+    The model's kinematics and gravity are copied once: later changes to the model are
+    not seen.
 
     Args:
         model: Pinocchio model; its kinematics and gravity enter the regressor.
@@ -75,30 +68,33 @@ class SlotineLiRegressor:
     """
 
     def __init__(self, model: pin.Model, split_gravity: bool = False, smoothing: float = 0.0):
+        from .basis_regressor import BasisRegressor
+        from .parameters import ParameterBasis
+
         self.model = model
-        self.data = model.createData()
         self.split_gravity = split_gravity
         self.smoothing = float(smoothing)
         nv = model.nv
         self.n_inertial = 10 * (model.njoints - 1)
-        n_rigid = self.n_inertial * (2 if split_gravity else 1)
-        self.n_columns = n_rigid + 2 * nv
-        # The velocity-only term of the polarization, without gravity (see module doc).
-        self._free_model = pin.Model(model)
-        self._free_model.gravity = pin.Motion.Zero()
-        self._free_data = self._free_model.createData()
-        self._buffer = np.zeros((nv, self.n_columns))
-        self._zero = np.zeros(nv)
-        self._v_plus = np.zeros(nv)
-        self._v_minus = np.zeros(nv)
-        # Views into the buffer, so that each call writes in place: the inertial block,
-        # the gravity block and the diagonals of the viscous and Coulomb blocks.
-        Y = self._buffer
-        self._rigid = Y[:, : self.n_inertial]
-        self._gravity = Y[:, self.n_inertial : n_rigid] if split_gravity else None
-        flat = Y.reshape(-1)
-        self._viscous = flat[n_rigid :: self.n_columns + 1][:nv]
-        self._coulomb = flat[n_rigid + nv :: self.n_columns + 1][:nv]
+        self.n_columns = self.n_inertial * (2 if split_gravity else 1) + 2 * nv
+        names = standard_parameter_names(model, split_gravity)
+        standard = ParameterBasis(
+            name="standard",
+            names=names,
+            split_gravity=split_gravity,
+            selection=np.arange(self.n_columns),
+            transform=None,
+            to_basis=np.eye(self.n_columns),
+            values=np.zeros(self.n_columns),
+        )
+        self._regressor = BasisRegressor(model, standard, batch=1, smoothing=smoothing)
+        # one run's buffers: q, and the rows dq, (dq + dq_r)/2, (dq - dq_r)/2, ddq_r
+        self._q = np.zeros((1, model.nq))
+        self._rows = np.zeros((4, 1, nv))
+        Y = self._regressor.new_output()
+        self._Y = Y[0]
+        dq, v_plus, v_minus, ddq_r = self._rows
+        self._regress = self._regressor.bind(self._q, dq, v_plus, v_minus, ddq_r, Y)
 
     def __call__(
         self, q: np.ndarray, dq: np.ndarray, dq_r: np.ndarray, ddq_r: np.ndarray
@@ -110,21 +106,13 @@ class SlotineLiRegressor:
         self, q: np.ndarray, dq: np.ndarray, dq_r: np.ndarray, ddq_r: np.ndarray
     ) -> np.ndarray:
         """Y(q, dq, dq_r, ddq_r) in an internal buffer that the next call overwrites."""
-        regressor = pin.computeJointTorqueRegressor
-        zero, v_plus, v_minus = self._zero, self._v_plus, self._v_minus
+        dq_row, v_plus, v_minus, ddq_r_row = self._rows[:, 0]
+        self._q[0] = q
+        dq_row[:] = dq
         np.add(dq, dq_r, out=v_plus)
         v_plus *= 0.5
-        np.subtract(v_plus, dq_r, out=v_minus)
-        minus = regressor(self._free_model, self._free_data, q, v_minus, zero)
-        if self._gravity is None:
-            plus = regressor(self.model, self.data, q, v_plus, ddq_r)
-        else:
-            plus = regressor(self._free_model, self._free_data, q, v_plus, ddq_r)
-            self._gravity[...] = regressor(self.model, self.data, q, zero, zero)
-        np.subtract(plus, minus, out=self._rigid)
-        self._viscous[...] = dq
-        if self.smoothing > 0.0:
-            np.tanh(np.divide(dq, self.smoothing), out=self._coulomb)
-        else:
-            np.sign(dq, out=self._coulomb)
-        return self._buffer
+        np.subtract(dq, dq_r, out=v_minus)
+        v_minus *= 0.5
+        ddq_r_row[:] = ddq_r
+        self._regress()
+        return self._Y

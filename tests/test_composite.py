@@ -78,8 +78,8 @@ def test_chunked_batch_equals_single_runs_bit_for_bit(robots, name, basis, batch
         else base_parameters(robot, split_gravity=basis == "split")
     )
     batched = BasisRegressor(robot.model, chosen, batch=batch, native=False)
-    assert batched.chunk == min(8, batch) and batched.backend == "composite"
-    one = BasisRegressor(robot.model, chosen, batch=1)
+    assert batched.chunk == min(8, batch) and batched.backend == "python"
+    one = BasisRegressor(robot.model, chosen, batch=1, native=False)
     q, dq, dq_r, ddq_r = robot.random_states(batch, seed=batch)
     state = np.hstack([q, dq, dq_r, ddq_r, np.zeros((batch, 3))])
     nq, nv = robot.nq, robot.nv
@@ -87,44 +87,65 @@ def test_chunked_batch_equals_single_runs_bit_for_bit(robots, name, basis, batch
     assert not views[0].flags.c_contiguous
     q_v, dq_v, dq_r_v, ddq_r_v = views
     v_plus, v_minus = 0.5 * (dq_v + dq_r_v), 0.5 * (dq_v - dq_r_v)
-    regress = batched.bind(q_v, dq_v, v_plus, v_minus, ddq_r_v)
-    Y = regress().copy()
+    Y_out = batched.new_output()
+    regress = batched.bind(q_v, dq_v, v_plus, v_minus, ddq_r_v, Y_out)
+    regress()
+    Y = Y_out.copy()
     for b in range(batch):
-        expected = one.evaluate(q[b : b + 1], dq[b : b + 1], dq_r[b : b + 1], ddq_r[b : b + 1])
+        expected = one(q[b : b + 1], dq[b : b + 1], dq_r[b : b + 1], ddq_r[b : b + 1])
         np.testing.assert_array_equal(Y[b], expected[0])
     # the bound closure follows later writes into the same buffers
     state[:, :nq] = robot.random_states(batch, seed=99)[0]
-    Y = regress()
+    regress()
+    Y = Y_out
     q2 = state[:, :nq]
     for b in (0, batch - 1):
-        expected = one.evaluate(q2[b : b + 1], dq[b : b + 1], dq_r[b : b + 1], ddq_r[b : b + 1])
+        expected = one(q2[b : b + 1], dq[b : b + 1], dq_r[b : b + 1], ddq_r[b : b + 1])
         np.testing.assert_array_equal(Y[b], expected[0])
-    np.testing.assert_array_equal(batched.evaluate(q_v, dq_v, dq_r_v, ddq_r_v), Y)
+    np.testing.assert_array_equal(batched(q_v, dq_v, dq_r_v, ddq_r_v), Y)
 
 
-def test_observer_batch_in_chunks_equals_single_runs(robots):
-    """The momentum observer's calls run in the same chunks (13 runs: overlapping)."""
+def _observe(observer, q, dq, theta, integral, p0):
+    """The observer's residual and the rate of its integral without u, once."""
+    residual, rate = np.zeros(dq.shape), np.zeros(dq.shape)
+    observer.bind(q, dq, theta, integral, p0, residual, rate)()
+    return residual, rate
+
+
+@pytest.mark.parametrize("native_batch", [False, True])
+def test_observer_batch_in_chunks_equals_single_runs(robots, native_batch):
+    """The momentum observer's calls run in the same chunks (13 runs: overlapping), or
+    in the compiled loop; single runs on the Python path."""
+    from arsmc import native
     from arsmc.controllers.observer import MomentumObserver
 
+    if native_batch and not native.available():
+        pytest.skip("the compiled batch regressor is not built")
     robot = robots.get("kelly_2dof")
     basis = paper.paper_basis(robot)
     B, gain = 13, np.full(robot.nv, 50.0)
-    batched = MomentumObserver(BasisRegressor(robot.model, basis, batch=B, native=False), gain)
-    one = MomentumObserver(BasisRegressor(robot.model, basis, batch=1), gain)
+    batched = MomentumObserver(
+        BasisRegressor(robot.model, basis, batch=B, native=native_batch), gain
+    )
+    one = MomentumObserver(BasisRegressor(robot.model, basis, batch=1, native=False), gain)
+    assert batched.polarization.backend == ("native" if native_batch else "python")
     q, dq, _, _ = robot.random_states(B, seed=3)
     dq[4] = 0.0  # a run at rest: no finite difference
     rng = np.random.default_rng(3)
     theta = basis.values * rng.uniform(0.5, 1.5, (B, basis.size))
     p0 = batched.initial_momentum(q, 0.5 * dq, theta)  # r then holds M̂ dq / 2
     integral = rng.normal(size=(B, robot.nv))
-    r = batched.evaluate(q, dq, theta, integral, p0).copy()
+    r, rate = _observe(batched, q, dq, theta, integral, p0)
+    exact = np.array_equal if not native_batch else None
     for b in range(B):
         rows = slice(b, b + 1)
         p0_b = one.initial_momentum(q[rows], 0.5 * dq[rows], theta[rows])
-        np.testing.assert_array_equal(p0[b], p0_b[0])
-        r_b = one.evaluate(q[rows], dq[rows], theta[rows], integral[rows], p0_b)
+        if exact:
+            np.testing.assert_array_equal(p0[b], p0_b[0])
+        np.testing.assert_allclose(p0[b], p0_b[0], rtol=1e-12, atol=1e-12)
+        r_b, rate_b = _observe(one, q[rows], dq[rows], theta[rows], integral[rows], p0_b)
         np.testing.assert_allclose(r[b], r_b[0], rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(batched.drift[b], one.drift[0], rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(rate[b], rate_b[0], rtol=1e-12, atol=1e-9)
 
 
 native = pytest.mark.skipif(
@@ -144,21 +165,24 @@ def test_native_batch_equals_single_runs(robots, name, split):
     batch = 5
     batched = BasisRegressor(robot.model, basis, batch=batch)
     assert batched.backend == "native"
-    one = BasisRegressor(robot.model, basis, batch=1)
     q, dq, dq_r, ddq_r = robot.random_states(batch, seed=6)
     state = np.hstack([q, dq, dq_r, ddq_r])
     nq, nv = robot.nq, robot.nv
     views = [state[:, :nq]] + [state[:, nq + i * nv : nq + (i + 1) * nv] for i in range(3)]
     q_v, dq_v, dq_r_v, ddq_r_v = views
-    regress = batched.bind(q_v, dq_v, 0.5 * (dq_v + dq_r_v), 0.5 * (dq_v - dq_r_v), ddq_r_v)
-    Y = regress().copy()
+    one = BasisRegressor(robot.model, basis, batch=1, native=False)
+    Y_out = batched.new_output()
+    regress = batched.bind(q_v, dq_v, 0.5 * (dq_v + dq_r_v), 0.5 * (dq_v - dq_r_v), ddq_r_v, Y_out)
+    regress()
+    Y = Y_out.copy()
     for b in range(batch):
-        expected = one.evaluate(q[b : b + 1], dq[b : b + 1], dq_r[b : b + 1], ddq_r[b : b + 1])
+        expected = one(q[b : b + 1], dq[b : b + 1], dq_r[b : b + 1], ddq_r[b : b + 1])
         np.testing.assert_allclose(Y[b], expected[0], rtol=1e-12, atol=1e-12)
     state[:, :nq] = robot.random_states(batch, seed=7)[0]  # later writes are followed
     b = batch - 1
-    expected = one.evaluate(state[b : b + 1, :nq], dq[b : b + 1], dq_r[b : b + 1], ddq_r[b : b + 1])
-    np.testing.assert_allclose(regress()[b], expected[0], rtol=1e-12, atol=1e-12)
+    expected = one(state[b : b + 1, :nq], dq[b : b + 1], dq_r[b : b + 1], ddq_r[b : b + 1])
+    regress()
+    np.testing.assert_allclose(Y_out[b], expected[0], rtol=1e-12, atol=1e-12)
 
 
 @native
@@ -172,10 +196,10 @@ def test_native_refuses_what_it_cannot_rebuild(robots, monkeypatch):
     robot = robots.get("kelly_2dof")
     with native_module.disabled():
         evaluator = BasisRegressor(robot.model, paper.paper_basis(robot), batch=4)
-    assert evaluator.backend == "composite"
+    assert evaluator.backend == "python"
     monkeypatch.setenv("ARSMC_NATIVE", "0")
     evaluator = BasisRegressor(robot.model, paper.paper_basis(robot), batch=4)
-    assert evaluator.backend == "composite"
+    assert evaluator.backend == "python"
     monkeypatch.delenv("ARSMC_NATIVE")
     assert BasisRegressor(robot.model, paper.paper_basis(robot), batch=4).backend == "native"
 
@@ -194,4 +218,4 @@ def test_native_that_disagrees_with_pinocchio_is_not_used(robots, monkeypatch):
     robot = robots.get("kelly_2dof")
     with pytest.warns(UserWarning, match="disagrees with Pinocchio"):
         evaluator = BasisRegressor(robot.model, paper.paper_basis(robot), batch=4)
-    assert evaluator.backend == "composite"
+    assert evaluator.backend == "python"

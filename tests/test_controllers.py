@@ -3,6 +3,8 @@ own equations and the rule that a controller never reads the plant's true parame
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -31,13 +33,9 @@ def _evaluate(experiment, q, dq, z, t=0.3):
     B = q.shape[0]
     ref = np.stack(experiment.reference.sample(t))
     x = np.array([experiment.robot.coordinates(row) for row in q])
-    w = np.zeros((B, experiment.robot.nv))
-    dz = np.zeros((B, c.state_size))
     perturbation = np.ones((B, experiment.robot.nv)) if c.needs_perturbation else None
-    c.evaluate(t, q, x, dq, ref, z, perturbation, w, dz)
-    if c.needs_applied_torque:
-        c.complete(q, dq, z, w, dz)
-    return w, dz
+    io = c.evaluate(t, q, x, dq, ref, z, perturbation)
+    return io.w, io.dz
 
 
 @pytest.mark.parametrize("robot_name", ROBOTS)
@@ -116,10 +114,8 @@ def test_controller_never_reads_the_true_parameters(robots, estimator):
     outputs = []
     for c in (honest, blind):
         z = c.initial_state(q, dq) + 0.1
-        w, dz = np.zeros((1, 2)), np.zeros((1, c.state_size))
-        c.evaluate(0.7, q, q, dq, ref, z, np.ones((1, 2)), w, dz)
-        c.complete(q, dq, z, w, dz)
-        outputs.append((w, dz))
+        io = c.evaluate(0.7, q, q, dq, ref, z, np.ones((1, 2)))
+        outputs.append((io.w, io.dz))
     assert np.all(np.isfinite(outputs[1][0])) and np.all(np.isfinite(outputs[1][1]))
     np.testing.assert_array_equal(outputs[0][0], outputs[1][0])
     np.testing.assert_array_equal(outputs[0][1], outputs[1][1])
@@ -151,7 +147,7 @@ def test_basis_regressor_matches_the_full_regressor(robots, robot_name, split):
     for B in (1, 4):
         evaluator = BasisRegressor(robot.model, basis, batch=B)
         q, dq, dq_r, ddq_r = (x[:B] for x in states)
-        Y = evaluator.evaluate(q, dq, dq_r, ddq_r)
+        Y = evaluator(q, dq, dq_r, ddq_r)
         for b in range(B):
             expected = basis.project(full(q[b], dq[b], dq_r[b], ddq_r[b]))
             np.testing.assert_allclose(Y[b], expected, rtol=1e-12, atol=1e-12)
@@ -164,7 +160,7 @@ def test_paper_basis_regressor_is_the_papers_closed_form(robots):
     robot = robots.get("kelly_2dof")
     evaluator = BasisRegressor(robot.model, paper.paper_basis(robot))
     for q, dq, dq_r, ddq_r in zip(*robot.random_states(20, seed=2), strict=True):
-        Y = evaluator.evaluate(q[None], dq[None], dq_r[None], ddq_r[None])[0]
+        Y = evaluator(q[None], dq[None], dq_r[None], ddq_r[None])[0]
         np.testing.assert_allclose(
             Y, paper.closed_form_regressor(q, dq, dq_r, ddq_r), rtol=1e-12, atol=1e-12
         )
@@ -186,11 +182,12 @@ def test_arsmc_law_equations(robots):
     F_true = rng.normal(size=(1, 2)) * 10
     qd, dqd, ddqd = paper_reference_sample(1.1)
     ref = np.stack([qd, dqd, ddqd])
-    w, dz = np.zeros((1, 2)), np.zeros((1, c.state_size))
-    c.evaluate(1.1, q, q, dq, ref, z, F_true, w, dz)
+    io = c.evaluate(1.1, q, q, dq, ref, z, F_true)
+    w, dz = io.w, io.dz
     L, beta = gains["Lambda"], gains["beta"]
     e, de, ie = q[0] - qd, dq[0] - dqd, z[0, sl["integral"]]
     S = de + L * e + beta * ie
+    np.testing.assert_allclose(io.S[0], S, rtol=1e-12)
     dq_r, ddq_r = dqd - L * e - beta * ie, ddqd - L * de - beta * e
     Y = paper.closed_form_regressor(q[0], dq[0], dq_r, ddq_r)
     theta, F = z[0, sl["theta_hat"]], z[0, sl["F_est"]]
@@ -254,31 +251,54 @@ def test_computed_torque_with_the_exact_model_follows_its_error_dynamics():
     [("kelly_2dof", {"name": n}) for n in sorted(CONTROLLERS)]
     + [("kelly_2dof", {"estimator": "observer"}), ("kinova", {}), ("panda", {})],
 )
-@pytest.mark.parametrize("batch", [1, 3])
-def test_bound_stage_equals_the_general_path(robots, robot_name, extra, batch):
-    """The integrators' bound closures compute exactly what evaluate() does."""
+def test_a_stage_is_the_same_for_one_run_a_batch_and_either_regressor_path(
+    robots, robot_name, extra
+):
+    """dX/dt of the closed loop: a batch's rows are its runs alone, and the compiled
+    regressor path (where built) agrees with Pinocchio's calls from Python to round-off.
+    The applied torque reaches an observer's integral (``torque_input``)."""
+    from arsmc import native
     from arsmc.closed_loop import ClosedLoop
 
-    ex = _experiment(
-        robots,
-        robot_name,
-        extra.get("name", "arsmc"),
-        batch=batch,
-        **{k: v for k, v in extra.items() if k != "name"},
-    )
-    ex.plant.close_loop(ex.controller.acceleration_gain)
-    f = ClosedLoop(ex.plant, ex.controller, ex.reference)
-    f.use_time_grid(1e-3)
+    name, options = extra.get("name", "arsmc"), {k: v for k, v in extra.items() if k != "name"}
+    B = 3
     rng = np.random.default_rng(5)
-    robot = ex.robot
-    X = np.zeros((batch, f.nx))
-    X[:, : robot.nq] = [robot.configuration(rng.uniform(-1, 1, robot.nv)) for _ in range(batch)]
-    X[:, robot.nq : robot.nq + robot.nv] = rng.normal(size=(batch, robot.nv))
-    q, dq = X[:, : robot.nq], X[:, robot.nq : robot.nq + robot.nv]
-    X[:, robot.nq + robot.nv :] = ex.controller.initial_state(q, dq)
-    bound, general = np.zeros((batch, f.nk)), np.zeros((batch, f.nk))
-    f(0.0123, X, bound, True, 7)
-    u_bound = f.u.copy()
-    f.evaluate(0.0123, X, general, True, 7)
-    np.testing.assert_array_equal(bound, general)
-    np.testing.assert_array_equal(u_bound, f.u)
+    robot = robots.get(robot_name)
+    q = np.array([robot.configuration(rng.uniform(-1, 1, robot.nv)) for _ in range(B)])
+    dq = rng.normal(size=(B, robot.nv))
+
+    def derivative(batch, rows, python):
+        with native.disabled() if python else contextlib.nullcontext():
+            ex = _experiment(robots, robot_name, name, batch=batch, **options)
+        ex.plant.close_loop(ex.controller.acceleration_gain)
+        f = ClosedLoop(ex.plant, ex.controller, ex.reference)
+        f.use_time_grid(1e-3)
+        X = np.zeros((batch, f.nx))
+        X[:, : robot.nq], X[:, robot.nq : robot.nq + robot.nv] = q[rows], dq[rows]
+        X[:, robot.nq + robot.nv :] = ex.controller.initial_state(q[rows], dq[rows]) + 0.01
+        K = np.zeros((batch, f.nk))
+        stage = f.bind(X, K)
+        stage.run(0.0123, 7, True)
+        if ex.controller.torque_input is not None:  # dz of the integral = rate + u
+            slot = ex.controller.layout.slices[ex.controller.torque_input]
+            io = ex.controller.evaluate(
+                0.0123,
+                X[:, : robot.nq],
+                stage.io.x,
+                X[:, robot.nq : robot.nq + robot.nv],
+                f.reference_at(0.0123, 7),
+                X[:, robot.nq + robot.nv :],
+                applied_torque=stage.u,
+            )
+            np.testing.assert_allclose(K[:, 2 * robot.nv :][:, slot], io.dz[:, slot], rtol=1e-12)
+        return K, stage.u.copy(), stage.io.S.copy()
+
+    batched = derivative(B, slice(None), python=False)
+    assert np.all(np.isfinite(batched[0]))
+    for b in range(B):
+        alone = derivative(1, slice(b, b + 1), python=True)
+        for got, expected in zip(batched, alone, strict=True):
+            np.testing.assert_allclose(got[b], expected[0], rtol=1e-11, atol=1e-11)
+    python_batch = derivative(B, slice(None), python=True)
+    for got, expected in zip(batched, python_batch, strict=True):
+        np.testing.assert_allclose(got, expected, rtol=1e-11, atol=1e-11)

@@ -8,7 +8,7 @@ import pytest
 
 from arsmc.controllers import PassiveController
 from arsmc.disturbances import Step, paper_disturbance
-from arsmc.plant import Plant
+from arsmc.plant import DISTURBANCE, FRICTION, PERTURBATION, Plant
 from arsmc.references import Hold
 from arsmc.simulator import SimulatorSettings, run_batch
 
@@ -29,6 +29,16 @@ def _passive_energy_drift(robot, q0, dt, duration, integrator="rk4"):
     energies = np.array([plant.energy(q, v) for q, v in zip(traj.q[0], traj.dq[0], strict=True)])
     swing = np.ptp([pin.computePotentialEnergy(plant.model, plant.data, q) for q in traj.q[0]])
     return np.abs(energies - energies[0]).max(), swing
+
+
+def _evaluate(plant, t, q, dq, w=None):
+    """The plant bound once to these buffers: (force rows, ddq, applied torque)."""
+    forces, ddq, tau = plant.new_forces(), np.zeros(dq.shape), np.zeros(dq.shape)
+    apply_forces, accelerate = plant.bind(q, dq, ddq, forces)
+    apply_forces(t)
+    if w is not None:
+        accelerate(w, tau)
+    return forces, ddq, tau
 
 
 @pytest.mark.parametrize("name", ["kelly_2dof", "double_pendulum", "kinova"])
@@ -63,15 +73,13 @@ def test_closed_loop_acceleration_is_exact(robots):
     q = robot.configuration(rng.uniform(-1, 1, robot.nv))[None]
     dq = rng.normal(size=(1, robot.nv))
     w = rng.normal(size=(1, robot.nv)) * 5
-    plant.forces(0.5, dq)
-    ddq, tau = np.zeros((1, robot.nv)), np.zeros((1, robot.nv))
-    plant.acceleration(q, dq, w, ddq, tau)
+    forces, ddq, tau = _evaluate(plant, 0.5, q, dq, w)
     np.testing.assert_allclose(tau, w - gain * ddq, rtol=0, atol=1e-12)
     M = robot.mass_matrix(q[0])
     h = pin.nonLinearEffects(robot.model, robot.data, q[0], dq[0])
     friction = robot.damping * dq[0] + robot.coulomb * np.sign(dq[0])
     lhs = M @ ddq[0] + h
-    rhs = tau[0] + plant.disturbance_torque[0] - friction
+    rhs = tau[0] + forces[DISTURBANCE, 0] - friction
     np.testing.assert_allclose(lhs, rhs, rtol=1e-10, atol=1e-10)
 
 
@@ -85,11 +93,11 @@ def test_perturbation_reported_for_each_case(robots):
         plant = Plant(
             robot, coulomb=[50.0, 30.0], disturbance=paper_disturbance(), perturbation=kind
         )
-        plant.forces(1.3, dq)
+        forces, _, _ = _evaluate(plant, 1.3, np.zeros((1, 2)), dq)
         tau_d = plant.disturbance(1.3)
-        np.testing.assert_allclose(plant.perturbation[0], expected(tau_d), atol=1e-12)
+        np.testing.assert_allclose(forces[PERTURBATION, 0], expected(tau_d), atol=1e-12)
         np.testing.assert_allclose(
-            plant.friction[0], robot.damping * dq[0] + np.array([50, 30]) * np.sign(dq[0])
+            forces[FRICTION, 0], robot.damping * dq[0] + np.array([50, 30]) * np.sign(dq[0])
         )
 
 
@@ -102,9 +110,7 @@ def test_saturation_clips_and_keeps_the_loop_on_free_joints(robots):
     dq = np.array([[0.1, -0.2]])
     # u = w - K ddq is about w M / (M + K): the shoulder's ~700 N m saturates at 200 N m
     w = np.array([[1000.0, 2.0]])
-    plant.forces(0.0, dq)
-    ddq, tau = np.zeros((1, 2)), np.zeros((1, 2))
-    plant.acceleration(q, dq, w, ddq, tau)
+    _, ddq, tau = _evaluate(plant, 0.0, q, dq, w)
     assert tau[0, 0] == pytest.approx(200.0)
     # every joint is either at its limit or on the exact loop u = w - K ddq
     limit = robot.effort_limit
@@ -125,14 +131,10 @@ def test_batched_aba_matches_single_runs(robots):
     w = rng.normal(size=(B, robot.nv))
     batch = Plant(robot, batch=B)
     batch.close_loop(np.full(robot.nv, 0.2))
-    batch.forces(0.0, dq)
-    ddq, tau = np.zeros((B, robot.nv)), np.zeros((B, robot.nv))
-    batch.acceleration(q, dq, w, ddq, tau)
+    _, ddq, tau = _evaluate(batch, 0.0, q, dq, w)
     single = Plant(robot)
     single.close_loop(np.full(robot.nv, 0.2))
     for b in range(B):
-        single.forces(0.0, dq[b : b + 1])
-        one, u = np.zeros((1, robot.nv)), np.zeros((1, robot.nv))
-        single.acceleration(q[b : b + 1], dq[b : b + 1], w[b : b + 1], one, u)
+        _, one, u = _evaluate(single, 0.0, q[b : b + 1], dq[b : b + 1], w[b : b + 1])
         np.testing.assert_allclose(ddq[b], one[0], rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(tau[b], u[0], rtol=1e-12, atol=1e-12)

@@ -7,7 +7,7 @@ import numpy as np
 from ..basis_regressor import BasisRegressor
 from ..errors import ConfigError
 from ..parameters import ParameterBasis
-from .base import Controller, StateLayout
+from .base import ControlIO, Controller, StateLayout
 from .gains import diagonal
 from .sliding import SlidingSurface
 
@@ -54,8 +54,6 @@ class AdaptiveSliding(Controller):
         if not np.all(np.isfinite(theta0)):
             raise ConfigError("controller.theta0", "values must be finite")
         self.theta0 = np.broadcast_to(theta0, (self.batch, basis.size)).copy()
-        self.sliding = self.surface.S
-        self.uses_estimate = False  # True where _target computes an estimate (observer)
         self._integral = slice(0, robot.nv)  # every layout starts with ∫e
 
     def _set_layout(self, *extra: tuple[str, int]) -> None:
@@ -64,47 +62,39 @@ class AdaptiveSliding(Controller):
         self.layout = StateLayout((("integral", self.nv), ("theta_hat", self.basis.size), *extra))
         self._offsets = np.array([start.start for start in self.layout.slices.values()])
 
-    def _target(self, q, dq, z, perturbation):
-        """What sign(E) compares F_est with: the oracle's F̃, unless ``uses_estimate``."""
-        return perturbation
+    def _bind_estimate(self, io: ControlIO, target: np.ndarray):
+        """``estimate()`` writing what sign(E) compares F_est with into ``target`` (an
+        observer's residual), or None: the target is the oracle's F̃, ``io.perturbation``."""
+        return None
 
-    def _law(self, Y, z, dz, target, w) -> None:
-        """w and dz from the regressor Y and the surface's current buffers."""
-        self._bind_law(Y, z, dz, w)(target)
-
-    def _bind_law(self, Y, z, dz, w):
-        """``law(target)``: the law's compiled kernel with every argument but the target
-        bound (the target may change per call: the oracle's F̃ buffer or an observer's r)."""
+    def _bind_law(self, Y, io: ControlIO, target):
+        """``law()``: the law's compiled kernel with its arguments bound: Y, the surface's
+        buffers, ``target`` (see :meth:`_bind_estimate`) and the outputs of ``io``."""
         raise NotImplementedError
 
-    def evaluate(self, t, q, x, dq, reference, z, perturbation, w, dz) -> None:
-        surface = self.surface
-        surface.evaluate(x, dq, z[:, self._integral], reference)
-        Y = self.regressor.evaluate(
-            q, dq, surface.dq_r, surface.ddq_r, surface.v_plus, surface.v_minus
-        )
-        target = self._target(q, dq, z, perturbation) if self.uses_estimate else perturbation
-        self._law(Y, z, dz, target, w)
+    def bind(self, io: ControlIO):
+        """The step of every regressor law: the surface, then Y, then the law's kernel."""
+        surface, regressor = self.surface, self.regressor
+        slide = surface.bind(io.x, io.dq, io.z[:, self._integral], io.S)
+        Y = regressor.new_output()
+        regress = regressor.bind(io.q, io.dq, surface.v_plus, surface.v_minus, surface.ddq_r, Y)
+        target = np.zeros((self.batch, self.nv))
+        estimate = self._bind_estimate(io, target)
+        law = self._bind_law(Y, io, target if estimate is not None else io.perturbation)
+        if estimate is None:
 
-    def bind(self, q, x, dq, z, dz, w):
-        surface = self.surface
-        slide = surface.bind(x, dq, z[:, self._integral])
-        regress = self.regressor.bind(q, dq, surface.v_plus, surface.v_minus, surface.ddq_r)
-        law = self._bind_law(self.regressor.Y, z, dz, w)
-        if not self.uses_estimate:  # the target is the oracle's F̃ buffer itself
-
-            def step(t, reference, perturbation):
+            def step(t, reference):
                 slide(reference)
                 regress()
-                law(perturbation)
+                law()
 
             return step
-        target = self._target
 
-        def observed_step(t, reference, perturbation):
+        def observed_step(t, reference):
             slide(reference)
             regress()
-            law(target(q, dq, z, perturbation))
+            estimate()
+            law()
 
         return observed_step
 

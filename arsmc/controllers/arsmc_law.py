@@ -128,8 +128,7 @@ class ArsmcController(AdaptiveSliding):
                 self.regressor, diagonal("controller.observer_gain", observer_gain, nv)
             )
             parts += [("observer_integral", nv), ("observer_p0", nv)]
-            self.needs_applied_torque = True
-            self.uses_estimate = True
+            self.torque_input = "observer_integral"
         else:
             self.needs_perturbation = True
         self._set_layout(*parts)
@@ -144,22 +143,28 @@ class ArsmcController(AdaptiveSliding):
             )
         return z
 
-    def _target(self, q, dq, z, perturbation):
+    def _bind_estimate(self, io, target):
+        if self.observer is None:
+            return None
         sl = self.layout.slices
-        return self.observer.evaluate(
-            q, dq, z[:, sl["theta_hat"]], z[:, sl["observer_integral"]], z[:, sl["observer_p0"]]
+        z, dz = io.z, io.dz
+        return self.observer.bind(
+            io.q,
+            io.dq,
+            z[:, sl["theta_hat"]],
+            z[:, sl["observer_integral"]],
+            z[:, sl["observer_p0"]],
+            target,
+            dz[:, sl["observer_integral"]],
         )
 
-    def _bind_law(self, Y, z, dz, w):
+    def _bind_law(self, Y, io, target):
         s = self.surface
-        e, S, ddq_r = s.e, s.S, s.ddq_r
+        e, S, ddq_r = s.e, io.S, s.ddq_r
+        z, dz, w = io.z, io.dz, io.w
         offsets, joint, rate = self._offsets, self._joint_gains, self._rate_theta
 
-        def law(target):
+        def law():
             _arsmc_law(Y, z, dz, offsets, e, S, ddq_r, target, joint, rate, w)
 
         return law
-
-    def complete(self, q, dq, z, u, dz) -> None:
-        if self.observer is not None:
-            self.observer.derivative(u, dz[:, self.layout.slices["observer_integral"]])

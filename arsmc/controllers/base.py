@@ -1,25 +1,37 @@
-"""What every controller is: a state size, the torque, the state derivative.
+"""What every controller is: a state size, and a step bound to its buffers.
 
 A controller's integrated state z (θ̂, F_est, ∫e, observer states) is handed to it
 explicitly at every evaluation and never kept inside; the simulator integrates it with
 the plant's. Arrays carry a leading batch axis B, so one implementation serves one run
 and many in lock-step.
 
-The torque is returned in two parts, u = w - diag(K_a) ddq: ``w`` from the state, and
-a constant acceleration-feedback gain K_a (the K_D dS term of the paper's law,
-decisions §4). Continuous mode closes that loop exactly in the plant; sampled mode feeds
-back a filtered measured acceleration instead.
+The contract (``arsmc.check_controller`` runs it):
+
+* ``bind(io)`` takes a :class:`ControlIO`, the buffers of one evaluation point, and
+  returns ``step(t, reference)``. Each call of ``step`` reads the inputs' current
+  contents (q, x, dq, z and, for ``needs_perturbation``, the plant's F̃) and writes the
+  outputs: ``w``, ``dz`` and ``S``. Nothing else passes between calls. A law is written
+  once, in its ``bind``; :meth:`Controller.evaluate` binds fresh buffers for a single
+  evaluation (tests, tools).
+* The torque is returned in two parts, u = w - diag(K_a) ddq: ``w`` from the state,
+  and a constant acceleration-feedback gain ``acceleration_gain`` K_a (the K_D dS term
+  of the paper's law, decisions §4). Continuous mode closes that loop exactly in the
+  plant; sampled mode feeds back a filtered measured acceleration instead.
+* ``torque_input``: the name of the state part whose derivative also receives the
+  applied torque u, once the plant has computed it (a momentum observer's integral);
+  the caller adds u there. None for most laws.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
 
-__all__ = ["Controller", "StateLayout"]
+__all__ = ["ControlIO", "Controller", "StateLayout"]
 
 
 @dataclass(frozen=True)
@@ -55,29 +67,66 @@ class StateLayout:
         return z[..., self.slices[name]]
 
 
+Step = Callable[[float, np.ndarray], None]
+"""``step(t, reference)``: a controller bound to its :class:`ControlIO`."""
+
+
+@dataclass(eq=False)
+class ControlIO:
+    """The buffers of one evaluation point: inputs a controller reads, outputs it writes.
+
+    Attributes:
+        q: Configurations (B, nq), for Pinocchio calls.
+        x: Joint coordinates of q (B, nv) [rad], for errors (q itself when nq = nv).
+        dq: Joint velocities (B, nv) [rad/s].
+        z: Controller states (B, nz).
+        perturbation: The plant's true F̃ (B, nv) if the controller ``needs_perturbation``,
+            else None.
+        w: Output, the torque without the acceleration feedback (B, nv) [N m].
+        dz: Output, dz/dt (B, nz), without the applied torque of ``torque_input``.
+        S: Output, the sliding variable (B, nv) [rad/s]; zero for a law without one.
+    """
+
+    q: np.ndarray
+    x: np.ndarray
+    dq: np.ndarray
+    z: np.ndarray
+    perturbation: np.ndarray | None
+    w: np.ndarray
+    dz: np.ndarray
+    S: np.ndarray
+
+    @classmethod
+    def around(cls, q, x, dq, z, perturbation=None) -> ControlIO:
+        """Inputs as given, outputs newly allocated."""
+        B, nv = np.shape(dq)
+        w, S, dz = np.zeros((B, nv)), np.zeros((B, nv)), np.zeros(np.shape(z))
+        return cls(q, x, dq, z, perturbation, w, dz, S)
+
+
 class Controller(ABC):
     """A joint-torque controller for a fixed-base arm.
 
     Subclasses set ``layout`` in their constructor and implement :meth:`initial_state`
-    and :meth:`evaluate`. Attributes that the simulator reads after :meth:`evaluate`:
-    ``sliding`` (B, nv), the sliding variable if the law has one.
+    and :meth:`bind` (see the module doc for the contract).
 
     Attributes:
         name: Registry name (``arsmc``, ``compared``, ...).
-        needs_perturbation: True if :meth:`evaluate` uses the true perturbation
-            (``oracle`` estimator; simulation only).
-        needs_applied_torque: True if :meth:`complete` must be called with u.
+        needs_perturbation: True if ``step`` reads ``io.perturbation`` (``oracle``
+            estimator; simulation only).
+        torque_input: Name of the state part whose derivative receives the applied
+            torque u (added by the caller), or None.
+        acceleration_gain: K_a (nv,), the acceleration feedback u = w - K_a ddq.
     """
 
     name: ClassVar[str] = ""
     needs_perturbation: bool = False
-    needs_applied_torque: bool = False
+    torque_input: str | None = None
 
     def __init__(self, nq: int, nv: int, batch: int = 1) -> None:
         self.nq, self.nv, self.batch = nq, nv, int(batch)
         self.layout = StateLayout()
         self.acceleration_gain = np.zeros(nv)
-        self.sliding = np.zeros((self.batch, nv))
 
     @property
     def state_size(self) -> int:
@@ -89,51 +138,31 @@ class Controller(ABC):
         """z(0) (B, nz) for runs starting at configurations q0 (B, nq), velocities dq0 (B, nv)."""
 
     @abstractmethod
+    def bind(self, io: ControlIO) -> Step:
+        """``step(t, reference)`` for the buffers of ``io``; ``reference`` holds q_d,
+        dq_d, ddq_d as rows (3, nv). Each call writes ``io.w``, ``io.dz`` and ``io.S``
+        from the inputs' current contents."""
+
+    def torque_slot(self, dz: np.ndarray) -> np.ndarray | None:
+        """The view of ``dz`` that receives the applied torque u, or None."""
+        if self.torque_input is None:
+            return None
+        return dz[:, self.layout.slices[self.torque_input]]
+
     def evaluate(
-        self,
-        t: float,
-        q: np.ndarray,
-        x: np.ndarray,
-        dq: np.ndarray,
-        reference: np.ndarray,
-        z: np.ndarray,
-        perturbation: np.ndarray | None,
-        w: np.ndarray,
-        dz: np.ndarray,
-    ) -> None:
-        """Torque and state derivative at one instant, for every run of the batch.
+        self, t, q, x, dq, reference, z, perturbation=None, applied_torque=None
+    ) -> ControlIO:
+        """One evaluation on fresh buffers, returned as a :class:`ControlIO`.
 
-        Args:
-            t: Time [s].
-            q: Configurations (B, nq), for Pinocchio calls.
-            x: Joint coordinates of q (B, nv) [rad], for errors.
-            dq: Joint velocities (B, nv) [rad/s].
-            reference: q_d, dq_d, ddq_d as rows (3, nv).
-            z: Controller states (B, nz).
-            perturbation: The true F̃ (B, nv) if ``needs_perturbation``, else None.
-            w: Output, the torque without the acceleration feedback (B, nv) [N m].
-            dz: Output, dz/dt (B, nz).
+        ``applied_torque`` (B, nv): the u that a :attr:`torque_input` law integrates
+        (w is used if it is not given). For tests and tools; loops bind once.
         """
-
-    def bind(self, q, x, dq, z, dz, w):
-        """A callable ``step(t, reference, perturbation)`` for fixed state buffers.
-
-        The integrators hand the controller the same few buffers (views of their state
-        arrays) at every stage; binding them once spares the per-call handling of
-        :meth:`evaluate`'s nine arguments. ``step`` writes w and dz exactly as
-        :meth:`evaluate` would for the buffers' current contents.
-        """
-        evaluate = self.evaluate
-
-        def step(t, reference, perturbation):
-            evaluate(t, q, x, dq, reference, z, perturbation, w, dz)
-
-        return step
-
-    def complete(  # noqa: B027 (optional hook; most controllers need nothing here)
-        self, q: np.ndarray, dq: np.ndarray, z: np.ndarray, u: np.ndarray, dz: np.ndarray
-    ) -> None:
-        """Finish dz once the applied torque u (B, nv) is known (observers need it)."""
+        io = ControlIO.around(q, x, dq, z, perturbation)
+        self.bind(io)(t, np.asarray(reference, dtype=float))
+        slot = self.torque_slot(io.dz)
+        if slot is not None:
+            slot += io.w if applied_torque is None else applied_torque
+        return io
 
     def parts(self, z: np.ndarray) -> dict[str, np.ndarray]:
         """The named parts of a state array (..., nz)."""

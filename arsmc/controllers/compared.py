@@ -88,11 +88,12 @@ class ComparedController(AdaptiveSliding):
         z[:, self.layout.slices["F_est"]] = self.F0
         return z
 
-    def _bind_law(self, Y, z, dz, w):
-        s = self.surface
-        e, S, offsets, Kp, Gamma, gamma = s.e, s.S, self._offsets, self.Kp, self.Gamma, self.gamma
+    def _bind_law(self, Y, io, target):
+        e, S, offsets = self.surface.e, io.S, self._offsets
+        Kp, Gamma, gamma = self.Kp, self.Gamma, self.gamma
+        z, dz, w = io.z, io.dz, io.w
 
-        def law(target):
+        def law():
             _compared_law(Y, z, dz, offsets, e, S, Kp, Gamma, gamma, w)
 
         return law

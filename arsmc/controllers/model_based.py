@@ -54,15 +54,28 @@ class _ModelBased(Controller):
         self.nominal = nominal
         self.data = nominal.createData()
         self.damping = np.asarray(nominal.damping, dtype=float).copy()
-        self._terms = np.zeros((3, self.batch, robot.nv))
 
     def initial_state(self, q0, dq0):
         return np.zeros((self.batch, 0))
 
-    def _feedback(self, x, dq, reference) -> np.ndarray:
-        """Rows: commanded acceleration, PD torque, model viscous torque (each (B, nv))."""
-        _pd(x, dq, reference, self._gains, self._terms)
-        return self._terms
+    def _bind_rows(self, io, model_term):
+        """``step``: the PD terms in one compiled call, then per run w = model_term(q_b,
+        dq_b, terms_b) + the law's row (``self._row``: 0 commanded acceleration, 1 PD
+        torque) of the model's viscous torque."""
+        terms = np.zeros((3, self.batch, self.nv))
+        gains, x, dq = self._gains, io.x, io.dq
+        rows = [
+            (io.q[b], dq[b], io.w[b], terms[0, b], terms[1, b], terms[2, b])
+            for b in range(self.batch)
+        ]
+        add = np.add
+
+        def step(t, reference):
+            _pd(x, dq, reference, gains, terms)
+            for q_b, dq_b, w_b, acceleration, feedback, viscous in rows:
+                add(model_term(q_b, dq_b, acceleration, feedback), viscous, out=w_b)
+
+        return step
 
 
 class ComputedTorque(_ModelBased):
@@ -82,11 +95,13 @@ class ComputedTorque(_ModelBased):
         self.Kd = diagonal("controller.Kd", Kd, robot.nv, allow_zero=True)
         self._gains = np.stack([self.Kp, self.Kd, self.damping])
 
-    def evaluate(self, t, q, x, dq, reference, z, perturbation, w, dz) -> None:
-        acceleration, _, viscous = self._feedback(x, dq, reference)
-        nominal, data = self.nominal, self.data
-        for b in range(self.batch):
-            np.add(pin.rnea(nominal, data, q[b], dq[b], acceleration[b]), viscous[b], out=w[b])
+    def bind(self, io):
+        nominal, data, rnea = self.nominal, self.data, pin.rnea
+
+        def model_term(q, dq, acceleration, feedback):
+            return rnea(nominal, data, q, dq, acceleration)
+
+        return self._bind_rows(io, model_term)
 
 
 class PdGravity(_ModelBased):
@@ -100,11 +115,13 @@ class PdGravity(_ModelBased):
         self.Kd = diagonal("controller.Kd", Kd, robot.nv, allow_zero=True)
         self._gains = np.stack([self.Kp, self.Kd, np.zeros(robot.nv)])
 
-    def evaluate(self, t, q, x, dq, reference, z, perturbation, w, dz) -> None:
-        _, feedback, _ = self._feedback(x, dq, reference)
-        nominal, data = self.nominal, self.data
-        for b in range(self.batch):
-            np.add(pin.computeGeneralizedGravity(nominal, data, q[b]), feedback[b], out=w[b])
+    def bind(self, io):
+        nominal, data, gravity, add = self.nominal, self.data, pin.computeGeneralizedGravity, np.add
+
+        def model_term(q, dq, acceleration, feedback):
+            return add(gravity(nominal, data, q), feedback)
+
+        return self._bind_rows(io, model_term)
 
 
 class PassiveController(Controller):
@@ -118,5 +135,10 @@ class PassiveController(Controller):
     def initial_state(self, q0, dq0):
         return np.zeros((self.batch, 0))
 
-    def evaluate(self, t, q, x, dq, reference, z, perturbation, w, dz) -> None:
-        w[:] = 0.0
+    def bind(self, io):
+        w = io.w
+
+        def step(t, reference):
+            w[:] = 0.0
+
+        return step

@@ -19,7 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..basis_regressor import BasisRegressor
-from ..composite import chunk_starts, composite_model
+from ..polarization import Polarization
 
 __all__ = ["MomentumObserver"]
 
@@ -38,63 +38,76 @@ def _dot_theta(Y, theta, out):  # pragma: no cover
 
 
 @numba.njit(cache=True)
-def _steps(dq, out):  # pragma: no cover
-    """Per run the finite-difference step h = STEP / |dq| along dq (0 at rest), and
-    h dq into ``out`` (B, nv)."""
+def _steps(dq, h):  # pragma: no cover
+    """Per run the finite-difference step h = STEP / |dq| along dq (0 at rest)."""
     B, n = dq.shape
-    h = np.zeros(B)
     for b in range(B):
         square = 0.0
         for j in range(n):
             square += dq[b, j] * dq[b, j]
         speed = np.sqrt(square)
-        if speed > 0.0:
-            h[b] = _STEP / speed
-        for j in range(n):
-            out[b, j] = h[b] * dq[b, j]
-    return h
+        h[b] = _STEP / speed if speed > 0.0 else 0.0
 
 
 @numba.njit(cache=True)
-def _momentum_blocks(velocity, static, at, raw):  # pragma: no cover
-    """raw[b] = (R(q, 0, dq), R(q, 0, 0), 0) for the runs of one chunk (block diagonals)."""
-    nv, ncol = raw.shape[2], raw.shape[3]
-    for k in range(velocity.shape[0] // nv):
-        b = at + k
+def _shifted(q, dq, h, plus, minus):  # pragma: no cover
+    """q ± h dq into ``plus``, ``minus`` (B, nq = nv)."""
+    B, n = dq.shape
+    for b in range(B):
+        for j in range(n):
+            plus[b, j] = q[b, j] + h[b] * dq[b, j]
+            minus[b, j] = q[b, j] - h[b] * dq[b, j]
+
+
+@numba.njit(cache=True)
+def _momentum_triple(here, raw):  # pragma: no cover
+    """raw[b] = (M̂ dq, 0, 0) from the triple (R_F(q, 0, dq), R_F(q, dq, 0), R(q, 0, 0))."""
+    B, _, nv, ncol = raw.shape
+    for b in range(B):
         for i in range(nv):
             for j in range(ncol):
-                raw[b, 0, i, j] = velocity[k * nv + i, k * ncol + j]
-                raw[b, 1, i, j] = static[k * nv + i, k * ncol + j]
+                raw[b, 0, i, j] = here[b, 0, i, j]
+                raw[b, 1, i, j] = 0.0
                 raw[b, 2, i, j] = 0.0
 
 
 @numba.njit(cache=True)
-def _drift_blocks(a_plus, a_minus, b_plus, b_minus, cor, static, h, at, raw):  # pragma: no cover
-    """raw[b] = (A, B, C) for the runs of one chunk: A - B = Ṁ̂ dq - Ĉ dq by central
-    differences over ±h[b] along dq (gravity cancels between A and B; both zero at
-    rest), C = -ĝ."""
-    nv, ncol = raw.shape[2], raw.shape[3]
-    for k in range(a_plus.shape[0] // nv):
-        b = at + k
+def _drift_triple(here, ahead, behind, h, raw):  # pragma: no cover
+    """raw[b] = (Ṁ̂ dq, Ĉ dq, -ĝ), so that A - B = Ṁ̂ dq - Ĉ dq = Ĉᵀ dq and C = -ĝ:
+    Ṁ̂ dq by a central difference of M̂(q ± h dq) dq (both terms zero at rest)."""
+    B, _, nv, ncol = raw.shape
+    for b in range(B):
         width = 2.0 * h[b]
         for i in range(nv):
-            r = k * nv + i
             for j in range(ncol):
-                c = k * ncol + j
                 if h[b] > 0.0:
-                    raw[b, 0, i, j] = (a_plus[r, c] - a_minus[r, c]) / width - cor[r, c]
-                    raw[b, 1, i, j] = (b_plus[r, c] - b_minus[r, c]) / width - static[r, c]
+                    raw[b, 0, i, j] = (ahead[b, 0, i, j] - behind[b, 0, i, j]) / width
+                    raw[b, 1, i, j] = here[b, 1, i, j]
                 else:
                     raw[b, 0, i, j] = 0.0
                     raw[b, 1, i, j] = 0.0
-                raw[b, 2, i, j] = -static[r, c]
+                raw[b, 2, i, j] = -here[b, 2, i, j]
+
+
+@numba.njit(cache=True)
+def _observer_rates(
+    momentum, p0, integral, gain, drift, friction, residual, rate
+):  # pragma: no cover
+    """r = K_O (p̂ - p̂(0) - ∫) and the rate of ∫ without u: Ĉᵀ dq - ĝ - F̂ + r."""
+    B, n = momentum.shape
+    for b in range(B):
+        for j in range(n):
+            r = gain[j] * (momentum[b, j] - p0[b, j] - integral[b, j])
+            residual[b, j] = r
+            rate[b, j] = drift[b, j] - friction[b, j] + r
 
 
 class MomentumObserver:
     """Momentum observer state (∫ and p̂(0)) and its residual r, for a batch.
 
-    Its Pinocchio calls run in the basis regressor's chunks, on a composite of as many
-    copies of the kinematic model (:mod:`arsmc.composite`; one copy for one run).
+    Its regressor calls are triples of :class:`~arsmc.polarization.Polarization` (the
+    split configuration: M̂ dq and Ĉ dq on the gravity-free model, ĝ on its own),
+    projected into the controller's basis by its regressor.
 
     Args:
         regressor: The controller's basis regressor (kinematic model, basis).
@@ -104,74 +117,71 @@ class MomentumObserver:
     def __init__(self, regressor: BasisRegressor, gain: np.ndarray) -> None:
         self.regressor = regressor
         self.gain = np.asarray(gain, dtype=float)
-        B, nv, p = regressor.Y.shape
-        self.model = composite_model(regressor.model, regressor.chunk)
-        self.data = self.model.createData()
-        self._chunk = regressor.chunk
-        self._starts = chunk_starts(B, regressor.chunk)
-        self._raw = np.zeros_like(regressor.raw)
-        self._Y = np.zeros((B, nv, p))
-        self._zero = np.zeros(self.model.nv)
-        self._zeros = np.zeros((B, nv))
-        self._step = np.zeros((B, nv))
-        self._static: list[np.ndarray] = []
-        self.momentum = np.zeros((B, nv))
-        self.drift = np.zeros((B, nv))
-        self.friction = np.zeros((B, nv))
-        self.residual = np.zeros((B, nv))
+        model = regressor.model
+        self.batch, self.nv = regressor.batch, model.nv
+        native = regressor.backend == "native"
+        self.polarization = Polarization(model, self.batch, split=True, native=native)
+        self.euclidean = model.nq == model.nv
 
-    def _rows(self, x: np.ndarray, start: int) -> np.ndarray:
-        """One chunk's rows of a (B, n) array as the composite's vector."""
-        return np.ascontiguousarray(x[start : start + self._chunk]).reshape(-1)
+    def _bind_momentum(self, q, dq, theta, momentum):
+        """``momentum()``: p̂ = M̂(q) dq into ``momentum`` (B, nv); also leaves the triple
+        (M̂ dq, Ĉ dq, ĝ) at q in the returned ``here`` buffer."""
+        pol, B, nv = self.polarization, self.batch, self.nv
+        zeros = np.zeros((B, nv))
+        here, raw = pol.new_raw(), pol.new_raw()
+        fill = pol.bind(q, zeros, dq, dq, here)
+        Y = self.regressor.new_output()
+        project = self.regressor.project
 
-    def _momentum(self, q, dq, theta) -> np.ndarray:
-        """p̂ = M̂(q) dq, (B, nv); keeps each chunk's R(q, 0, 0) for :meth:`evaluate`."""
-        raw, model, data, zero = self._raw, self.model, self.data, self._zero
-        regressor = pin.computeJointTorqueRegressor
-        self._static = []
-        for start in self._starts:
-            q_k, dq_k = self._rows(q, start), self._rows(dq, start)
-            static = regressor(model, data, q_k, zero, zero)
-            _momentum_blocks(regressor(model, data, q_k, zero, dq_k), static, start, raw)
-            self._static.append(static)
-        _dot_theta(self.regressor.project(raw, self._zeros, self._Y), theta, self.momentum)
-        return self.momentum
+        def evaluate():
+            fill()
+            _momentum_triple(here, raw)
+            _dot_theta(project(raw, zeros, Y), theta, momentum)
+
+        return evaluate, here
 
     def initial_momentum(self, q0, dq0, theta0) -> np.ndarray:
         """p̂(0), (B, nv)."""
-        return self._momentum(q0, dq0, theta0).copy()
+        momentum = np.zeros((self.batch, self.nv))
+        evaluate, _ = self._bind_momentum(
+            np.asarray(q0, float), np.asarray(dq0, float), np.asarray(theta0, float), momentum
+        )
+        evaluate()
+        return momentum
 
-    def evaluate(self, q, dq, theta, integral, p0) -> np.ndarray:
-        """r (B, nv) at the current state; also prepares the drift for :meth:`derivative`."""
-        raw, model, data, zero = self._raw, self.model, self.data, self._zero
-        regressor, integrate = pin.computeJointTorqueRegressor, pin.integrate
-        self._momentum(q, dq, theta)
-        # Ĉᵀ dq - ĝ = (Ṁ̂ dq - Ĉ dq) - ĝ, as one raw triple (A - B in inertial columns, C gravity)
-        h = _steps(dq, self._step)
-        for start, static in zip(self._starts, self._static, strict=True):
-            q_k, dq_k, step_k = (self._rows(x, start) for x in (q, dq, self._step))
-            q_plus, q_minus = integrate(model, q_k, step_k), integrate(model, q_k, -step_k)
-            _drift_blocks(
-                regressor(model, data, q_plus, zero, dq_k),
-                regressor(model, data, q_minus, zero, dq_k),
-                regressor(model, data, q_plus, zero, zero),
-                regressor(model, data, q_minus, zero, zero),
-                regressor(model, data, q_k, dq_k, zero),
-                static,
-                h,
-                start,
-                raw,
-            )
-        _dot_theta(self.regressor.project(raw, self._zeros, self._Y), theta, self.drift)
-        raw[:] = 0.0
-        _dot_theta(self.regressor.project(raw, dq, self._Y), theta, self.friction)
-        np.subtract(self.momentum, p0, out=self.residual)
-        self.residual -= integral
-        self.residual *= self.gain
-        return self.residual
+    def bind(self, q, dq, theta, integral, p0, residual, rate):
+        """``observe()``: r into ``residual`` and d/dt ∫ without u, Ĉᵀ dq - ĝ - F̂ + r,
+        into ``rate`` (both (B, nv)), from the current q, dq, θ̂, ∫ and p̂(0).
 
-    def derivative(self, u, out) -> None:
-        """d/dt ∫ = u + Ĉᵀ dq - ĝ - F̂ + r, into ``out`` (B, nv)."""
-        np.add(u, self.drift, out=out)
-        out -= self.friction
-        out += self.residual
+        The caller adds the applied torque u to ``rate`` once it is known.
+        """
+        pol, B, nv, model = self.polarization, self.batch, self.nv, self.regressor.model
+        momentum, drift, friction = (np.zeros((B, nv)) for _ in range(3))
+        zeros, h = np.zeros((B, nv)), np.zeros(B)
+        q_plus, q_minus = np.zeros(np.shape(q)), np.zeros(np.shape(q))
+        ahead, behind, raw = pol.new_raw(), pol.new_raw(), pol.new_raw()
+        zero_raw = pol.new_raw()
+        momentum_of, here = self._bind_momentum(q, dq, theta, momentum)
+        fill_ahead = pol.bind(q_plus, zeros, zeros, dq, ahead)
+        fill_behind = pol.bind(q_minus, zeros, zeros, dq, behind)
+        Y = self.regressor.new_output()
+        project, gain, euclidean = self.regressor.project, self.gain, self.euclidean
+        integrate = pin.integrate
+
+        def observe():
+            momentum_of()
+            _steps(dq, h)
+            if euclidean:
+                _shifted(q, dq, h, q_plus, q_minus)
+            else:
+                for b in range(B):
+                    q_plus[b] = integrate(model, q[b], h[b] * dq[b])
+                    q_minus[b] = integrate(model, q[b], -h[b] * dq[b])
+            fill_ahead()
+            fill_behind()
+            _drift_triple(here, ahead, behind, h, raw)
+            _dot_theta(project(raw, zeros, Y), theta, drift)
+            _dot_theta(project(zero_raw, dq, Y), theta, friction)
+            _observer_rates(momentum, p0, integral, gain, drift, friction, residual, rate)
+
+        return observe

@@ -13,23 +13,27 @@ __all__ = ["SlidingSurface"]
 
 
 @numba.njit(cache=True)
-def _sliding(x, dq, integral, ref, gains, out):  # pragma: no cover
+def sliding_kernel(x, dq, integral, ref, gains, S, out):  # pragma: no cover
+    """S (B, nv), and out rows e, dq_r, ddq_r, (dq + dq_r)/2, (dq - dq_r)/2 (each (B, nv)).
+
+    ``gains`` rows: Λ, β; ``ref`` rows: q_d, dq_d, ddq_d.
+    """
     B, n = dq.shape
     for b in range(B):
         for j in range(n):
             ej = x[b, j] - ref[0, j]
             dej = dq[b, j] - ref[1, j]
             r = ref[1, j] - gains[0, j] * ej - gains[1, j] * integral[b, j]
+            S[b, j] = dq[b, j] - r
             out[0, b, j] = ej
-            out[1, b, j] = dq[b, j] - r
-            out[2, b, j] = r
-            out[3, b, j] = ref[2, j] - gains[0, j] * dej - gains[1, j] * ej
-            out[4, b, j] = 0.5 * (dq[b, j] + r)
-            out[5, b, j] = 0.5 * (dq[b, j] - r)
+            out[1, b, j] = r
+            out[2, b, j] = ref[2, j] - gains[0, j] * dej - gains[1, j] * ej
+            out[3, b, j] = 0.5 * (dq[b, j] + r)
+            out[4, b, j] = 0.5 * (dq[b, j] - r)
 
 
 class SlidingSurface:
-    """Evaluates e, S, dq_r and ddq_r for a batch, into its own buffers.
+    """e, S, dq_r and ddq_r for a batch: S into the caller's buffer, the rest into its own.
 
     It also gives (dq + dq_r)/2 and (dq - dq_r)/2, the velocities of the regressor's
     polarization identity (decisions §13), from the same pass over the data.
@@ -44,19 +48,16 @@ class SlidingSurface:
         self.Lambda = np.ascontiguousarray(Lambda, dtype=float)
         self.beta = np.ascontiguousarray(beta, dtype=float)
         nv = self.Lambda.shape[0]
-        self._gains = np.stack([self.Lambda, self.beta])
-        self._out = np.zeros((6, batch, nv))
-        self.e, self.S, self.dq_r, self.ddq_r, self.v_plus, self.v_minus = self._out
+        self.gains = np.stack([self.Lambda, self.beta])
+        self.out = np.zeros((5, batch, nv))
+        self.e, self.dq_r, self.ddq_r, self.v_plus, self.v_minus = self.out
 
-    def bind(self, x, dq, integral):
-        """``slide(reference)``: :meth:`evaluate` for fixed state buffers."""
-        gains, out = self._gains, self._out
+    def bind(self, x, dq, integral, S):
+        """``slide(reference)``: S into ``S`` and the other rows into this object's
+        buffers, from the current contents of x, dq and ∫e (B, nv)."""
+        gains, out = self.gains, self.out
 
         def slide(reference):
-            _sliding(x, dq, integral, reference, gains, out)
+            sliding_kernel(x, dq, integral, reference, gains, S, out)
 
         return slide
-
-    def evaluate(self, x, dq, integral, reference) -> None:
-        """Fill e, S, dq_r, ddq_r (and the polarization velocities) from x, dq and ∫e (B, nv)."""
-        _sliding(x, dq, integral, reference, self._gains, self._out)

@@ -71,11 +71,11 @@ class SlotineLiController(AdaptiveSliding):
     def initial_state(self, q0, dq0):
         return self._zero_state_with_theta0()
 
-    def _bind_law(self, Y, z, dz, w):
-        s = self.surface
-        e, S, offsets, K, gamma = s.e, s.S, self._offsets, self.K, self.gamma
+    def _bind_law(self, Y, io, target):
+        e, S, offsets, K, gamma = self.surface.e, io.S, self._offsets, self.K, self.gamma
+        z, dz, w = io.z, io.dz, io.w
 
-        def law(target):
+        def law():
             _slotine_li_law(Y, z, dz, offsets, e, S, K, gamma, w)
 
         return law
