@@ -361,6 +361,13 @@ def build(
     unused = sorted(k for k in gains if k not in accepted)
     kwargs.update({k: v for k, v in gains.items() if k in accepted})
     controller = cls(robot, **kwargs)
+    if bool(ctrl_cfg.get("physical", False)):
+        if name not in ADAPTIVE:
+            raise ConfigError(
+                "controller.physical", f"only for the adaptive laws ({', '.join(ADAPTIVE)})"
+            )
+        controller.keep_physical()
+        info["theta0_physical_distance"] = controller.theta0_distance.tolist()
     if controller.needs_perturbation and not plant.supplies_perturbation:
         raise OracleUnavailableError(
             "controller.estimator",

@@ -112,6 +112,7 @@ SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], str]]] = {
         "F0": (_LIST_OR_NUMBER, "F_est(0) [N m]"),
         "model_error": (_NUMBER, "computed-torque, pd-gravity: factor on the model's inertias [-]"),
         "coulomb_smoothing": (_NUMBER, "tanh scale of the regressor's Coulomb columns [rad/s]"),
+        "physical": ((bool,), "adaptive laws: keep θ̂ physically consistent (M̂ positive definite)"),
     },
     "simulator": {
         "mode": ((str,), "continuous | sampled"),
