@@ -129,15 +129,20 @@ class Polarization:
         batch: Number of runs.
         split: Make the third call (gravity on its own); else P has gravity.
         native: Use the compiled loop of :mod:`arsmc.native` if it is built and agrees.
+        gravity: False: P = F (both gravity-free) and no third call, whatever ``split``
+            (velocity terms alone, as the momentum observer's differences need).
     """
 
-    def __init__(self, model: pin.Model, batch: int, split: bool, native: bool = True) -> None:
+    def __init__(
+        self, model: pin.Model, batch: int, split: bool, native: bool = True, gravity: bool = True
+    ) -> None:
         self.model = model
         self.free = gravity_free(model)
-        self.batch, self.split = int(batch), bool(split)
+        self.batch, self.split = int(batch), bool(split) and gravity
+        velocity_only = not gravity
         self.nq, self.nv = model.nq, model.nv
         self.columns = 10 * (model.njoints - 1)
-        plus = self.free if self.split else self.model
+        plus = self.free if self.split or velocity_only else self.model
         self._native = (
             NativeTriples.create(plus, self.free, self.model if self.split else None)
             if native
@@ -147,13 +152,13 @@ class Polarization:
         self.chunk = 1 if self._native is not None else chunk_size(model, self.batch)
         self._starts = chunk_starts(self.batch, self.chunk)
         if self.chunk > 1:
-            gravity = composite_model(model, self.chunk)
+            with_gravity = composite_model(model, self.chunk)
             free = composite_model(self.free, self.chunk)
         else:
-            gravity, free = model, self.free
-        self._gravity = (gravity, gravity.createData())
+            with_gravity, free = model, self.free
+        self._gravity = (with_gravity, with_gravity.createData())
         self._free = (free, free.createData())
-        self._plus = self._free if self.split else self._gravity
+        self._plus = self._free if self.split or velocity_only else self._gravity
         self._zero = np.zeros(self.chunk * self.nv)
         self._none = np.zeros((0, 0))
 

@@ -32,7 +32,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import expm
 
-from .controllers.base import Controller
+from .controllers.base import ControlIO, Controller
 from .references import Reference
 from .sensors import Actuators, Sensors
 
@@ -157,11 +157,13 @@ def _jacobians(robot, controller: Controller, t, ref, x, dq, z):
     W = np.zeros((len(cases), nv))
     integral = controller.layout.slices.get("integral")
     zeros = np.zeros((B, nv))
+    X, V, Z = np.zeros((B, nv)), np.zeros((B, nv)), np.zeros((B, z.shape[0]))
+    Q = X if robot.nq == nv else np.zeros((B, robot.nq))
+    io = ControlIO.around(Q, X, V, Z, zeros)
+    step = controller.bind(io)  # bound once: every evaluation writes into io.w
     for start in range(0, len(cases), B):
         chunk = cases[start : start + B]
-        X = np.repeat(x[None], B, axis=0)
-        V = np.repeat(dq[None], B, axis=0)
-        Z = np.repeat(z[None], B, axis=0)
+        X[:], V[:], Z[:] = x[None], dq[None], z[None]
         for r, (g, j, s) in enumerate(chunk):
             if g == "x":
                 X[r, j] += s * _STEP
@@ -169,8 +171,10 @@ def _jacobians(robot, controller: Controller, t, ref, x, dq, z):
                 V[r, j] += s * _STEP
             else:
                 Z[r, integral.start + j] += s * _STEP
-        Q = X if robot.nq == nv else np.array([robot.configuration(row) for row in X])
-        w = controller.evaluate(t, Q, X, V, ref, Z, zeros).w
+        if robot.nq != nv:
+            Q[:] = [robot.configuration(row) for row in X]
+        step(t, ref)
+        w = io.w
         W[start : start + len(chunk)] = w[: len(chunk)]
     J = {}
     for g in groups:

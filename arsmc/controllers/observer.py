@@ -121,6 +121,8 @@ class MomentumObserver:
         self.batch, self.nv = regressor.batch, model.nv
         native = regressor.backend == "native"
         self.polarization = Polarization(model, self.batch, split=True, native=native)
+        # M̂(q ± h dq) dq alone: gravity-free, no third call
+        self._shifted = Polarization(model, self.batch, False, native=native, gravity=False)
         self.euclidean = model.nq == model.nv
 
     def _bind_momentum(self, q, dq, theta, momentum):
@@ -160,10 +162,11 @@ class MomentumObserver:
         zeros, h = np.zeros((B, nv)), np.zeros(B)
         q_plus, q_minus = np.zeros(np.shape(q)), np.zeros(np.shape(q))
         ahead, behind, raw = pol.new_raw(), pol.new_raw(), pol.new_raw()
+        shifted = self._shifted
         zero_raw = pol.new_raw()
         momentum_of, here = self._bind_momentum(q, dq, theta, momentum)
-        fill_ahead = pol.bind(q_plus, zeros, zeros, dq, ahead)
-        fill_behind = pol.bind(q_minus, zeros, zeros, dq, behind)
+        fill_ahead = shifted.bind(q_plus, zeros, zeros, dq, ahead)
+        fill_behind = shifted.bind(q_minus, zeros, zeros, dq, behind)
         Y = self.regressor.new_output()
         project, gain, euclidean = self.regressor.project, self.gain, self.euclidean
         integrate = pin.integrate
