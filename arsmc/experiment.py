@@ -13,7 +13,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -31,6 +31,9 @@ from .robot import Robot, load_robot
 from .scenario import load_scenario, resolve
 from .sensors import Actuators, Sensors, actuators_from, sensors_from
 from .simulator import SimulatorSettings, Trajectory, run_batch
+
+if TYPE_CHECKING:
+    from .viz.server import LiveViewer
 
 __all__ = ["Experiment", "build", "simulate", "to_result"]
 
@@ -467,6 +470,9 @@ def simulate(
     overrides: list[str] | None = None,
     progress: Callable[[int, int], None] | None = None,
     raise_on_divergence: bool = True,
+    live: LiveViewer | None = None,
+    speed: float | None = None,
+    live_options: dict[str, Any] | None = None,
 ) -> SimulationResult:
     """Run one scenario.
 
@@ -477,7 +483,17 @@ def simulate(
         progress: Called as progress(step, steps).
         raise_on_divergence: Raise :class:`SimulationDivergedError` (carrying the partial
             result as ``.result``) when the run diverges; else return it marked.
+        live: A viewer (:func:`arsmc.viz.start_viewer`) to watch the run in while it
+            runs; when it ends the page replays the whole run.
+        speed: Pace the run to this many times real time (1.0: real time); None for as
+            fast as it goes. Only with ``live``.
+        live_options: More options of the live stream
+            (:class:`arsmc.viz.live.LiveStream`: ``error_bound``, ``fps``, ...).
     """
+    if live is None and (speed is not None or live_options):
+        raise ConfigError(
+            "speed", "pacing and live options need a viewer: simulate(..., live=viewer)"
+        )
     if isinstance(scenario, (str, Path)) or scenario is None:
         resolved = load_scenario(scenario, overrides)
     else:
@@ -485,8 +501,16 @@ def simulate(
 
         resolved = resolve(apply_overrides(scenario, overrides or []))
     experiment = build(resolved)
-    trajectory = experiment.run(progress)
-    result = to_result(experiment, trajectory)
+    if live is None:
+        trajectory = experiment.run(progress)
+        result = to_result(experiment, trajectory)
+    else:
+        from .viz.live import watch_run
+
+        with watch_run(live, experiment, speed, progress, **(live_options or {})) as monitor:
+            trajectory = experiment.run(monitor)
+            result = to_result(experiment, trajectory)
+            monitor.finish(result)
     if result.status == "diverged" and raise_on_divergence:
         t_div = float(trajectory.diverged_at[0])
         index = int(np.argmax(~np.isfinite(result.t) | (result.t >= t_div))) - 1

@@ -3,9 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import atexit
+import contextlib
+import gc
+import math
+import signal
 import sys
+import threading
 from pathlib import Path
 
+from ..errors import ConfigError
 from ..experiment import simulate
 from ..plots import plot_result
 from ..scenario import load_scenario
@@ -47,15 +54,96 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--port", type=int, help="web port of the live viewer (default: the first free from 7000)"
     )
+    live = parser.add_argument_group("watching the run while it runs")
+    live.add_argument(
+        "--live",
+        action="store_true",
+        help="serve the viewer before the run starts (prints its URL), stream the run into "
+        "it while it runs, then replay it there until Ctrl-C",
+    )
+    pace = live.add_mutually_exclusive_group()
+    pace.add_argument(
+        "--realtime", action="store_true", help="with --live: pace the run to the wall clock"
+    )
+    pace.add_argument(
+        "--speed",
+        type=float,
+        metavar="X",
+        help="with --live: pace the run to X times real time (0.5 = half speed)",
+    )
+    live.add_argument(
+        "--error-bound",
+        metavar="E1,E2,...",
+        help="with --live: the bound of |e| per joint [rad] the readout compares with "
+        "(default: the paper's published bound on the paper's arm, none otherwise)",
+    )
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     out = args.out or Path("out") / (Path(args.scenario).stem if args.scenario else "paper_case_a")
     scenario = load_scenario(args.scenario, args.overrides)  # bad input fails before any file
+    speed = _speed(args)
+    bound = _error_bound(args.error_bound)
     output_folder(out)
+    if args.live and args.view:
+        raise ConfigError("--view", "--live already serves the run: give one of them")
+    if args.live:
+        # Ending a watched run waits for the command to exit: skip the final collection of
+        # every object (about a second after a run), which changes nothing at exit.
+        atexit.register(gc.freeze)
+    with _terminate_as_interrupt(args.live):
+        viewer = None
+        try:
+            if args.live:
+                from ..viz import start_viewer
+
+                viewer = start_viewer(port=args.port)
+            return _run(args, scenario, out, viewer, speed, bound)
+        finally:
+            if viewer is not None:
+                viewer.close()
+
+
+@contextlib.contextmanager
+def _terminate_as_interrupt(active: bool):
+    """While a viewer runs, SIGTERM ends the command like Ctrl-C, so the server is stopped.
+
+    Only where nothing else handles SIGTERM already (and only in the main thread).
+    """
+    if not active or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    if signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+        yield
+        return
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _run(args, scenario, out: Path, viewer, speed, bound) -> int:
+    if viewer is not None:
+        paced = "" if speed is None else f", paced at {speed:g}x real time"
+        print(
+            f"live viewer: open {viewer.url} in a browser (the run starts now{paced})", flush=True
+        )
+    options = {} if bound is None else {"error_bound": bound}
     with progress_bar("simulate", args.quiet) as bar:
-        result = simulate(scenario, progress=bar, raise_on_divergence=False)
+        result = simulate(
+            scenario,
+            progress=bar,
+            raise_on_divergence=False,
+            live=viewer,
+            speed=speed,
+            live_options=options or None,
+        )
     status = 1 if result.status == "diverged" else 0
     result.save(out / "result.npz")
     write_json(out / "metrics.json", result.metrics)
@@ -81,4 +169,57 @@ def run(args: argparse.Namespace) -> int:
 
         shown = present(result, html=args.html, serve=args.view, port=args.port)
         status = status or shown
+    if viewer is not None:
+        status = _replay(viewer, status)
     return status
+
+
+def _replay(viewer, status: int) -> int:
+    """After a live run: say how the pacing went, then keep the replay up until Ctrl-C."""
+    stream = viewer.live
+    if stream is not None and stream.error is not None:
+        print(
+            f"arsmc simulate: the live viewer stopped during the run: {stream.error}",
+            file=sys.stderr,
+        )
+        return status
+    if stream is not None and stream.pacer is not None:
+        if stream.pacer.kept_up:
+            print(f"live: {stream.pace}")
+        else:
+            print(f"arsmc simulate: the run {stream.pace}", file=sys.stderr)
+    try:
+        print(f"replaying the whole run at {viewer.url}; Ctrl-C to stop", flush=True)
+        code = viewer.wait()
+    except KeyboardInterrupt:
+        return status
+    print(f"arsmc simulate: the viewer stopped on its own (status {code})", file=sys.stderr)
+    return status or 1
+
+
+def _speed(args: argparse.Namespace) -> float | None:
+    if not args.live and (args.realtime or args.speed is not None or args.error_bound):
+        flag = (
+            "--realtime"
+            if args.realtime
+            else "--speed"
+            if args.speed is not None
+            else "--error-bound"
+        )
+        raise ConfigError(flag, "only with --live (the pace of a run that is watched)")
+    if args.realtime:
+        return 1.0
+    if args.speed is not None and not (math.isfinite(args.speed) and args.speed > 0):
+        raise ConfigError("--speed", f"expected a positive factor of real time, got {args.speed:g}")
+    return args.speed
+
+
+def _error_bound(text: str | None) -> list[float] | None:
+    if text is None:
+        return None
+    try:
+        return [float(part) for part in text.split(",")]
+    except ValueError:
+        raise ConfigError(
+            "--error-bound", f"expected numbers separated by commas, got {text!r}"
+        ) from None

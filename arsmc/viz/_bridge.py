@@ -1,10 +1,20 @@
 """The meshcat server process behind :class:`arsmc.viz.LiveViewer`.
 
 Run as ``python -m arsmc.viz._bridge [--port N]``. It is meshcat's own ZMQ-to-websocket
-bridge serving meshcat's bundled viewer, with two changes: the web server listens on
-127.0.0.1 only, and a web port that is taken is reported instead of searched past
-when one was asked for. It prints ``zmq_url=...`` and ``web_url=...`` (or
-``error=...``) on stdout, then serves until it is terminated.
+bridge serving meshcat's bundled viewer, with these changes:
+
+* the web server listens on 127.0.0.1 only, and a web port that is taken is reported
+  instead of searched past when one was asked for;
+* ``/static/`` is arsmc's live page (:mod:`arsmc.viz.page`: the viewer, the legend and
+  the readout) rather than meshcat's bare one;
+* one message may carry several commands (:data:`~arsmc.viz.commands.BATCH`), applied
+  in order, so that a frame of a live run costs one round trip;
+* a ``set_property`` replaces an earlier one of the same node and property instead of
+  piling up, so a page opened late replays the current state, not the whole history;
+* it exits by itself when the process that started it is gone (however it ended).
+
+It prints ``zmq_url=...`` and ``web_url=...`` (or ``error=...``) on stdout, then serves
+until it is terminated.
 """
 
 from __future__ import annotations
@@ -15,9 +25,26 @@ import os
 import sys
 from collections.abc import Sequence
 
-from meshcat.servers.zmqserver import ZMQWebSocketBridge
+import tornado.ioloop
+import tornado.routing
+import tornado.web
+import tornado.websocket
+import umsgpack
+from meshcat.servers.tree import find_node
+from meshcat.servers.zmqserver import MESHCAT_COMMANDS, ZMQWebSocketBridge
+
+from .commands import BATCH
+from .page import live_page
 
 _HOST = "127.0.0.1"
+_PARENT_CHECK = 0.25  # seconds between checks that the parent process is still there
+
+
+class _LivePage(tornado.web.RequestHandler):
+    def get(self) -> None:
+        self.set_header("Content-Type", "text/html; charset=utf-8")
+        self.set_header("Cache-Control", "no-store")
+        self.write(live_page())
 
 
 class _LocalBridge(ZMQWebSocketBridge):
@@ -31,7 +58,81 @@ class _LocalBridge(ZMQWebSocketBridge):
             return listen(port, address=self.host, **kwargs)
 
         app.listen = listen_locally
+        # Our page first: tornado takes the first rule that matches.
+        app.wildcard_router.rules.insert(
+            0,
+            tornado.routing.Rule(
+                tornado.routing.PathMatches(r"/static/(?:index\.html)?"), _LivePage
+            ),
+        )
         return app
+
+    def handle_zmq(self, frames):  # type: ignore[no-untyped-def]
+        kind = frames[0].decode("utf-8")
+        if kind == BATCH:
+            try:
+                commands = umsgpack.unpackb(frames[1])
+                for command, path, data in commands:
+                    self._apply(command, path, data)
+            except Exception as exc:  # a bad batch must not stop the server
+                self.zmq_socket.send(f"error: {type(exc).__name__}: {exc}".encode())
+                return
+            self.zmq_socket.send(b"ok")
+        elif kind == "set_property" and len(frames) == 3:
+            self._apply(kind, frames[1].decode("utf-8"), frames[2])
+            self.zmq_socket.send(b"ok")
+        else:
+            super().handle_zmq(frames)
+
+    def forward_to_websockets(self, frames):  # type: ignore[no-untyped-def]
+        """Send a command to every page; a page that has just closed is dropped, not an error."""
+        data = frames[2]
+        for websocket in list(self.websocket_pool):
+            try:
+                websocket.write_message(data, binary=True)
+            except tornado.websocket.WebSocketClosedError:
+                self.websocket_pool.discard(websocket)
+
+    def _apply(self, command: str, path: str, data: bytes) -> None:
+        """Forward one command to the pages and keep the scene tree up to date."""
+        if command not in MESHCAT_COMMANDS:
+            raise ValueError(f"unknown command {command!r}")
+        names = [name for name in path.split("/") if name]
+        if command == "delete":
+            self.forward_to_websockets((command, path, data))
+            if not names:
+                self.tree = type(self.tree)()
+                return
+            parent = find_node(self.tree, names[:-1])
+            if names[-1] in parent:
+                del parent[names[-1]]
+            return
+        node = find_node(self.tree, names)
+        if command == "set_object":
+            if node.object == data:
+                return  # the same object is already there
+            node.object, node.properties = data, []
+        elif command == "set_transform":
+            node.transform = data
+        elif command == "set_animation":
+            node.animation = data
+        elif command == "set_property":
+            key = umsgpack.unpackb(data).get("property")
+            node.properties = [
+                p for p in node.properties if umsgpack.unpackb(p).get("property") != key
+            ]
+            node.properties.append(data)
+        self.forward_to_websockets((command, path, data))
+
+
+def _exit_with_parent(parent: int) -> None:
+    """Stop the server once the process that started it has gone."""
+
+    def check() -> None:
+        if os.getppid() != parent:
+            tornado.ioloop.IOLoop.current().stop()
+
+    tornado.ioloop.PeriodicCallback(check, _PARENT_CHECK * 1000).start()
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -39,6 +140,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m arsmc.viz._bridge")
     parser.add_argument("--port", type=int, help="web port (default: the first free from 7000)")
     args = parser.parse_args(argv)
+    parent = os.getppid()
     try:
         bridge = _LocalBridge(host=_HOST, port=args.port)
     except OSError as exc:
@@ -54,6 +156,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     devnull = os.open(os.devnull, os.O_WRONLY)
     os.dup2(devnull, sys.stdout.fileno())
     os.dup2(devnull, sys.stderr.fileno())
+    _exit_with_parent(parent)
     with contextlib.suppress(KeyboardInterrupt):
         bridge.run()
     return 0

@@ -44,6 +44,7 @@ ACTUAL_COLOR: RGB = (0.85, 0.1, 0.1)
 DESIRED_COLOR: RGB = (0.1, 0.75, 0.3)
 GHOST_OPACITY = 0.35
 ROOT = "/arsmc"
+SHIFTED = (ROOT, "/Grid", "/Axes")  # what the camera's shift moves
 _LOOP_FOREVER = 1_000_000  # three.js repetitions; an int keeps msgpack and JS happy
 
 
@@ -230,18 +231,27 @@ class Animation:
         )
 
     # -- viewer commands --------------------------------------------------------------
-    def commands(self, play: bool = True) -> list[Command]:
-        """Every command that builds the scene and starts the animation, in order."""
+    def commands(
+        self, play: bool = True, view: CameraView | None = None, objects: bool = True
+    ) -> list[Command]:
+        """Every command that builds the scene and starts the animation, in order.
+
+        Args:
+            play: Start playing at once.
+            view: The camera; None for :meth:`view`, which frames this motion.
+            objects: Include the geometry (leave it out when the viewer already has it,
+                as at the end of a live run).
+        """
         commands: list[Command] = []
         clips: list[dict[str, Any]] = []
         for role, which, color in self._shown():
             root = f"{ROOT}/{role}"
             poses = self.joint_poses(which)
-            objects = self.scene(role)
+            drawn = self.scene(role)
             if role == "ghost":  # the base does not move: one copy of it is enough
-                objects = [obj for obj in objects if obj.joint > 0]
-            moving = sorted({obj.joint for obj in objects})
-            for obj in objects:
+                drawn = [obj for obj in drawn if obj.joint > 0]
+            moving = sorted({obj.joint for obj in drawn})
+            for obj in drawn if objects else ():
                 path = f"{root}/{self._joint_node(obj.joint)}/{obj.name}"
                 commands.append(set_object(path, obj.object))
                 commands.append(set_transform(path, obj.placement))
@@ -252,7 +262,7 @@ class Animation:
                     clips.append(self._clip(path, poses[:, joint]))
             trace = line_object(self.trace(which), color, key=f"trace:{which}")
             commands.append(set_object(f"{ROOT}/traces/{which}", trace))
-        commands += self.view().commands(shifted=(ROOT, "/Grid", "/Axes"))
+        commands += (self.view() if view is None else view).commands(shifted=SHIFTED)
         if clips:
             repetitions = _LOOP_FOREVER if self.loop else 1
             commands.append(set_animation(clips, play=play, repetitions=repetitions))

@@ -13,9 +13,12 @@ import numpy as np
 import umsgpack
 
 __all__ = [
+    "BATCH",
     "Command",
+    "delete",
     "float_array",
     "pack",
+    "pack_batch",
     "set_animation",
     "set_object",
     "set_property",
@@ -69,6 +72,24 @@ def set_animation(clips: list[dict[str, Any]], play: bool = True, repetitions: i
         "animations": clips,
         "options": {"play": bool(play), "repetitions": int(repetitions)},
     }
+
+
+def delete(path: str) -> Command:
+    """Remove the node at ``path`` and everything below it."""
+    return {"type": "delete", "path": path}
+
+
+BATCH = "arsmc_batch"
+"""The server command (of arsmc's bridge) that carries several commands in one message."""
+
+
+def pack_batch(commands: list[Command]) -> bytes:
+    """Several commands as one message for arsmc's bridge: msgpack ``[[type, path, blob]...]``.
+
+    The bridge applies them in order, as if each had been sent alone; one message per
+    frame costs one round trip instead of one per joint.
+    """
+    return umsgpack.packb([[c["type"], c.get("path", ""), pack(c)] for c in commands])
 
 
 def pack(command: Command) -> bytes:

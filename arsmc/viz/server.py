@@ -9,6 +9,10 @@ server on :meth:`~LiveViewer.close`, at exit, or when it is garbage-collected.
 
 Any :class:`meshcat.Visualizer` can drive the same scene:
 ``meshcat.Visualizer(zmq_url=viewer.zmq_url)``.
+
+A loop (a simulation, a controller driving MuJoCo or hardware) shows its robot live
+with :meth:`LiveViewer.stream` once, then :meth:`LiveViewer.publish` at every step, and
+:meth:`LiveViewer.finish` at the end (see :mod:`arsmc.viz.live`).
 """
 
 from __future__ import annotations
@@ -21,11 +25,19 @@ import time
 import weakref
 from collections.abc import Iterable
 from types import TracebackType
+from typing import TYPE_CHECKING, Any
 
 import zmq
 
 from ..errors import ConfigError, ViewerError
-from .commands import Command, pack
+from .commands import BATCH, Command, pack, pack_batch
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from ..result import SimulationResult
+    from ..robot import Robot
+    from .live import LiveStream
 
 __all__ = ["LiveViewer", "start_viewer"]
 
@@ -52,7 +64,9 @@ class LiveViewer:
         self._process = process
         self._context: zmq.Context = zmq.Context.instance()
         self._socket: zmq.Socket | None = None
+        self._socket_lock = threading.RLock()
         self._finalizer = weakref.finalize(self, _stop, process)
+        self.live: LiveStream | None = None  # the robot being streamed, if any
 
     def __repr__(self) -> str:
         state = "running" if self.running else "stopped"
@@ -70,20 +84,75 @@ class LiveViewer:
             ViewerError: The server stopped, or did not answer within :attr:`timeout`.
         """
         for command in commands:
+            self._exchange(command["type"], pack(command), command.get("path", ""))
+
+    def _exchange(self, kind: str, data: bytes, path: str | None = None) -> None:
+        """One request and its reply; thread-safe."""
+        with self._socket_lock:
             if not self.running:
                 raise ViewerError(f"the meshcat server at {self.url} has stopped", self.port)
             socket = self._connection()
-            socket.send_multipart(
-                [command["type"].encode(), command.get("path", "").encode(), pack(command)]
-            )
+            frames = [kind.encode(), data] if path is None else [kind.encode(), path.encode(), data]
             try:
-                socket.recv()
+                socket.send_multipart(frames)
+                reply = socket.recv()
             except zmq.Again:
                 self._drop_connection()  # a REQ socket without its reply cannot be reused
                 raise ViewerError(
                     f"the meshcat server at {self.url} did not answer within {self.timeout:g} s",
                     self.port,
                 ) from None
+            if reply.startswith(b"error"):
+                raise ViewerError(f"the meshcat server refused a command: {reply.decode()}")
+
+    def send_batch(self, commands: Iterable[Command]) -> None:
+        """Send commands in one message (one round trip), applied in order by the server.
+
+        Raises:
+            ViewerError: As :meth:`send`.
+        """
+        self._exchange(BATCH, pack_batch(list(commands)))
+
+    # -- live streaming -----------------------------------------------------------------
+    def stream(self, robot: Robot, **options: Any) -> LiveStream:
+        """Draw ``robot`` and follow what :meth:`publish` hands it, live.
+
+        Options are those of :class:`~arsmc.viz.live.LiveStream` (``q0``, ``reference``,
+        ``duration``, ``error_bound``, ``torque_limit``, ``speed``, ...). A stream still
+        running is stopped first.
+        """
+        from .live import LiveStream
+
+        if self.live is not None:
+            self.live.close()
+        self.live = LiveStream(self, robot, **options).start()
+        return self.live
+
+    def publish(
+        self,
+        t: float,
+        q: np.ndarray,
+        q_d: np.ndarray | None = None,
+        tau: np.ndarray | None = None,
+    ) -> None:
+        """The state of the streamed robot at time ``t`` [s]: configuration ``q`` (nq,),
+        reference ``q_d`` in joint coordinates (nv,), torque ``tau`` (nv,) [N m].
+
+        Cheap enough for every step of a 1 kHz loop (it stores the sample; a thread
+        draws the latest about 30 times a second). With the stream's ``speed`` it sleeps
+        to hold the loop to that many times real time.
+
+        Raises:
+            ConfigError: No robot is streamed yet (call :meth:`stream` first).
+        """
+        if self.live is None:
+            raise ConfigError("publish", "nothing is streamed yet: call viewer.stream(robot) first")
+        self.live.publish(t, q, q_d, tau)
+
+    def finish(self, result: SimulationResult | None = None, status: str = "done") -> None:
+        """End the live stream: the page becomes a looping replay of the whole run."""
+        if self.live is not None:
+            self.live.finish(result, status)
 
     def wait(self) -> int:
         """Block until the server exits (or Ctrl-C, raised as KeyboardInterrupt); its status."""
@@ -95,7 +164,10 @@ class LiveViewer:
 
     def close(self) -> None:
         """Stop the server and drop the connection; calling it again does nothing."""
-        self._drop_connection()
+        if self.live is not None:
+            self.live.close()
+        with self._socket_lock:
+            self._drop_connection()
         self._finalizer()
 
     def __enter__(self) -> LiveViewer:

@@ -1,0 +1,704 @@
+"""Watch a run while it runs: the robot, its reference and their paths, streamed live.
+
+A :class:`LiveStream` draws one robot in a :class:`~arsmc.viz.LiveViewer` and follows
+the samples a loop hands it with :meth:`~LiveStream.publish` (or, from
+:func:`arsmc.simulate`, the samples the integrator has recorded so far). The loop only
+stores the sample; a publisher thread sends, about 30 times per second of wall time,
+the latest pose of the robot and of the reference ghost in one message, and a few
+times a second the new stretch of both end-effector paths and the readout (time,
+tracking error per joint against its bound, torque against its limit, the pace). The
+loop is never made to wait for the browser or the server.
+
+With a ``speed`` the stream also paces the loop: ``publish`` (or the integrator's
+between-chunks callback) sleeps until the wall clock reaches the sample's time divided
+by the speed. A loop slower than that is not slowed further; the stream records by
+how much it fell behind and says so (:attr:`LiveStream.pace`).
+
+When the loop ends, :meth:`~LiveStream.finish` turns the page into a looping replay of
+the whole run (from the full :class:`~arsmc.result.SimulationResult` when there is
+one), with the readout following the replay's time.
+
+Scene layout: as :class:`~arsmc.viz.Animation` (``/arsmc/robot``, ``/arsmc/ghost``,
+``/arsmc/traces``); the live paths are segments below ``/arsmc/traces/<which>/``, and
+the readout is :data:`~arsmc.viz.page.READOUT_PATH`.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+import threading
+import time
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import ConfigError, ViewerError
+from ..robot import Robot
+from .animation import ACTUAL_COLOR, DESIRED_COLOR, Animation
+from .camera import CameraView, frame_points
+from .commands import Command, delete, float_array, set_object, set_property, set_transform
+from .page import READOUT_PATH, READOUT_PROPERTY
+from .scene import line_object, node_name
+
+if TYPE_CHECKING:
+    from ..experiment import Experiment
+    from ..recording import Recorder
+    from ..result import SimulationResult
+    from .server import LiveViewer
+
+__all__ = [
+    "LiveStream",
+    "Pacer",
+    "RunMonitor",
+    "default_error_bound",
+    "reference_view",
+    "watch_run",
+]
+
+FPS = 30.0  # frames per second of wall time
+READOUT_RATE = 5.0  # readout and path updates per second of wall time
+TRACE_RATE = 30.0  # points of the paths per second of simulated time
+PEAK_WINDOW = 1.0  # the readout's peaks are over the last second of simulated time [s]
+_SEGMENT = 400  # points per path segment; a full one is left alone, a new one started
+_BEHIND = 0.25  # a lag under this [s] counts as keeping up (a pause of the GC, a page load)
+
+
+class Pacer:
+    """Holds a loop to ``speed`` times real time and measures how far it falls behind.
+
+    Call :meth:`wait` with each sample's simulated time; it sleeps until the wall clock
+    reaches ``start + (t - t0) / speed``. A loop that is already late is not held.
+
+    Attributes:
+        speed: Simulated seconds per second of wall time.
+    """
+
+    def __init__(self, speed: float) -> None:
+        if not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed > 0):
+            raise ConfigError("speed", f"expected a positive factor of real time, got {speed!r}")
+        self.speed = float(speed)
+        self._start: float | None = None
+        self._t0 = 0.0
+        self._t = 0.0
+        self.lag = 0.0  # how far the last sample came after its time [s]
+        self.worst_lag = 0.0
+
+    def wait(self, t: float) -> None:
+        """Sleep until the wall-clock time of simulated time ``t`` [s]."""
+        now = time.perf_counter()
+        if self._start is None:
+            self._start, self._t0 = now, t
+        self._t = t
+        due = self._start + (t - self._t0) / self.speed
+        if due > now:
+            time.sleep(due - now)
+            self.lag = 0.0
+        else:
+            self.lag = now - due
+            self.worst_lag = max(self.worst_lag, self.lag)
+
+    @property
+    def achieved(self) -> float:
+        """Simulated seconds per wall second so far (the speed reached)."""
+        if self._start is None:
+            return self.speed
+        wall = time.perf_counter() - self._start
+        return (self._t - self._t0) / wall if wall > 0 else self.speed
+
+    @property
+    def kept_up(self) -> bool:
+        """Whether the loop never fell more than 0.25 s behind the requested pace."""
+        return self.worst_lag <= _BEHIND
+
+    def summary(self) -> str:
+        """One line: the pace asked for, and whether and by how much it was missed."""
+        asked = _times(self.speed)
+        if self.kept_up:
+            return f"paced at {asked} real time"
+        return (
+            f"could not keep up with {asked} real time: it ran at {_times(self.achieved)} "
+            f"and fell up to {self.worst_lag:.2f} s behind"
+        )
+
+
+def _times(factor: float) -> str:
+    return f"{factor:.3g}x"
+
+
+class _Samples:
+    """Growing arrays of the published samples; written by one thread, read by another.
+
+    The writer fills rows, then raises ``count``; a reader that takes ``count`` first and
+    the arrays second sees only complete rows (arrays are replaced, never shrunk).
+    """
+
+    def __init__(self, nq: int, nv: int, capacity: int = 4096) -> None:
+        self.count = 0
+        self.t = np.full(capacity, np.nan)
+        self.q = np.full((capacity, nq), np.nan)
+        self.q_d = np.full((capacity, nv), np.nan)
+        self.tau = np.full((capacity, nv), np.nan)
+
+    def extend(self, t, q, q_d, tau) -> None:
+        n, k = self.count, len(t)
+        if n + k > len(self.t):
+            self._grow(n + k)
+        self.t[n : n + k] = t
+        self.q[n : n + k] = q
+        if q_d is not None:
+            self.q_d[n : n + k] = q_d
+        if tau is not None:
+            self.tau[n : n + k] = tau
+        self.count = n + k
+
+    def _grow(self, needed: int) -> None:
+        capacity = max(needed, 2 * len(self.t))
+        for name in ("t", "q", "q_d", "tau"):
+            old = getattr(self, name)
+            new = np.full((capacity, *old.shape[1:]), np.nan)
+            new[: self.count] = old[: self.count]
+            setattr(self, name, new)
+
+    def snapshot(self) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        n = self.count  # first the count, then the arrays
+        return n, self.t, self.q, self.q_d, self.tau
+
+
+class LiveStream:
+    """One robot in a live viewer, following the samples of a running loop.
+
+    Create it with :meth:`arsmc.viz.LiveViewer.stream` (it draws the scene at once),
+    call :meth:`publish` from the loop, and :meth:`finish` at the end.
+
+    Args:
+        viewer: The running viewer.
+        robot: The robot.
+        q0: The configuration drawn before the first sample; default the neutral one.
+        reference: The desired joint coordinates as a function of time ``q_d(t)`` (for
+            example ``Reference.sample``, whose first output is used), if known before the
+            run: the camera is placed to see the whole of it and the ghost starts on it.
+        duration: Length of the run [s], if known (the readout shows it; the camera
+            looks at the reference over it).
+        ghost: Draw the reference ghost and its path.
+        error_bound: Bound of |e| per joint [rad or m] that the readout compares with;
+            None for none.
+        bound_name: What the bound is, in a word (the readout's column title).
+        torque_limit: Limit of |τ| per joint [N m or N]; default the URDF effort limits.
+        speed: Pace :meth:`publish` to this many times real time; None for as fast as
+            the loop goes.
+        fps: Frames per second of wall time.
+        trace_frame: Model frame whose path is drawn; default the model's last one.
+    """
+
+    def __init__(
+        self,
+        viewer: LiveViewer,
+        robot: Robot,
+        *,
+        q0: np.ndarray | None = None,
+        reference: Callable[[float], Any] | None = None,
+        duration: float | None = None,
+        ghost: bool = True,
+        error_bound: Sequence[float] | None = None,
+        bound_name: str = "bound",
+        torque_limit: Sequence[float] | None = None,
+        speed: float | None = None,
+        fps: float = FPS,
+        trace_frame: str | None = None,
+    ) -> None:
+        nv = robot.nv
+        self.viewer = viewer
+        self.robot = robot
+        self.duration = duration
+        self.error_bound = _per_joint("error_bound", error_bound, nv)
+        self.bound_name = bound_name
+        limit = robot.effort_limit if torque_limit is None else torque_limit
+        self.torque_limit = _per_joint("torque_limit", limit, nv)
+        self.pacer = Pacer(speed) if speed is not None else None
+        self._euclidean = robot.nq == robot.nv
+        if not (math.isfinite(fps) and fps > 0):
+            raise ConfigError("fps", f"expected a positive frame rate, got {fps}")
+        self.fps = float(fps)
+        self.status = "running"
+        self.error: ViewerError | None = None  # why streaming stopped, if it did
+        self.frames = 0  # sets of poses sent
+        self._samples = _Samples(robot.nq, nv)
+        self._stop = threading.Event()
+        self._lock = threading.Lock()  # one sender at a time: the thread or finish()
+        self._thread: threading.Thread | None = None
+        self._finished = False
+
+        q0 = robot.neutral() if q0 is None else np.asarray(q0, dtype=float).reshape(robot.nq)
+        times, q_ref = _reference_motion(robot, reference, duration, q0)
+        self._ghost = ghost
+        # A one-frame animation of the start draws the scene; the camera sees the reference.
+        self._scene = Animation.from_trajectory(
+            robot, times[:1], q0[None], q_ref[:1] if ghost else None, trace_frame=trace_frame
+        )
+        self.trace_frame = self._scene.trace_frame
+        self.view = reference_view(robot, q0, reference, duration, self.trace_frame)
+        self._model = robot.model
+        self._data = {"robot": self._model.createData(), "ghost": self._model.createData()}
+        self._frame_id = self._model.getFrameId(self.trace_frame)
+        self._nodes = {role: self._joint_nodes(role) for role in self._roles()}
+        self._trace: dict[str, list[np.ndarray]] = {which: [] for which in self._which()}
+        self._trace_segment = 0
+        self._traced = 0  # samples looked at for the paths
+        self._trace_next_t = -math.inf
+        self._shown = -1  # index of the sample last drawn
+        self._next_readout = 0.0
+
+    # -- the loop's side ----------------------------------------------------------------
+    def start(self) -> LiveStream:
+        """Draw the scene and start the publisher thread (done by ``viewer.stream``)."""
+        commands = self._scene.commands(play=False, view=self.view)
+        commands.append(self._readout_command(self._readout(None)))
+        self.viewer.send(commands)
+        self._thread = threading.Thread(target=self._run, name="arsmc-live", daemon=True)
+        self._thread.start()
+        return self
+
+    def publish(
+        self,
+        t: float,
+        q: np.ndarray,
+        q_d: np.ndarray | None = None,
+        tau: np.ndarray | None = None,
+    ) -> None:
+        """Hand the stream the state at time ``t``; returns at once (or paced, see ``speed``).
+
+        Args:
+            t: Time [s].
+            q: Configuration (nq,).
+            q_d: Reference in joint coordinates (nv,), like ``SimulationResult.q_d``.
+            tau: Applied torque (nv,) [N m].
+        """
+        self._samples.extend(
+            (t,),
+            np.reshape(q, (1, -1)),
+            None if q_d is None else np.reshape(q_d, (1, -1)),
+            None if tau is None else np.reshape(tau, (1, -1)),
+        )
+        if self.pacer is not None:
+            self.pacer.wait(float(t))
+
+    def extend(self, t, q, q_d=None, tau=None) -> None:
+        """Several samples at once, (N,) times and (N, ·) arrays; never paced."""
+        self._samples.extend(t, q, q_d, tau)
+
+    @property
+    def pace(self) -> str | None:
+        """The pacing summary (None without a ``speed``)."""
+        return None if self.pacer is None else self.pacer.summary()
+
+    def finish(self, result: SimulationResult | None = None, status: str = "done") -> None:
+        """Stop streaming and leave a looping replay of the whole run on the page.
+
+        Args:
+            result: The run, if there is one: the replay is built from all its samples.
+                Without it, from the published samples.
+            status: What the readout says about the run (``"done"``, ``"diverged"``).
+        """
+        self._stop_thread()
+        if self._finished:
+            return
+        self._finished = True
+        self.status = status
+        if self.error is not None:
+            return
+        if result is not None:
+            t, q, q_d, tau = result.t, result.q, np.asarray(result.q_d), result.tau
+        else:
+            n, t, q, q_d, tau = self._samples.snapshot()
+            t, q, q_d, tau = t[:n], q[:n], q_d[:n], tau[:n]
+        if len(t) == 0:
+            return
+        reference = self._configurations(q_d) if self._ghost else None
+        animation = Animation.from_trajectory(
+            self.robot, t, q, reference, trace_frame=self.trace_frame
+        )
+        keep = np.searchsorted(t, animation.times)
+        commands: list[Command] = [delete("/arsmc/traces")]
+        commands += animation.commands(view=self.view, objects=False)
+        commands.append(self._readout_command(self._timeline(t, q, q_d, tau, keep)))
+        try:
+            with self._lock:
+                self.viewer.send(commands)
+        except ViewerError as exc:
+            self.error = exc
+
+    def close(self) -> None:
+        """Stop the publisher thread (the viewer keeps running)."""
+        self._stop_thread()
+
+    # -- the publisher thread -----------------------------------------------------------
+    def _run(self) -> None:
+        period = 1.0 / self.fps
+        tick = time.perf_counter()
+        while not self._stop.is_set():
+            try:
+                self._frame()
+            except ViewerError as exc:  # the server went away: the run goes on without it
+                self.error = exc
+                return
+            tick += period
+            now = time.perf_counter()
+            if tick < now:
+                tick = now  # a late frame is not made up for
+            self._stop.wait(tick - now)
+
+    def _frame(self) -> None:
+        n, t, q, q_d, tau = self._samples.snapshot()
+        now = time.perf_counter()
+        readout = now >= self._next_readout
+        if n == 0 or (n - 1 == self._shown and not readout):
+            return
+        k = n - 1
+        while k > 0 and not np.isfinite(q[k]).all():  # a diverged run stays where it was
+            k -= 1
+        commands: list[Command] = []
+        if n - 1 != self._shown:
+            commands += self._poses("robot", q[k])
+            if self._ghost and np.isfinite(q_d[k]).all():
+                commands += self._poses("ghost", self._configuration(q_d[k]))
+        if readout:
+            self._next_readout = now + 1.0 / READOUT_RATE
+            commands += self._trace_commands(n, t, q, q_d)
+            commands.append(self._readout_command(self._readout((k, t, q, q_d, tau))))
+        with self._lock:
+            if self._finished:
+                return
+            self.viewer.send_batch(commands)
+        if n - 1 != self._shown:
+            self._shown = n - 1
+            self.frames += 1
+
+    def _stop_thread(self) -> None:
+        self._stop.set()
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self._thread.join()
+
+    # -- what is drawn ------------------------------------------------------------------
+    def _roles(self) -> tuple[str, ...]:
+        return ("robot", "ghost") if self._ghost else ("robot",)
+
+    def _which(self) -> tuple[str, ...]:
+        return ("actual", "desired") if self._ghost else ("actual",)
+
+    def _joint_nodes(self, role: str) -> list[tuple[int, str]]:
+        joints = sorted({obj.joint for obj in self._scene.scene(role) if obj.joint > 0})
+        names = self._model.names
+        return [(j, f"/arsmc/{role}/{node_name(names[j])}") for j in joints]
+
+    def _poses(self, role: str, q: np.ndarray) -> list[Command]:
+        data = self._data[role]
+        pin.forwardKinematics(self._model, data, q)
+        return [set_transform(path, data.oMi[j].homogeneous) for j, path in self._nodes[role]]
+
+    def _point(self, q: np.ndarray) -> np.ndarray:
+        data = self._data["robot"]
+        pin.framesForwardKinematics(self._model, data, q)
+        return data.oMf[self._frame_id].translation.copy()
+
+    def _trace_commands(self, n: int, t, q, q_d) -> list[Command]:
+        """The newest path segment of each trace, with the samples since the last call."""
+        start = self._traced
+        self._traced = n
+        if n <= start:
+            return []
+        times = t[start:n]
+        grid_start = max(self._trace_next_t, times[0])
+        grid = np.arange(grid_start, times[-1] + 1e-12, 1.0 / TRACE_RATE)
+        picked = np.unique(np.clip(np.searchsorted(times, grid), 0, len(times) - 1)) + start
+        if len(picked) == 0:
+            return []
+        self._trace_next_t = t[picked[-1]] + 1.0 / TRACE_RATE
+        sources = {"actual": q, "desired": q_d}
+        commands = []
+        for which, points in self._trace.items():
+            for i in picked:
+                row = sources[which][i]
+                if np.isfinite(row).all():
+                    config = row if which == "actual" else self._configuration(row)
+                    points.append(self._point(config))
+            if len(points) > _SEGMENT:  # this segment is full: start the next one with its end
+                self._send_segment(commands, which, points[: _SEGMENT + 1])
+                del points[:_SEGMENT]
+                self._trace_segment += 1
+            if len(points) > 1:
+                self._send_segment(commands, which, points)
+        return commands
+
+    def _send_segment(self, commands: list[Command], which: str, points) -> None:
+        color = ACTUAL_COLOR if which == "actual" else DESIRED_COLOR
+        key = f"live:{which}:{self._trace_segment}"
+        line = line_object(np.array(points), color, key=key)
+        commands.append(set_object(f"/arsmc/traces/{which}/{self._trace_segment}", line))
+
+    # -- the readout --------------------------------------------------------------------
+    def _readout(self, sample) -> dict[str, Any]:
+        readout: dict[str, Any] = {
+            "joints": [html.escape(name) for name in self.robot.joint_names],
+            "duration": self.duration,
+            "status": self.status,
+            "error_unit": "rad",
+            "e_bound": _listed(self.error_bound),
+            "bound_name": self.bound_name,
+            "tau_limit": _listed(self.torque_limit),
+            "legend": self._legend(),
+        }
+        if self.pacer is not None:
+            behind = self.pacer.lag > _BEHIND
+            readout["pace"] = f"{_times(self.pacer.speed)} real time" + (
+                f", {self.pacer.lag:.2f} s behind" if behind else ""
+            )
+            readout["behind"] = behind
+        else:
+            readout["pace"] = "as fast as it runs"
+        if sample is None:
+            readout.update(t=0.0, e=[None] * self.robot.nv, tau=None)
+            return readout
+        k, t, q, q_d, tau = sample
+        first = int(np.searchsorted(t[: k + 1], t[k] - PEAK_WINDOW))
+        e = self._errors(q[first : k + 1], q_d[first : k + 1])
+        torque = tau[first : k + 1]
+        readout.update(
+            t=float(t[k]),
+            e=_listed(e[-1]),
+            e_max=_listed(_peak(e)),
+            tau=_listed(torque[-1]) if np.isfinite(torque[-1]).any() else None,
+            tau_max=_listed(_peak(torque)),
+        )
+        return readout
+
+    def _timeline(self, t, q, q_d, tau, keep: np.ndarray) -> dict[str, Any]:
+        """The readout of the replay: its values at each frame of the animation."""
+        readout = self._readout(None)
+        readout["status"] = self.status
+        readout["pace"] = self.pace or readout["pace"]
+        readout["behind"] = self.pacer is not None and not self.pacer.kept_up
+        e = self._errors(q, q_d)
+        tau = np.asarray(tau, dtype=float)
+        first = np.searchsorted(t, t[keep] - PEAK_WINDOW)
+        e_max = np.array([_peak(e[a : b + 1]) for a, b in zip(first, keep, strict=True)])
+        tau_max = np.array([_peak(tau[a : b + 1]) for a, b in zip(first, keep, strict=True)])
+        readout["timeline"] = {
+            "t": float_array(t[keep]),
+            "e": float_array(e[keep]),
+            "e_max": float_array(e_max),
+            "tau": float_array(tau[keep]),
+            "tau_max": float_array(tau_max),
+        }
+        return readout
+
+    def _readout_command(self, readout: dict[str, Any]) -> Command:
+        return set_property(READOUT_PATH, READOUT_PROPERTY, readout)
+
+    def _legend(self) -> list[list[str]]:
+        legend = [
+            [
+                f"{html.escape(self.robot.name)}: path of '{html.escape(self.trace_frame)}'",
+                _css(ACTUAL_COLOR),
+            ]
+        ]
+        if self._ghost:
+            legend.append(["reference q_d(t): ghost and path", _css(DESIRED_COLOR)])
+        return legend
+
+    # -- helpers ------------------------------------------------------------------------
+    def _errors(self, q: np.ndarray, q_d: np.ndarray) -> np.ndarray:
+        """e = q - q_d in joint coordinates, one row per sample."""
+        if self._euclidean:
+            return q - q_d
+        return np.array([self.robot.coordinates(row) for row in q]) - q_d
+
+    def _configuration(self, coordinates: np.ndarray) -> np.ndarray:
+        return coordinates if self._euclidean else self.robot.configuration(coordinates)
+
+    def _configurations(self, coordinates: np.ndarray) -> np.ndarray:
+        if self._euclidean:
+            return np.asarray(coordinates, dtype=float)
+        return np.array([self.robot.configuration(row) for row in coordinates])
+
+
+def reference_view(
+    robot: Robot,
+    q0: np.ndarray | None = None,
+    reference: Callable[[float], Any] | None = None,
+    duration: float | None = None,
+    trace_frame: str | None = None,
+) -> CameraView:
+    """The camera of a live run, chosen before it starts.
+
+    It frames the start ``q0`` and the reference over ``duration`` (sampled ten times a
+    second), robot and ghost alike; without a reference, every pose the arm can reach
+    from ``q0`` (a sphere of its length about the base).
+    """
+    q0 = robot.neutral() if q0 is None else np.asarray(q0, dtype=float).reshape(robot.nq)
+    times, q_ref = _reference_motion(robot, reference, duration, q0)
+    motion = np.vstack([q0[None], q_ref])
+    around = Animation.from_trajectory(
+        robot, np.arange(len(motion), dtype=float), motion, trace_frame=trace_frame
+    )
+    if len(times) > 1:
+        return around.view()
+    origins = around.joint_poses()[0, :, :3, 3]
+    tip = around.trace()[0]
+    reach = float(np.sum(np.linalg.norm(np.diff(np.vstack([origins, tip]), axis=0), axis=1)))
+    return frame_points(origins[:1], np.array([reach]), margin=0.05)
+
+
+def _reference_motion(robot: Robot, reference, duration, q0) -> tuple[np.ndarray, np.ndarray]:
+    """Times and configurations of the reference (or of the start alone)."""
+    if reference is None:
+        return np.zeros(1), q0[None]
+    span = duration if duration is not None and duration > 0 else 10.0
+    times = np.linspace(0.0, span, max(2, int(span * 10) + 1))
+    rows = []
+    for t in times:
+        value = reference(float(t))
+        if isinstance(value, tuple):
+            value = value[0]
+        rows.append(robot.configuration(np.asarray(value, dtype=float).reshape(robot.nv)))
+    return times, np.array(rows)
+
+
+def _per_joint(key: str, values, nv: int) -> np.ndarray | None:
+    if values is None:
+        return None
+    array = np.asarray(values, dtype=float).reshape(-1)
+    if array.shape != (nv,) or np.any(array <= 0) or np.any(np.isnan(array)):
+        raise ConfigError(key, f"expected {nv} positive values, got {values!r}")
+    return array
+
+
+def _listed(values) -> list[float | None] | None:
+    if values is None:
+        return None
+    return [float(x) if np.isfinite(x) else None for x in np.asarray(values, dtype=float)]
+
+
+def _peak(rows: np.ndarray) -> np.ndarray:
+    """max |x| per column over the finite rows (NaN where none is finite)."""
+    rows = np.abs(np.asarray(rows, dtype=float))
+    finite = np.isfinite(rows)
+    out = np.where(finite, rows, -np.inf).max(axis=0, initial=-np.inf)
+    return np.where(np.isfinite(out), out, np.nan)
+
+
+def _css(color: tuple[float, float, float]) -> str:
+    r, g, b = (round(255 * min(max(c, 0.0), 1.0)) for c in color)
+    return f"rgb({r}, {g}, {b})"
+
+
+class RunMonitor:
+    """The integrator's between-chunks callback that feeds a :class:`LiveStream`.
+
+    It is the ``progress(step, steps)`` of :func:`arsmc.simulate`: the run loop calls it
+    every :attr:`every` steps and gives it the recorder once (:meth:`attach`); each call
+    hands the rows recorded since the last one to the stream in one copy, then paces the
+    run, then calls the caller's own progress callback.
+
+    Args:
+        stream: The live stream.
+        dt: Integration step [s].
+        progress: The caller's ``progress(step, steps)``, if any.
+    """
+
+    def __init__(self, stream: LiveStream, dt: float, progress=None) -> None:
+        self.stream = stream
+        self.progress = progress
+        # Paced: a call at least every 1/60 s of wall time; else about every 10 ms of
+        # simulated time, which is finer than frames for any run up to 3x real time
+        # and costs nothing measurable (one small copy).
+        speed = stream.pacer.speed if stream.pacer is not None else 1.0
+        self.every = max(1, round(speed / 60.0 / dt)) if stream.pacer else max(1, round(0.01 / dt))
+        self._recorder: Recorder | None = None
+        self._copied = 0
+        self._tau = 1
+        self._next = 0.0
+
+    def finish(self, result: SimulationResult) -> None:
+        """The run is over: replay it whole on the page."""
+        self.stream.finish(result, "diverged" if result.status == "diverged" else "done")
+
+    def attach(self, recorder: Recorder) -> None:
+        """Called by the run loop before the first step with the recorder it fills."""
+        self._recorder = recorder
+        self._copied = 0
+        self._tau = recorder.SIGNALS.index("tau")
+
+    def __call__(self, step: int, steps: int) -> None:
+        if self.progress is not None:
+            self.progress(step, steps)
+        recorder = self._recorder
+        if recorder is None:
+            return
+        paced = self.stream.pacer is not None
+        if not paced and step < steps:
+            now = time.perf_counter()
+            if now < self._next:  # the publisher looks at most FPS times a second
+                return
+            self._next = now + 0.5 / self.stream.fps
+        start, stop = self._copied, recorder.i
+        if stop > start:
+            self.stream.extend(
+                recorder.t[start:stop],
+                recorder.state[0, start:stop, : recorder.nq],
+                recorder.reference[start:stop, 0],
+                recorder.signals[0, start:stop, self._tau],
+            )
+            self._copied = stop
+            if paced:
+                self.stream.pacer.wait(float(recorder.t[stop - 1]))
+
+
+def default_error_bound(robot: Robot) -> tuple[np.ndarray | None, str]:
+    """The bound the readout compares |e| with when none is given, and its name.
+
+    The paper's arm has the paper's published ultimate bound (|e1| <= 0.06 rad,
+    |e2| <= 0.03 rad); no other arm has a bound by default.
+    """
+    if robot.name == "kelly_2dof" and robot.nv == 2:
+        from ..reproduction.claims import PAPER_BOUND
+
+        return np.asarray(PAPER_BOUND, dtype=float), "paper"
+    return None, "bound"
+
+
+@contextmanager
+def watch_run(
+    viewer: LiveViewer,
+    experiment: Experiment,
+    speed: float | None = None,
+    progress=None,
+    **options: Any,
+) -> Iterator[RunMonitor]:
+    """Stream an :class:`~arsmc.experiment.Experiment` while it runs (``simulate(live=)``).
+
+    Yields the :class:`RunMonitor` to hand the run loop as its progress callback; call
+    its ``finish(result)`` when the run is over. Whatever happens, the publisher thread
+    is stopped on leaving the block (the viewer keeps running).
+    """
+    robot = experiment.robot
+    if "error_bound" not in options:
+        bound, name = default_error_bound(robot)
+        options["error_bound"] = bound
+        options.setdefault("bound_name", name)
+    stream = viewer.stream(
+        robot,
+        q0=np.asarray(experiment.q0, dtype=float).reshape(-1, robot.nq)[0],
+        reference=experiment.reference.sample,
+        duration=experiment.settings.duration,
+        speed=speed,
+        **options,
+    )
+    monitor = RunMonitor(stream, experiment.settings.dt, progress)
+    try:
+        yield monitor
+    finally:
+        stream.close()

@@ -1,0 +1,363 @@
+"""Watching a run while it runs: the stream, the pacing, the CLI, a real browser.
+
+Ground truth: what a browser receives (the websocket messages, decoded as the page
+does) against Pinocchio's joint placements at the published samples; the run with
+the viewer against the same run without it; the wall clock; screenshots of the live
+page against one of the same view with nothing in it; the process table.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import browser
+import numpy as np
+import pinocchio as pin
+import psutil
+import pytest
+import umsgpack
+from tornado.websocket import websocket_connect
+
+import arsmc
+from arsmc.cli import main
+from arsmc.errors import ConfigError
+from arsmc.experiment import build
+from arsmc.result import SimulationResult
+from arsmc.scenario import load_scenario
+from arsmc.viz import Animation, start_viewer
+from arsmc.viz.animation import SHIFTED
+from arsmc.viz.html import standalone_html
+from arsmc.viz.live import FPS, Pacer, reference_view
+from arsmc.viz.page import READOUT_PATH
+
+WIDTH, HEIGHT = 800, 600
+
+needs_chromium = pytest.mark.skipif(
+    browser.chromium() is None, reason="chromium is not installed (apt-get install chromium)"
+)
+
+
+class Listener:
+    """A page's websocket connection to the server, in a thread: every command it gets."""
+
+    def __init__(self, port: int) -> None:
+        self.commands: list[tuple[float, dict]] = []
+        self._ready = threading.Event()
+        self._stop = False
+        self._thread = threading.Thread(target=self._run, args=(port,), daemon=True)
+        self._thread.start()
+        assert self._ready.wait(10), "could not connect to the viewer's websocket"
+
+    def _run(self, port: int) -> None:
+        async def listen() -> None:
+            socket = await websocket_connect(f"ws://127.0.0.1:{port}/")
+            self._ready.set()
+            while not self._stop:
+                try:
+                    message = await asyncio.wait_for(socket.read_message(), 0.2)
+                except asyncio.TimeoutError:
+                    continue
+                if message is None:
+                    return
+                self.commands.append((time.perf_counter(), umsgpack.unpackb(message)))
+            socket.close()
+
+        asyncio.run(listen())
+
+    def close(self) -> None:
+        self._stop = True
+        self._thread.join(5)
+
+    def of(self, kind: str, prefix: str = "") -> list[tuple[float, dict]]:
+        return [
+            (t, c) for t, c in self.commands if c["type"] == kind and c["path"].startswith(prefix)
+        ]
+
+
+def matrix(command: dict) -> np.ndarray:
+    return np.array(command["matrix"], dtype=float).reshape(4, 4, order="F")
+
+
+@pytest.fixture(scope="module")
+def viewer():
+    with start_viewer(timeout=20.0) as live:
+        yield live
+
+
+# -- pacing -----------------------------------------------------------------------------
+def test_the_pacer_holds_a_loop_to_its_speed():
+    pacer = Pacer(4.0)
+    start = time.perf_counter()
+    for k in range(101):
+        pacer.wait(k * 0.008)  # 0.8 s simulated at 4x: 0.2 s of wall time
+    wall = time.perf_counter() - start
+    assert 0.19 < wall < 0.4
+    assert pacer.kept_up and "paced at 4x real time" in pacer.summary()
+
+
+def test_a_loop_that_cannot_keep_up_says_by_how_much():
+    pacer = Pacer(10.0)
+    for k in range(6):
+        pacer.wait(k * 0.1)  # 0.1 s simulated per 0.01 s due ...
+        time.sleep(0.1)  # ... but each step takes 0.1 s: 1x, not 10x
+    assert not pacer.kept_up
+    assert 0.4 < pacer.worst_lag < 0.7  # t = 0.5 s was due after 0.05 s, came after 0.5 s
+    summary = pacer.summary()
+    assert "could not keep up with 10x real time" in summary
+    achieved = float(summary.split("ran at ")[1].split("x")[0])
+    assert 0.6 < achieved < 1.1  # 0.5 s simulated in 0.6 s
+
+
+def test_bad_speeds_are_config_errors():
+    for speed in (0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(ConfigError, match="speed"):
+            Pacer(speed)
+    with pytest.raises(ConfigError, match="need a viewer"):
+        arsmc.simulate(None, speed=1.0)
+
+
+# -- what a page receives ---------------------------------------------------------------
+def test_published_samples_reach_the_page_as_joint_poses(viewer, robots):
+    robot = robots.get("kelly_2dof")
+    listener = Listener(viewer.port)
+    try:
+        stream = viewer.stream(robot, duration=1.0, error_bound=[0.06, 0.03])
+        published = {}
+        start = time.perf_counter()
+        for k in range(1001):  # a 1 kHz loop, paced by hand to 1 s of wall time
+            t = k * 1e-3
+            q = np.array([np.sin(2 * t), 0.5 * np.cos(3 * t)])
+            published[round(t, 6)] = q
+            viewer.publish(t, q, q_d=q + 0.1, tau=np.array([10.0 * t, -5.0]))
+            while time.perf_counter() < start + t:
+                pass
+        wall = time.perf_counter() - start
+        time.sleep(0.3)
+        stream.close()
+    finally:
+        listener.close()
+    joints = [f"/arsmc/robot/{name}" for name in robot.joint_names]
+    frames = [(t, c) for t, c in listener.of("set_transform") if c["path"] == joints[-1]]
+    # About FPS frames per second of wall time, never more: one set of poses per frame.
+    assert 0.5 * FPS * wall < len(frames) <= FPS * wall + 3
+    # Each set of poses the stream sent arrived (the last may be in flight on closing),
+    # and the pose drawn before the first sample.
+    assert stream.frames <= len(frames) <= stream.frames + 1
+    # Each pose is Pinocchio's placement of the joint at one of the published samples.
+    model, data = robot.model, robot.model.createData()
+    jid = model.getJointId(robot.joint_names[-1])
+    pin.forwardKinematics(model, data, robot.neutral())  # drawn before the first sample
+    np.testing.assert_allclose(matrix(frames[0][1]), data.oMi[jid].homogeneous, atol=1e-6)
+    matched = 0
+    for _, command in frames[1:]:
+        pose = matrix(command)
+        for q in published.values():
+            pin.forwardKinematics(model, data, q)
+            if np.allclose(data.oMi[jid].homogeneous, pose, atol=1e-5):
+                matched += 1
+                break
+    assert matched == len(frames) - 1
+    # The readout: time, errors against the bound, torques against the URDF limits.
+    readouts = [c["value"] for _, c in listener.of("set_property", READOUT_PATH)]
+    assert len(readouts) >= 3
+    last = readouts[-1]
+    assert 0.5 < last["t"] <= 1.0
+    np.testing.assert_allclose(last["e"], [-0.1, -0.1], atol=1e-9)
+    assert last["e_bound"] == pytest.approx([0.06, 0.03])
+    assert last["tau_limit"] == pytest.approx([200.0, 15.0])
+    assert last["tau"][1] == -5.0 and 0 < last["tau"][0] <= 10.0
+    # The paths: segments of the tool's positions.
+    paths = listener.of("set_object", "/arsmc/traces/actual/")
+    assert paths
+
+
+def test_simulate_live_streams_the_run_and_leaves_a_replay(viewer):
+    scenario = {**load_scenario(None), "simulator": {"duration": 2.0}}
+    plain = arsmc.simulate(scenario)
+    listener = Listener(viewer.port)
+    try:
+        watched = arsmc.simulate(scenario, live=viewer)
+        time.sleep(0.3)
+    finally:
+        listener.close()
+    # Watching does not change the run.
+    np.testing.assert_array_equal(watched.q, plain.q)
+    np.testing.assert_array_equal(watched.tau, plain.tau)
+    assert viewer.live.frames >= 1 and viewer.live.error is None
+    # The end: the live paths go, the whole run loops as an animation, and the readout
+    # holds the run's timeline.
+    assert listener.of("delete", "/arsmc/traces")
+    (animation,) = listener.of("set_animation")
+    clips = animation[1]["animations"]
+    assert {clip["path"] for clip in clips} >= {"/arsmc/robot/shoulder", "/arsmc/ghost/elbow"}
+    final = listener.of("set_property", READOUT_PATH)[-1][1]["value"]
+    times = np.frombuffer(final["timeline"]["t"].data, dtype=np.float32)
+    assert len(times) == 61 and times[-1] == pytest.approx(2.0)
+    assert final["status"] == "done" and final["bound_name"] == "paper"
+
+
+def test_simulate_paced_to_real_time_takes_the_wall_time(viewer):
+    scenario = {**load_scenario(None), "simulator": {"duration": 1.0}}
+    start = time.perf_counter()
+    arsmc.simulate(scenario, live=viewer, speed=2.0)
+    wall = time.perf_counter() - start
+    assert wall > 0.5  # 1 s simulated at 2x real time
+    assert viewer.live.pacer is not None and viewer.live.pacer.speed == 2.0
+
+
+# -- the command line -------------------------------------------------------------------
+def test_cli_pacing_flags_need_live(tmp_path, capsys):
+    out = str(tmp_path / "run")
+    assert main(["simulate", "--realtime", "--out", out]) == 2
+    assert "--realtime: only with --live" in capsys.readouterr().err
+    assert main(["simulate", "--live", "--speed", "0", "--out", out]) == 2
+    assert "--speed" in capsys.readouterr().err
+    assert main(["simulate", "--live", "--view", "--out", out]) == 2
+    assert main(["simulate", "--live", "--error-bound", "a,b", "--out", out]) == 2
+    assert not (tmp_path / "run").exists()
+
+
+def descendants(process: psutil.Process) -> list[psutil.Process]:
+    try:
+        return process.children(recursive=True)
+    except psutil.NoSuchProcess:
+        return []
+
+
+def gone(processes: list[psutil.Process], within: float) -> bool:
+    _, alive = psutil.wait_procs(processes, timeout=within)
+    return not alive
+
+
+def start_live_run(tmp_path: Path, duration: float) -> tuple[subprocess.Popen, str]:
+    command = [
+        sys.executable,
+        "-c",
+        "import sys; from arsmc.cli import main; sys.exit(main())",
+        "simulate",
+        "--live",
+        "--realtime",
+        "--set",
+        f"simulator.duration={duration:g}",
+        "--out",
+        str(tmp_path / "run"),
+        "--no-plots",
+    ]
+    process = subprocess.Popen(
+        command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path
+    )
+    line = process.stdout.readline()
+    assert "live viewer: open http://127.0.0.1:" in line, line + process.stderr.read()
+    return process, line.split("open ")[1].split(" ")[0]
+
+
+def test_sigterm_during_a_live_run_stops_it_and_its_server(tmp_path):
+    process, _ = start_live_run(tmp_path, 30.0)
+    family = [psutil.Process(process.pid), *descendants(psutil.Process(process.pid))]
+    assert len(family) >= 2  # the command and its meshcat server
+    time.sleep(1.0)
+    process.send_signal(signal.SIGTERM)
+    assert gone(family, 2.0), [p for p in family if p.is_running()]
+    process.communicate()
+
+
+# -- real rendering in headless Chromium ------------------------------------------------
+def motion_region(animation: Animation, view, frames: np.ndarray) -> tuple[slice, slice]:
+    """Pixel rows and columns that hold the robot at ``frames`` in ``view``."""
+    poses = animation.joint_poses()[frames]
+    corners = []
+    for obj in animation.scene("robot"):
+        centre = (poses[:, obj.joint] @ (obj.placement @ np.append(obj.centre, 1.0)))[:, :3]
+        for offset in np.vstack([np.eye(3), -np.eye(3)]) * obj.radius:
+            corners.append(centre + offset)
+    pixels = view.project(np.concatenate(corners), WIDTH, HEIGHT)
+    low = np.clip(np.floor(pixels.min(axis=0)).astype(int), 0, [WIDTH, HEIGHT])
+    high = np.clip(np.ceil(pixels.max(axis=0)).astype(int), 0, [WIDTH, HEIGHT])
+    return slice(low[1], high[1]), slice(low[0], high[0])
+
+
+def kelly_colours(image: np.ndarray, empty: np.ndarray) -> tuple[int, int]:
+    """Pixels of the Kelly arm's orange and blue links (new against the empty scene)."""
+    new = np.abs(image.astype(int) - empty.astype(int)).max(axis=2) > 40
+    r, g, b = (image[..., i].astype(int) for i in range(3))
+    orange = new & (r > 150) & (g > 60) & (g < 170) & (b < 80)
+    blue = new & (b > 120) & (r < 90) & (g > 60) & (g < 150) & (b - r > 90)
+    return int(orange.sum()), int(blue.sum())
+
+
+@needs_chromium
+def test_the_live_page_shows_the_arm_moving_and_everything_stops(tmp_path):
+    duration = 5.0
+    with browser.Session(WIDTH, HEIGHT) as page:
+        process, url = start_live_run(tmp_path, duration)
+        family = [psutil.Process(process.pid), *descendants(psutil.Process(process.pid))]
+        page.open(url)
+        first_time = float(
+            page.wait_for(
+                "Number(document.body.dataset.arsmcTime) > 0.2 && document.body.dataset.arsmcTime"
+            )
+        )
+        first = page.screenshot()
+        time.sleep(0.5)  # a screenshot takes about half a second: the two are ~1 s apart
+        second = page.screenshot()
+        second_time = float(page.evaluate("document.body.dataset.arsmcTime"))
+        status = page.evaluate("document.body.dataset.arsmcStatus")
+        # Nothing drawn but the view: the background the robot is compared with.
+        robot = arsmc.load_robot("kelly_2dof")
+        experiment = build({**load_scenario(None), "simulator": {"duration": duration}})
+        view = reference_view(robot, experiment.q0[0], experiment.reference.sample, duration)
+        blank = tmp_path / "empty.html"
+        blank.write_text(standalone_html(view.commands(shifted=SHIFTED)))
+        page.open(blank.as_uri())
+        page.wait_for("document.body.dataset.arsmcCommands")
+        time.sleep(0.5)
+        empty = page.screenshot()
+        # The end of the run, then Ctrl-C: the command and its server are gone in 2 s.
+        printed = []
+        while not printed or "replaying the whole run" not in printed[-1]:
+            printed.append(process.stdout.readline())
+            assert printed[-1], "".join(printed) + process.stderr.read()
+        ended = time.monotonic()
+        process.send_signal(signal.SIGINT)
+        assert gone(family, 2.0), [p for p in family if p.is_running()]
+        assert time.monotonic() - ended < 2.0
+        _, err = process.communicate()
+    assert process.returncode == 0, err
+    assert status == "running" and 0.2 < first_time < second_time < duration
+    result = SimulationResult.load(tmp_path / "run" / "result.npz")
+    animation = Animation.from_result(result)
+    rows, cols = motion_region(animation, view, np.arange(animation.frame_count))
+    area = (rows.stop - rows.start) * (cols.stop - cols.start)
+    # Both frames show the arm: its box differs from the empty view, and link 2's orange
+    # shows (link 1's blue may hide behind the translucent ghost, which tints it green).
+    for image in (first, second):
+        orange, blue = kelly_colours(image, empty)
+        drawn = int(
+            (np.abs(image[rows, cols].astype(int) - empty[rows, cols]).max(axis=2) > 40).sum()
+        )
+        print(f"live: {drawn} of {area} pixels drawn, {orange} orange and {blue} blue")
+        assert drawn > 0.05 * area
+        assert orange > 300
+    # They differ where the arm is, and hardly anywhere else (the readout panel aside).
+    moved = np.abs(first.astype(int) - second.astype(int)).max(axis=2) > 40
+    inside = np.zeros_like(moved)
+    inside[rows, cols] = True
+    panel = np.zeros_like(moved)
+    panel[:220, :460] = True
+    changed_inside = int((moved & inside & ~panel).sum())
+    changed_outside = int((moved & ~inside & ~panel).sum())
+    print(
+        f"live: t = {first_time:.2f} and {second_time:.2f} s; {changed_inside} pixels changed "
+        f"where the arm moves, {changed_outside} elsewhere"
+    )
+    assert changed_inside > 1500
+    assert changed_outside < 0.05 * changed_inside
+    assert (tmp_path / "run" / "metrics.json").is_file()  # the result is saved as usual
+    assert os.path.getsize(tmp_path / "run" / "result.npz") > 0
