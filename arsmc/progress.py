@@ -1,11 +1,11 @@
 """A progress bar for runs, as the ``progress(step, steps)`` callable of :func:`simulate`.
 
 The run loop calls ``progress(step, steps)`` between chunks of steps. A callback may
-ask for more than a bar needs: an attribute ``every`` sets the chunk length in steps (default: about a hundred calls per
-run), and a method ``attach(recorder)`` is called once before the first step with the
-:class:`~arsmc.recording.Recorder` the loop fills, whose first ``recorder.i`` rows are
-complete at every call. The live viewer (:class:`arsmc.viz.live.RunMonitor`) uses
-both.
+ask for more than a bar needs: an attribute ``every`` sets the chunk length in steps
+(default: about a hundred calls per run), and a method ``attach(recorder)`` is called
+once before the first step with the :class:`~arsmc.recording.Recorder` the loop
+fills, whose first ``recorder.i`` rows are complete at every call. The live viewer
+(:class:`arsmc.viz.live.RunMonitor`) uses both.
 
 The bar uses tqdm on stderr, appears only once a run has lasted about a second (short runs
 stay silent), and is off when stderr is not a terminal (logs, pipes, CI), so output
