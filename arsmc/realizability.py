@@ -4,22 +4,28 @@ A digital controller (:mod:`arsmc.digital`) closes the loop once per period T th
 its sensors, its acceleration estimate and a delay. Gains that are fine in continuous
 time can make that loop unstable. The test here linearizes the whole sampled loop at
 postures along the reference (and at the initial states) and asks whether the
-spectral radius of its one-period map is at most one (docs/decisions.md §14):
+spectral radius of its one-period map is at most one (decisions §14):
 
 * the plant: ddq = ABA(q, dq, τ) linearized by Pinocchio's ABA derivatives about
   (q*, dq*) and the torque that keeps ddq = ddq_d, viscous friction included,
   discretized exactly under a zero-order hold over T;
-* the law: the Jacobians of its torque w with respect to the measured coordinates,
-  velocities and ∫e, by central differences on the law's own evaluation (so every
-  law is covered, its regressor feedforward included), and its acceleration gain
-  K_a (K_D for ``arsmc``) on the estimated acceleration;
+* the law: the Jacobians of its torque w and of its state derivative dz with respect
+  to the measured coordinates, velocities, its whole state z (∫e, θ̂, F_est, the
+  observer) and the applied torque, by central differences on the law's own
+  evaluation (so every law is covered, its regressor feedforward and its adaptation
+  included), and its acceleration gain K_a (K_D for ``arsmc``) on the estimated
+  acceleration; z advances by forward Euler, as the digital controller does;
 * the encoder pipeline (measured, finite-difference or filtered velocity), the
-  first-order acceleration filter, the delay line, and ∫e by forward Euler.
+  first-order acceleration filter and the delay line.
 
-The adaptation of θ̂ and F_est (sign terms) and the observer are held fixed: they are
-slow or switching, not linear. Quantization and noise are left out (they do not move
-poles). A refusal names the radius and the largest common factor on the law's
-feedback gains (K_p, K_D, K_d) that passes at that period.
+Every posture is linearized on a motion through it (e = 0, S = 0): the reference's
+at sampled times, and one through each initial state. There the sign laws of the
+paper (θ̂ and F_est change as sign(·)|S|) have no first-order part, while linear
+adaptation (Slotine-Li's -γ Yᵀ S) and the observer do; switching terms (sign(E) where
+E = 0) have no derivative and are held. Quantization
+and noise are left out (they do not move poles). A refusal names the radius and the
+largest common factor on the law's feedback gains (K_p, K_D, K_d) that passes at that
+period.
 """
 
 from __future__ import annotations
@@ -85,10 +91,12 @@ class Realizability:
 
 
 def _plant_map(model, damping, q, dq, ddq, period):
-    """Φ (2nv, 2nv), Γ (2nv, nv) of the linearized plant under a torque held over T."""
+    """Φ (2nv, 2nv), Γ (2nv, nv) of the linearized plant under a torque held over T,
+    and that torque (the one that keeps ddq on the reference)."""
     data = model.createData()
     tau = pin.rnea(model, data, q, dq, ddq) + damping * dq
     pin.computeABADerivatives(model, data, q, dq, tau)
+    applied = tau.copy()
     nv = model.nv
     M = pin.crba(model, data, q)
     M = np.triu(M) + np.triu(M, 1).T
@@ -99,31 +107,69 @@ def _plant_map(model, damping, q, dq, ddq, period):
     A[nv : 2 * nv, nv : 2 * nv] = data.ddq_dv - Minv * damping[None, :]
     A[nv : 2 * nv, 2 * nv :] = Minv
     E = expm(A * period)
-    return E[: 2 * nv, : 2 * nv], E[: 2 * nv, 2 * nv :]
+    return E[: 2 * nv, : 2 * nv], E[: 2 * nv, 2 * nv :], applied
+
+
+@dataclass(frozen=True)
+class LawJacobians:
+    """The law linearized at one state: its torque w and its state derivative dz.
+
+    Attributes:
+        w_x, w_v, w_z: ∂w/∂x, ∂w/∂v, ∂w/∂z (measured coordinates, velocity, state).
+        z_x, z_v, z_z, z_u: ∂dz/∂x, ∂dz/∂v, ∂dz/∂z, ∂dz/∂u (u: the applied torque,
+            which an observer integrates).
+    """
+
+    w_x: np.ndarray
+    w_v: np.ndarray
+    w_z: np.ndarray
+    z_x: np.ndarray
+    z_v: np.ndarray
+    z_z: np.ndarray
+    z_u: np.ndarray
+
+    def plus(self, factor: float, slope: LawJacobians) -> LawJacobians:
+        """These Jacobians with ``factor`` times the torque part of ``slope`` added."""
+        return LawJacobians(
+            self.w_x + factor * slope.w_x,
+            self.w_v + factor * slope.w_v,
+            self.w_z + factor * slope.w_z,
+            self.z_x,
+            self.z_v,
+            self.z_z,
+            self.z_u,
+        )
+
+    def minus(self, other: LawJacobians) -> LawJacobians:
+        return LawJacobians(
+            *(getattr(self, f) - getattr(other, f) for f in ("w_x", "w_v", "w_z")),
+            self.z_x,
+            self.z_v,
+            self.z_z,
+            self.z_u,
+        )
 
 
 def sampled_loop_matrix(
-    Phi, Gamma, Jx, Jv, Ji, gain, period, sensors: Sensors, delay: int, alpha: float
+    Phi, Gamma, law: LawJacobians, gain, period, sensors: Sensors, delay: int, alpha: float
 ) -> np.ndarray:
     """The one-period map of the linearized sampled loop.
 
-    State: e, de (plant), ∫e (if ``Ji`` is given), the last encoder sample, the last
+    State: e, de (plant), the law's state z, the last encoder sample, the last
     filtered velocity, the last velocity estimate, the acceleration estimate, and the
     ``delay`` commands not yet applied (oldest first).
     """
-    nv = Jx.shape[0]
-    blocks = 6 + (Ji is not None) + delay
-    n = blocks * nv
+    nv, nz = law.w_x.shape[0], law.w_z.shape[1]
+    sizes = [("e", nv), ("de", nv), ("z", nz), ("xp", nv), ("vf", nv), ("vl", nv), ("a", nv)]
+    sizes += [(f"u{k}", nv) for k in range(delay)]
+    idx, start = {}, 0
+    for name, size in sizes:
+        idx[name] = slice(start, start + size)
+        start += size
+    n = start
     eye = np.eye(n)
-    at = iter(range(blocks))
-    idx = {}
-    for name in ("e", "de", *(("I",) if Ji is not None else ()), "xp", "vf", "vl", "a"):
-        k = next(at)
-        idx[name] = slice(k * nv, (k + 1) * nv)
-    queue = [slice(k * nv, (k + 1) * nv) for k in at]
     X = {name: eye[s] for name, s in idx.items()}
-    Q = [eye[s] for s in queue]
-    e, de = X["e"], X["de"]
+    e, de, z = X["e"], X["de"], X["z"]
     T = period
     if sensors.velocity == "measured":
         v = de
@@ -132,58 +178,76 @@ def sampled_loop_matrix(
     else:
         v = X["vf"] + sensors.velocity_alpha(T) * ((e - X["xp"]) / T - X["vf"])
     a = X["a"] + alpha * ((v - X["vl"]) / T - X["a"])
-    u = Jx @ e + Jv @ v - gain[:, None] * a
-    if Ji is not None:
-        u = u + Ji @ X["I"]
-    applied = Q[0] if delay else u
+    u = law.w_x @ e + law.w_v @ v + law.w_z @ z - gain[:, None] * a
+    applied = X["u0"] if delay else u
     plant = Phi @ np.vstack([e, de]) + Gamma @ applied
     out = np.zeros((n, n))
     out[idx["e"]], out[idx["de"]] = plant[:nv], plant[nv:]
-    if Ji is not None:
-        out[idx["I"]] = X["I"] + T * e
+    out[idx["z"]] = z + T * (law.z_x @ e + law.z_v @ v + law.z_z @ z + law.z_u @ applied)
     out[idx["xp"]], out[idx["vf"]], out[idx["vl"]], out[idx["a"]] = e, v, v, a
     for k in range(delay):
-        out[queue[k]] = Q[k + 1] if k + 1 < delay else u
+        out[idx[f"u{k}"]] = X[f"u{k + 1}"] if k + 1 < delay else u
     return out
 
 
-def _jacobians(robot, controller: Controller, t, ref, x, dq, z):
-    """∂w/∂x, ∂w/∂dq, ∂w/∂∫e (None without ∫e) at one state, by central differences,
-    several perturbations per evaluation (one per row of the law's batch)."""
-    nv, B = robot.nv, controller.batch
-    has_integral = "integral" in controller.layout
-    groups = ("x", "dq", "I") if has_integral else ("x", "dq")
-    cases = [(g, j, s) for g in groups for j in range(nv) for s in (1.0, -1.0)]
+def _jacobians(robot, controller: Controller, t, ref, x, dq, z, u) -> LawJacobians:
+    """The law's Jacobians at one state by central differences, several perturbations
+    per evaluation (one per row of its batch).
+
+    A column whose two step sizes (h and 10 h) disagree is a switching term (sign(E)
+    where E = 0): its derivative is not defined there and it is held (zero).
+    """
+    nv, nz, B = robot.nv, z.shape[0], controller.batch
+    groups = (("x", nv), ("v", nv), ("z", nz), ("u", nv))
+    cases = [
+        (g, j, s, h)
+        for g, n in groups
+        for j in range(n)
+        for h in (_STEP, 10 * _STEP)
+        for s in (1.0, -1.0)
+    ]
     W = np.zeros((len(cases), nv))
-    integral = controller.layout.slices.get("integral")
-    zeros = np.zeros((B, nv))
-    X, V, Z = np.zeros((B, nv)), np.zeros((B, nv)), np.zeros((B, z.shape[0]))
-    Q = X if robot.nq == nv else np.zeros((B, robot.nq))
-    io = ControlIO.around(Q, X, V, Z, zeros)
-    step = controller.bind(io)  # bound once: every evaluation writes into io.w
+    D = np.zeros((len(cases), nz))
+    rows = {g: np.zeros((B, v.shape[0])) for g, v in (("x", x), ("v", dq), ("z", z), ("u", u))}
+    Q = rows["x"] if robot.nq == nv else np.zeros((B, robot.nq))
+    io = ControlIO.around(Q, rows["x"], rows["v"], rows["z"], np.zeros((B, nv)))
+    step = controller.bind(io)  # bound once: every evaluation writes into io.w, io.dz
+    slot = controller.torque_slot(io.dz)
+    ref = np.asarray(ref, dtype=float)
     for start in range(0, len(cases), B):
         chunk = cases[start : start + B]
-        X[:], V[:], Z[:] = x[None], dq[None], z[None]
-        for r, (g, j, s) in enumerate(chunk):
-            if g == "x":
-                X[r, j] += s * _STEP
-            elif g == "dq":
-                V[r, j] += s * _STEP
-            else:
-                Z[r, integral.start + j] += s * _STEP
+        for g, v in (("x", x), ("v", dq), ("z", z), ("u", u)):
+            rows[g][:] = v[None]
+        for r, (g, j, s, h) in enumerate(chunk):
+            rows[g][r, j] += s * h
         if robot.nq != nv:
-            Q[:] = [robot.configuration(row) for row in X]
+            Q[:] = [robot.configuration(row) for row in rows["x"]]
         step(t, ref)
-        w = io.w
-        W[start : start + len(chunk)] = w[: len(chunk)]
-    J = {}
-    for g in groups:
-        cols = []
-        for j in range(nv):
-            plus = cases.index((g, j, 1.0))
-            cols.append((W[plus] - W[plus + 1]) / (2 * _STEP))
-        J[g] = np.array(cols).T
-    return J["x"], J["dq"], J.get("I")
+        if slot is not None:
+            slot += rows["u"]
+        W[start : start + len(chunk)] = io.w[: len(chunk)]
+        D[start : start + len(chunk)] = io.dz[: len(chunk)]
+    out = {}
+    for g, n in groups:
+        jw, jd = np.zeros((nv, n)), np.zeros((nz, n))
+        for j in range(n):
+            i = cases.index((g, j, 1.0, _STEP))
+            fine_w, fine_d = (W[i] - W[i + 1]) / (2 * _STEP), (D[i] - D[i + 1]) / (2 * _STEP)
+            wide_w = (W[i + 2] - W[i + 3]) / (20 * _STEP)
+            wide_d = (D[i + 2] - D[i + 3]) / (20 * _STEP)
+            smooth_w = np.abs(fine_w - wide_w) <= 1e-3 * (1.0 + np.abs(wide_w))
+            smooth_d = np.abs(fine_d - wide_d) <= 1e-3 * (1.0 + np.abs(wide_d))
+            jw[:, j] = np.where(smooth_w, fine_w, 0.0)
+            jd[:, j] = np.where(smooth_d, fine_d, 0.0)
+        out[g] = (jw, jd)
+    law = LawJacobians(
+        out["x"][0], out["v"][0], out["z"][0], out["x"][1], out["v"][1], out["z"][1], out["u"][1]
+    )
+    for part in getattr(controller, "switching_parts", ()):
+        rows = controller.layout.slices[part]
+        for block in (law.z_x, law.z_v, law.z_z, law.z_u):
+            block[rows] = 0.0
+    return law
 
 
 @dataclass(frozen=True)
@@ -192,11 +256,11 @@ class Linearization:
 
     Attributes:
         postures: Per posture: label (reference time [s], None for an initial
-            state), Φ, Γ (plant), J_x, J_v, J_i (law; J_i None without ∫e).
+            state), Φ, Γ (plant), the law's :class:`LawJacobians`.
         gain: The acceleration gain K_a (nv,); it scales with ``acceleration_key``.
         period, sensors, delay, alpha: The loop's sampling, pipeline, delay, filter.
-        slopes: Per feedback-gain key, per posture, the change of (J_x, J_v, J_i) per
-            unit of that gain's scale (the law's torque is affine in its gains).
+        slopes: Per feedback-gain key, per posture, the change of the torque's
+            Jacobians per unit of that gain's scale (the torque is affine in its gains).
         acceleration_key: The gain key K_a belongs to (``KD``), or None.
     """
 
@@ -219,24 +283,12 @@ class Linearization:
             raise ValueError(f"no slope for {unknown}: linearize with the rescaled laws")
         k_a = scales.get(self.acceleration_key, 1.0) if self.acceleration_key else 1.0
         worst, when = 0.0, None
-        for k, (label, Phi, Gamma, Jx, Jv, Ji) in enumerate(self.postures):
+        for k, (label, Phi, Gamma, law) in enumerate(self.postures):
             for key, factor in scales.items():
-                if factor == 1.0:
-                    continue
-                dJx, dJv, dJi = self.slopes[key][k]
-                Jx, Jv = Jx + (factor - 1.0) * dJx, Jv + (factor - 1.0) * dJv
-                Ji = None if Ji is None else Ji + (factor - 1.0) * dJi
+                if factor != 1.0:
+                    law = law.plus(factor - 1.0, self.slopes[key][k])
             A = sampled_loop_matrix(
-                Phi,
-                Gamma,
-                Jx,
-                Jv,
-                Ji,
-                self.gain * k_a,
-                self.period,
-                self.sensors,
-                self.delay,
-                self.alpha,
+                Phi, Gamma, law, self.gain * k_a, self.period, self.sensors, self.delay, self.alpha
             )
             radius = float(np.max(np.abs(np.linalg.eigvals(A))))
             if not radius <= worst:  # NaN counts as the worst
@@ -248,7 +300,7 @@ class Linearization:
         """False for a law whose torque does not depend on the measured state (the
         passive arm): then the loop is the plant's and nothing is to be realized."""
         return bool(np.any(self.gain)) or any(
-            np.any(J) for _, _, _, *Js in self.postures for J in Js if J is not None
+            np.any(law.w_x) or np.any(law.w_v) for *_, law in self.postures
         )
 
     def passes(self, scales: dict[str, float] | float = 1.0) -> bool:
@@ -266,8 +318,7 @@ class Linearization:
         if not keys:
             return {}
         if len(keys) == 1:
-            factor = largest_scale(lambda s: self.radius(s * margin).radius)
-            return {keys[0]: factor}
+            return {keys[0]: largest_scale(lambda s: self.radius(s * margin).radius)}
         first, second = keys[0], keys[1]
         best, best_distance = None, math.inf
         for log_a in np.linspace(math.log(1e-4), 0.0, points):
@@ -292,10 +343,11 @@ def _postures(robot, controller, reference, duration, q0, dq0, samples):
         q0 = np.atleast_2d(q0)
         dq0 = np.zeros((q0.shape[0], nv)) if dq0 is None else np.atleast_2d(dq0)
         z0 = controller.initial_state(np.repeat(q0[:1], B, 0), np.repeat(dq0[:1], B, 0))[0]
-        ref0 = np.zeros((3, nv))
-        reference.sample_into(0.0, ref0)
         for q, dq in sorted({(tuple(a), tuple(b)) for a, b in zip(q0, dq0, strict=True)}):
-            postures.append((None, 0.0, ref0.copy(), np.array(q), np.array(dq), np.zeros(nv), z0))
+            q, dq = np.array(q), np.array(dq)
+            # on a motion through the initial state: the error and S are zero there
+            ref0 = np.stack([robot.coordinates(q), dq, np.zeros(nv)])
+            postures.append((None, 0.0, ref0, q, dq, np.zeros(nv), z0))
     z_ref = None
     for t in np.linspace(0.0, duration, samples):
         ref = np.zeros((3, nv))
@@ -348,19 +400,24 @@ def linearize(
         robot, controller, reference, duration, q0, dq0, samples
     ):
         away = np.where(np.abs(dq) < _AWAY_FROM_REST, _AWAY_FROM_REST, dq)
+        ref = ref.copy()
+        ref[1] = away  # the motion through the posture moves with it: S stays zero
         x = robot.coordinates(q)
-        Jx, Jv, Ji = _jacobians(robot, controller, t, ref, x, away, z)
-        Phi, Gamma = _plant_map(robot.model, damping, q, dq, ddq, period)
-        postures.append((label, Phi, Gamma, Jx, Jv, Ji))
-        for key, law in halved.items():
-            hx, hv, hi = _jacobians(robot, law, t, ref, x, away, z)
-            slopes[key].append(
-                (2 * (Jx - hx), 2 * (Jv - hv), None if Ji is None else 2 * (Ji - hi))
-            )
+        Phi, Gamma, tau = _plant_map(robot.model, damping, q, dq, ddq, period)
+        law = _jacobians(robot, controller, t, ref, x, away, z, tau)
+        postures.append((label, Phi, Gamma, law))
+        for key, half in halved.items():
+            slopes[key].append(_slope(law, _jacobians(robot, half, t, ref, x, away, z, tau)))
     gain = np.asarray(controller.acceleration_gain, dtype=float)
     return Linearization(
         postures, gain, period, sensors, actuators.delay, alpha, slopes, acceleration_key
     )
+
+
+def _slope(full: LawJacobians, half: LawJacobians) -> LawJacobians:
+    """Per unit of gain scale: 2 (J(1) - J(1/2)) for the torque's Jacobians."""
+    d = full.minus(half)
+    return LawJacobians(2 * d.w_x, 2 * d.w_v, 2 * d.w_z, d.z_x, d.z_v, d.z_z, d.z_u)
 
 
 def loop_radius(*args, **kwargs) -> Realizability:

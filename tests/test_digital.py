@@ -12,10 +12,12 @@ from arsmc.experiment import simulate
 
 # The paper's arm at 1 kHz with gains its sampled loop realizes (docs/decisions.md §14).
 REALIZABLE = {"estimator": "observer", "Kp": [40.0, 20.0], "KD": [0.28, 0.13]}
+ON_THE_REFERENCE = [np.pi / 2, 1.0]  # q_d(0) of the paper's reference
 
 
 def _scenario(sensors=None, actuators=None, duration=0.5, **controller):
     scenario = {
+        "plant": {"q0": ON_THE_REFERENCE},
         "controller": {**REALIZABLE, **controller},
         "simulator": {"mode": "sampled", "control_dt": 1e-3, "duration": duration},
     }

@@ -77,6 +77,9 @@ class ArsmcController(AdaptiveSliding):
     """
 
     name: ClassVar[str] = "arsmc"
+    switching_parts: ClassVar[tuple[str, ...]] = ("theta_hat", "F_est")
+    """State parts that change as sign(·)|S|: no first-order part on S = 0 (the
+    realizability test holds them, decisions §14)."""
 
     def __init__(
         self,
