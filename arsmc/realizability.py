@@ -44,8 +44,10 @@ from .sensors import Actuators, Sensors
 
 __all__ = [
     "FEEDBACK_GAINS",
+    "Assessment",
     "Linearization",
     "Realizability",
+    "assess",
     "largest_scale",
     "linearize",
     "loop_radius",
@@ -453,3 +455,99 @@ def largest_scale(
         else:
             hi = mid
     return math.exp(lo)
+
+
+@dataclass(frozen=True)
+class Assessment:
+    """A law's gains judged for a sampled loop.
+
+    Attributes:
+        law: Registry name.
+        gains: Its feedback gains by scenario key (K_p, K_D or K_d).
+        verdict: The radius at the gains as they are.
+        gain_margin: The largest common factor on those gains that passes (≥ 1: the
+            gains pass with that margin; < 1: they fail; None for a law without
+            feedback).
+        nearest: Per key, the gains nearest these (log distance) that pass with every
+            gain ``margin`` times larger; None when the gains already do.
+        margin: The factor ``nearest`` keeps in hand.
+    """
+
+    law: str
+    gains: dict[str, np.ndarray]
+    verdict: Realizability
+    gain_margin: float | None
+    nearest: dict[str, np.ndarray] | None
+    margin: float
+
+
+def assess(experiment, margin: float = 2.0) -> Assessment:
+    """Judge the feedback gains of an experiment's law at its ``control_dt``, with its
+    sensors and actuators: radius, gain margin, and the nearest gains that pass with
+    ``margin`` in hand (:meth:`Linearization.nearest`)."""
+    from .simulator import feedback_gains
+
+    robot, controller, settings = experiment.robot, experiment.controller, experiment.settings
+    period = settings.dt * settings.control_every
+    gains = {k: v for k, v in feedback_gains(controller).items() if np.any(v)}
+    key_a = "KD" if "KD" in gains and np.any(controller.acceleration_gain) else None
+    loop = linearize(
+        robot,
+        controller,
+        experiment.reference,
+        period,
+        experiment.sensors,
+        experiment.actuators,
+        settings.acceleration_cutoff,
+        settings.duration,
+        experiment.q0,
+        experiment.dq0,
+        experiment.plant.damping,
+        {k: experiment.rescaled_controller({k: 0.5}) for k in gains},
+        key_a,
+    )
+    verdict = loop.radius()
+    if not loop.feedback:
+        return Assessment(experiment.info["controller"], gains, verdict, None, None, margin)
+    factor = loop.gain_margin()
+    nearest = None
+    if factor < margin:
+        scales = loop.nearest(margin)
+        nearest = {k: gains[k] * scales[k] for k in gains}
+    return Assessment(experiment.info["controller"], gains, verdict, factor, nearest, margin)
+
+
+def assess_defaults(
+    robot: str, control_dt: float, overrides=(), laws=None, margin: float = 2.0
+) -> list[Assessment]:
+    """:func:`assess` for each law's default gains on ``robot`` at ``control_dt`` [s]
+    (the ``arsmc`` law with its observer: a sampled loop has no oracle). ``overrides``:
+    ``SECTION.KEY=VALUE`` strings (sensors, actuators, the reference, ...)."""
+    import warnings
+
+    from .controllers import ADAPTIVE, CONTROLLERS
+    from .experiment import build
+    from .scenario import apply_overrides, resolve
+
+    results = []
+    for law in laws or CONTROLLERS:
+        data = {
+            "robot": {"source": robot},
+            "controller": {"name": law, **({"estimator": "observer"} if law == "arsmc" else {})},
+            "simulator": {
+                "mode": "sampled",
+                "dt": control_dt,
+                "control_dt": control_dt,
+                "realizability": "warn",
+            },
+        }
+        scenario = resolve(apply_overrides(data, [o for o in overrides]))
+        # the law's own defaults: keep only what says which θ̂ an adaptive law starts from
+        kept = ("basis", "theta0", "theta0_scale", "lambda_min") if law in ADAPTIVE else ()
+        own = {k: v for k, v in scenario["controller"].items() if k in kept}
+        scenario["controller"] = {**own, **data["controller"]}
+        scenario = apply_overrides(scenario, [o for o in overrides if o.startswith("controller.")])
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            results.append(assess(build(scenario), margin))
+    return results

@@ -41,7 +41,13 @@ from .recording import Recorder, Trajectory
 from .references import Reference
 from .sensors import Actuators, Sensors, actuators_from, sensors_from
 
-__all__ = ["SimulatorSettings", "Trajectory", "run_batch", "sampled_controller"]
+__all__ = [
+    "SimulatorSettings",
+    "Trajectory",
+    "feedback_gains",
+    "run_batch",
+    "sampled_controller",
+]
 
 MODES = ("continuous", "sampled")
 INTEGRATORS = ("rk4", "euler")
@@ -161,7 +167,7 @@ def sampled_controller(
     )
     damping = plant.damping if plant is not None else None
 
-    gains = _named_gains(controller)
+    gains = feedback_gains(controller)
     key_a = "KD" if "KD" in gains and np.any(controller.acceleration_gain) else None
 
     def loop(halved: dict[str, Controller] | None = None):
@@ -219,7 +225,7 @@ def _round_down(value: float, digits: int = 3) -> float:
     return math.floor(value * scale) / scale
 
 
-def _named_gains(controller: Controller) -> dict[str, np.ndarray]:
+def feedback_gains(controller: Controller) -> dict[str, np.ndarray]:
     """The law's feedback gains by scenario key (K for slotine-li is its Kp)."""
     gains = {}
     for key, attribute in (("Kp", "Kp"), ("Kp", "K"), ("KD", "KD"), ("Kd", "Kd")):

@@ -17,7 +17,7 @@ from ..errors import ArsmcError, SimulationDivergedError
 
 __all__ = ["build_parser", "main"]
 
-COMMANDS = ("robots", "simulate", "view", "sweep", "compare", "reproduce", "show")
+COMMANDS = ("robots", "simulate", "view", "sweep", "compare", "reproduce", "show", "gains")
 
 
 def build_parser() -> argparse.ArgumentParser:

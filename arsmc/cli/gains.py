@@ -1,0 +1,65 @@
+"""``arsmc gains ROBOT --control-dt T``: each law's default gains and whether a sampled
+loop at that period can realize them."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from ..realizability import assess_defaults
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    parser = sub.add_parser(
+        "gains",
+        help="each law's default gains for an arm, and their margin in a sampled loop",
+        description=(
+            "For every law: its default feedback gains on ROBOT, the spectral radius of "
+            "the linearized sampled loop at --control-dt (with the [sensors] and "
+            "[actuators] given by --set), the gain margin (the largest factor on those "
+            "gains that still passes; below 1 they fail) and, where the margin is short, "
+            "the nearest gains that pass with --margin in hand."
+        ),
+    )
+    parser.add_argument("robot", help="shipped robot, example-robot-data name or URDF path")
+    parser.add_argument(
+        "--control-dt", type=float, default=1e-3, metavar="T", help="controller period [s]"
+    )
+    parser.add_argument(
+        "--margin", type=float, default=2.0, help="factor the proposed gains keep in hand"
+    )
+    parser.add_argument("--law", action="append", default=None, help="only this law (repeatable)")
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override one scenario key, e.g. actuators.delay=1 (repeatable)",
+    )
+    parser.set_defaults(func=run)
+
+
+def _vector(values: np.ndarray) -> str:
+    return "[" + ", ".join(f"{v:.4g}" for v in np.asarray(values, dtype=float)) + "]"
+
+
+def run(args: argparse.Namespace) -> int:
+    rows = assess_defaults(args.robot, args.control_dt, args.overrides, args.law, args.margin)
+    print(f"{args.robot} at control_dt = {args.control_dt:g} s")
+    for row in rows:
+        gains = "  ".join(f"{k} = {_vector(v)}" for k, v in row.gains.items()) or "(none)"
+        print(f"\n{row.law}: {gains}")
+        if row.gain_margin is None:
+            print("  no feedback: nothing to realize")
+            continue
+        verdict = "passes" if row.verdict.passes else "REFUSED"
+        print(
+            f"  spectral radius {row.verdict.radius:.4g}  gain margin {row.gain_margin:.3g}x  "
+            f"{verdict}"
+        )
+        if row.nearest is not None:
+            nearest = "  ".join(f"{k} = {_vector(v)}" for k, v in row.nearest.items())
+            print(f"  nearest gains that pass with {row.margin:g}x in hand: {nearest}")
+    return 0
