@@ -120,3 +120,33 @@ def test_filter_bound_of_the_acceleration_loop_alone():
         A = sampled_loop_matrix(Phi, Gamma, law, np.array([ratio * bound * M]), T, ideal, 0, alpha)
         radius = np.max(np.abs(np.linalg.eigvals(A)))
         assert (radius <= 1.0 + 1e-6) == stable, (ratio, radius)
+
+
+def test_gains_command_prints_each_law_with_its_margin(capsys):
+    from arsmc.cli import main
+
+    assert (
+        main(
+            [
+                "gains",
+                "kelly_2dof",
+                "--control-dt",
+                "0.001",
+                "--law",
+                "arsmc",
+                "--law",
+                "computed-torque",
+                "--law",
+                "none",
+            ]
+        )
+        == 0
+    )
+    out = capsys.readouterr().out
+    arsmc_part, rest = out.split("computed-torque:")
+    assert "Kp = [400, 200]" in arsmc_part and "REFUSED" in arsmc_part
+    assert "gain margin 0.0077x" in arsmc_part
+    # the nearest realizable K_p is a tenth of the paper's, as measured by hand
+    assert "nearest gains that pass with 2x in hand: Kp = [40, 20]" in arsmc_part
+    assert "passes" in rest.split("none:")[0]
+    assert "nothing to realize" in rest
