@@ -283,6 +283,13 @@ def motion_region(animation: Animation, view, frames: np.ndarray) -> tuple[slice
     return slice(low[1], high[1]), slice(low[0], high[0])
 
 
+def orange_mask(image: np.ndarray, empty: np.ndarray) -> np.ndarray:
+    """Where the Kelly arm's orange link 2 is drawn (new against the empty scene)."""
+    new = np.abs(image.astype(int) - empty.astype(int)).max(axis=2) > 40
+    r, g, b = (image[..., i].astype(int) for i in range(3))
+    return new & (r > 150) & (g > 60) & (g < 170) & (b < 80)
+
+
 def kelly_colours(image: np.ndarray, empty: np.ndarray) -> tuple[int, int]:
     """Pixels of the Kelly arm's orange and blue links (new against the empty scene)."""
     new = np.abs(image.astype(int) - empty.astype(int)).max(axis=2) > 40
@@ -357,7 +364,13 @@ def test_the_live_page_shows_the_arm_moving_and_everything_stops(tmp_path):
         f"live: t = {first_time:.2f} and {second_time:.2f} s; {changed_inside} pixels changed "
         f"where the arm moves, {changed_outside} elsewhere"
     )
-    assert changed_inside > 1500
+    assert changed_inside > 500
     assert changed_outside < 0.05 * changed_inside
+    # And the arm itself moved: link 2's orange pixels are not the same ones (the paths,
+    # which grow between the two, are red and green).
+    links = [orange_mask(image, empty) for image in (first, second)]
+    moved_link = int((links[0] ^ links[1]).sum())
+    print(f"live: {moved_link} orange pixels differ of {links[0].sum()} and {links[1].sum()}")
+    assert moved_link > 0.5 * min(links[0].sum(), links[1].sum())
     assert (tmp_path / "run" / "metrics.json").is_file()  # the result is saved as usual
     assert os.path.getsize(tmp_path / "run" / "result.npz") > 0
