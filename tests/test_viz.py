@@ -362,11 +362,13 @@ def test_without_a_port_the_next_free_one_is_taken():
         try:
             taken.bind(("127.0.0.1", 7000))  # meshcat's first choice
             taken.listen()
-            busy = 7000
+            held = True
         except OSError:
-            busy = 7000  # someone else holds it: the point is the same
+            held = False  # someone else holds it, and may let it go at any moment
         with start_viewer(timeout=20.0) as viewer:
-            assert viewer.port != busy and viewer.running
+            assert viewer.running
+            if held:
+                assert viewer.port != 7000
             assert viewer.url == f"http://127.0.0.1:{viewer.port}/static/"
         assert not viewer.running
 
