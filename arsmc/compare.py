@@ -24,6 +24,7 @@ law's own defaults. The paper's case (a), run when no file is given, counts as s
 
 from __future__ import annotations
 
+import copy
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -33,12 +34,12 @@ from typing import Any
 
 import numpy as np
 
-from .controllers import ADAPTIVE, CONTROLLERS
+from .controllers import CONTROLLERS, AdaptiveSliding
 from .errors import ConfigError
 from .experiment import Experiment, build, simulate
 from .matching import MATCHED_KEYS, RULE, matched_gains, reference_inertia
 from .result import SimulationResult
-from .scenario import apply_overrides, load_scenario, paper_scenario, resolve
+from .scenario import apply_overrides, configure, law_class, load_scenario, paper_scenario
 from .simulator import SimulatorSettings
 
 if sys.version_info >= (3, 11):
@@ -176,6 +177,29 @@ def gain_rule(omega_n: float = 10.0, damping: float = 1.0) -> str:
     return RULE.format(omega_n=omega_n, damping=damping)
 
 
+def _with_law(
+    base: dict[str, Any], name: str, robot: Any, source: str | None
+) -> tuple[dict[str, Any], list[str], Any]:
+    """``base`` under the law ``name``: the controller keys that law does not take are
+    left out (and named), as is ``plant.perturbation`` if it is handed no F̃."""
+    scenario = copy.deepcopy(base)
+    own = scenario.get("controller", {})
+    if robot is None:
+        robot = configure(base, None, source)[1]
+    if own.get("name", "arsmc") == name:
+        return scenario, [], robot
+    law = law_class(name)
+    keys = law.Config.options()
+    dropped = [f"controller.{k}" for k in own if k != "name" and k not in keys]
+    table = {k: v for k, v in own.items() if k in keys}
+    scenario["controller"] = {"name": name, **table}
+    plant = scenario.get("plant", {})
+    if "perturbation" in plant and not law.Config.from_table(table, robot).uses_perturbation:
+        del plant["perturbation"]
+        dropped.append("plant.perturbation")
+    return scenario, dropped, robot
+
+
 def velocity_rate(experiment: Experiment, samples: int = 16) -> float | None:
     """Fastest rate of a sliding law's velocity feedback, max |eig((M + K_a)⁻¹ K)| [1/s].
 
@@ -184,7 +208,7 @@ def velocity_rate(experiment: Experiment, samples: int = 16) -> float | None:
     is stable on a real eigenvalue -λ only for dt < 2.79/λ. None for laws without S.
     """
     controller = experiment.controller
-    if controller.name not in ADAPTIVE:
+    if not isinstance(controller, AdaptiveSliding):
         return None
     gain = getattr(controller, "Kp", getattr(controller, "K", None))
     if gain is None:
@@ -280,19 +304,26 @@ def plan_comparison(
         source = None if path is None else str(path)
         base = load_scenario(source, list(overrides))
         raw = _raw(source, overrides)
-        names = controllers or [base["controller"].get("name", "arsmc")]
+        names = controllers or [base.get("controller", {}).get("name", "arsmc")]
         stem = Path(source).stem if source else "paper_case_a"
+        robot = None
         for name in names:
-            scenario = resolve({**base, "controller": {**base["controller"], "name": name}})
-            experiment = build(scenario)  # bad keys fail now
+            scenario, dropped, robot = _with_law(base, name, robot, source)
+            experiment = build(scenario, robot=robot, source=source)  # bad keys fail now
             matched = {}
             if gains == "matched":
                 matched = match_gains(experiment, raw, omega_n, damping)
                 if matched:
-                    scenario["controller"].update(matched)
-                    experiment = build(scenario)
+                    scenario.setdefault("controller", {"name": name}).update(matched)
+                    experiment = build(scenario, robot=robot, source=source)
             simulator, note = _step(experiment, raw)
-            scenario["simulator"] = simulator
+            if dropped:
+                note = "; ".join(
+                    part
+                    for part in (f"{name}: without {', '.join(dropped)} (not its keys)", note)
+                    if part
+                )
+            scenario = {**experiment.scenario, "simulator": simulator}
             if len(scenarios) > 1 and controllers is not None and len(controllers) > 1:
                 label = f"{stem} {name}"
             else:

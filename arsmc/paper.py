@@ -13,14 +13,22 @@ adaptive law needs.
 
 from __future__ import annotations
 
+import copy
+from typing import Any
+
 import numpy as np
 
 from .parameters import ParameterBasis, base_parameters, change_basis
 
 __all__ = [
+    "ARM",
+    "CONTROLLER",
     "COULOMB",
     "GAINS",
     "PARAMETER_NAMES",
+    "PLANT",
+    "REFERENCE",
+    "SIMULATOR",
     "STEP_DISTURBANCE",
     "THETA",
     "THETA0",
@@ -28,7 +36,9 @@ __all__ = [
     "closed_form_gravity",
     "closed_form_mass",
     "closed_form_regressor",
+    "is_paper_arm",
     "paper_basis",
+    "paper_scenario",
 ]
 
 PARAMETER_NAMES = ("theta1", "theta2", "theta3", "b1", "b2", "theta4", "theta5")
@@ -49,6 +59,80 @@ GAINS = {
     "gamma": np.array([2.0, 2.0, 5.0, 2.0, 4.0, 10.0, 3.0]),
 }
 """The design parameters of §5 (diagonals)."""
+
+ARM = "kelly_2dof"
+"""The shipped URDF of the paper's arm (decisions §7); also the robot when none is named."""
+
+PLANT: dict[str, Any] = {
+    "coulomb": COULOMB.tolist(),
+    "disturbance": "paper",
+    "perturbation": "lumped",
+    "saturation": False,
+    "q0": [0.0, 0.0],
+    "dq0": [0.0, 0.0],
+}
+"""The worst condition of §5 on the plant (eq. (21), Coulomb 50 / 30 N m, q(0) = 0)."""
+REFERENCE: dict[str, Any] = {"kind": "paper", "omega": 1.0}
+"""Eq. (20) with ω = 1 rad/s (decisions §1)."""
+CONTROLLER: dict[str, Any] = {
+    "estimator": "oracle",
+    "lambda_min": 1.0,
+    "basis": "paper",
+    "theta0": THETA0.tolist(),
+    **{k: v.tolist() for k, v in GAINS.items()},
+}
+"""The proposed law as §5 sets it; λ_min = 1 reaches the published bound (decisions §2)."""
+SIMULATOR: dict[str, Any] = {
+    "mode": "continuous",
+    "integrator": "rk4",
+    "dt": 1e-3,
+    "duration": 20.0,
+}
+"""Fixed-step RK4 at 1 ms for the 20 s of the paper's figures (decisions §12)."""
+
+
+def is_paper_arm(robot: Any) -> bool:
+    """True for the paper's arm (a loaded robot or a source name); its defaults are §5's."""
+    name = robot if isinstance(robot, str) else getattr(robot, "name", None)
+    return name == ARM
+
+
+def paper_scenario(case: str = "a") -> dict[str, Any]:
+    """The paper's §5 worst condition on its arm, for case (a), (b) or (c) (decisions §9).
+
+    (a) the proposed law, F̃ = τ_d - F_c; (b) the proposed law, F̃ = τ_d alone (Coulomb
+    acts but the estimate does not target it); (c) the compared method (dt = 1e-4 s,
+    decisions §12). λ_min = 1 reproduces the published bound (decisions §2).
+
+    Raises:
+        ConfigError: ``case`` is not a, b or c.
+    """
+    from .errors import ConfigError
+
+    if case not in ("a", "b", "c"):
+        raise ConfigError("case", f"expected a, b or c, got '{case}'")
+    plant = copy.deepcopy(PLANT)
+    del plant["perturbation"]  # lumped, the default; an oracle's only (decisions §9)
+    scenario: dict[str, Any] = {
+        "robot": {"source": ARM},
+        "plant": plant,
+        "reference": dict(REFERENCE),
+        "controller": {"name": "arsmc", **copy.deepcopy(CONTROLLER)},
+        "simulator": dict(SIMULATOR),
+        "metrics": {"tail": 0.5},
+    }
+    if case == "b":
+        scenario["plant"]["perturbation"] = "disturbance"
+    if case == "c":
+        # The compared method takes the sliding gains, K_p, Γ, γ and θ̂(0) of §5; it has
+        # no estimator, λ_min or K_D, and it uses no oracle F̃.
+        law = scenario["controller"]
+        for key in ("estimator", "lambda_min", "KD"):
+            del law[key]
+        law["name"] = "compared"
+        scenario["simulator"]["dt"] = 1e-4
+        scenario["simulator"]["output_dt"] = 1e-3
+    return scenario
 
 
 def closed_form_mass(q: np.ndarray, theta: np.ndarray = THETA) -> np.ndarray:

@@ -104,10 +104,10 @@ class SimulationResult:
     def load_robot(self):
         """The robot of the run's scenario, loaded afresh."""
         from .robot import load_robot
+        from .sections import RobotConfig
 
-        robot = self.scenario.get("robot", {})
-        lock = robot.get("lock_joints")
-        return load_robot(robot.get("source", "kelly_2dof"), None if lock is None else tuple(lock))
+        robot = RobotConfig.from_table(self.scenario.get("robot", {}), None)
+        return load_robot(robot.source, robot.lock_joints)
 
     def save(self, path: str | Path) -> Path:
         """Write the result to ``path`` (``.npz``), atomically: a temporary name, then rename."""

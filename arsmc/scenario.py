@@ -1,27 +1,42 @@
-"""Scenarios: everything a run depends on, as TOML, validated.
+"""Scenarios: everything a run depends on, as TOML, checked, then typed.
 
 A scenario has the sections ``[robot]``, ``[plant]``, ``[reference]``,
 ``[controller]``, ``[simulator]`` and ``[metrics]``; docs/scenario.md lists every key
-with its unit and default (a test keeps the two in step). A file is merged over the
-defaults of its robot: for the paper's arm ``kelly_2dof`` (also when no robot is
-named) those are the paper's case (a) in the worst condition, so a file says only
-what differs; for any other arm they are generic (see :func:`defaults_for`).
+with its unit and default (a test keeps the two in step). A file says only what
+differs from the defaults of its robot: on the paper's arm (also when no robot is
+named) those are the paper's case (a) in the worst condition (:mod:`arsmc.paper`); on
+any other arm they are generic.
 
-Unknown sections or keys are errors, as are values of the wrong type. Sizes and
-signs are checked where the values are used (gains, times), with the dotted key
-named in the message.
+What the user wrote stays apart from the defaults until each section's frozen
+dataclass is built (:func:`configure`): ``[controller]`` is the chosen law's own
+``Config`` (``controller.name`` picks it), ``[simulator]`` is
+:class:`~arsmc.simulator.SimulatorSettings`, the others are in :mod:`arsmc.sections`.
+So a key that the section, the chosen law, kind or mode does not take is an error that
+names the key and its owner (``controller.Lambda: the pd-gravity law does not take
+'Lambda'``), as are values of the wrong type. :func:`load_scenario` checks what it can
+without the robot (sections, keys, types); sizes, signs and defaults are checked when
+the scenario is configured for its robot.
 """
 
 from __future__ import annotations
 
 import copy
-import math
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .config import Config, Key
 from .errors import ConfigError
-from .sensors import ACTUATOR_KEYS, SENSOR_KEYS
+from .paper import paper_scenario
+from .sections import (
+    ActuatorsConfig,
+    MetricsConfig,
+    PlantConfig,
+    ReferenceConfig,
+    RobotConfig,
+    SensorsConfig,
+)
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -30,225 +45,253 @@ else:  # pragma: no cover
 
 __all__ = [
     "SCHEMA",
+    "SECTIONS",
+    "Scenario",
     "apply_overrides",
-    "defaults_for",
+    "configure",
     "is_key",
+    "law_class",
     "load_scenario",
     "paper_scenario",
     "parse_override",
     "resolve",
+    "section_class",
     "set_key",
 ]
 
-_NUMBER = (int, float)
-_LIST_OR_NUMBER = (list, int, float)
-
-# section -> key -> (accepted types, description [unit])
-SCHEMA: dict[str, dict[str, tuple[tuple[type, ...], str]]] = {
-    "robot": {
-        "source": ((str,), "URDF path, shipped robot or example-robot-data name"),
-        "lock_joints": ((list,), "joints frozen at their neutral position"),
-    },
-    "plant": {
-        "coulomb": (_LIST_OR_NUMBER, "Coulomb friction per joint [N m]; omitted: the URDF's"),
-        "coulomb_smoothing": (_NUMBER, "tanh velocity scale of Coulomb friction [rad/s]; 0: sign"),
-        "disturbance": ((str,), "none | paper | step | sines | function"),
-        "disturbance_amplitude": (
-            _LIST_OR_NUMBER,
-            "step: torque per joint; sines: amplitudes per joint and term [N m]",
-        ),
-        "disturbance_omega": (_LIST_OR_NUMBER, "sines: angular frequencies [rad/s]"),
-        "disturbance_phase": (_LIST_OR_NUMBER, "sines: phases [rad]"),
-        "disturbance_onset": (_NUMBER, "step: switch-on time [s]"),
-        "disturbance_function": ((str,), "function: 'module:function' or 'file.py:function'"),
-        "disturbance_scale": (_NUMBER, "factor on the whole disturbance [-]"),
-        "saturation": ((bool,), "clip motor torques at the URDF effort limits"),
-        "perturbation": (
-            (str,),
-            "what F̃ is: lumped (τ_d - F_c, case a) | disturbance (τ_d, case b)",
-        ),
-        "report_perturbation": ((bool,), "the plant can hand F̃ to an oracle estimator"),
-        "q0": (_LIST_OR_NUMBER, "initial joint coordinates [rad]"),
-        "dq0": (_LIST_OR_NUMBER, "initial joint velocities [rad/s]"),
-        "payload": ((dict,), "a payload the controller does not know: mass, com, inertia, link"),
-        "mass_factor": (_LIST_OR_NUMBER, "plant: factor on each link's mass, per link [-]"),
-        "inertia_factor": (
-            _LIST_OR_NUMBER,
-            "plant: factor on each link's inertia about its centre of mass, per link [-]",
-        ),
-        "parameter_spread": (_NUMBER, "plant: seeded random spread of the factors [-]"),
-        "seed": ((int,), "plant: seed of parameter_spread's draws"),
-    },
-    "reference": {
-        "kind": ((str,), "paper | sinusoid | quintic | waypoints | hold"),
-        "omega": (_LIST_OR_NUMBER, "paper, sinusoid: angular frequency [rad/s]"),
-        "offset": (_LIST_OR_NUMBER, "sinusoid: offset per joint [rad]"),
-        "amplitude": (_LIST_OR_NUMBER, "sinusoid: amplitude per joint [rad]"),
-        "phase": (_LIST_OR_NUMBER, "sinusoid: phase per joint [rad]"),
-        "start": (_LIST_OR_NUMBER, "quintic: start [rad]; omitted: q0"),
-        "goal": (_LIST_OR_NUMBER, "quintic: goal [rad]"),
-        "duration": (_NUMBER, "quintic: motion time [s]"),
-        "file": ((str,), "waypoints: CSV of time, q1..qn rows"),
-        "position": (_LIST_OR_NUMBER, "hold: constant position [rad]"),
-    },
-    "controller": {
-        "name": ((str,), "arsmc | compared | slotine-li | computed-torque | pd-gravity | none"),
-        "estimator": ((str,), "arsmc: oracle | observer"),
-        "lambda_min": (_NUMBER, "arsmc: λ_min of eq. (11) [-]"),
-        "Lambda": (_LIST_OR_NUMBER, "diagonal of Λ [1/s]"),
-        "beta": (_LIST_OR_NUMBER, "diagonal of β [1/s^2]"),
-        "Kp": (
-            _LIST_OR_NUMBER,
-            "diagonal of K_p [N m s/rad]; computed-torque [1/s^2], pd-gravity [N m/rad]",
-        ),
-        "KD": (_LIST_OR_NUMBER, "arsmc: diagonal of K_D [N m s^2/rad]"),
-        "Kd": (_LIST_OR_NUMBER, "computed-torque [1/s], pd-gravity [N m s/rad]: derivative gain"),
-        "Gamma": (_LIST_OR_NUMBER, "diagonal of Γ, F_est adaptation [N m/rad]"),
-        "gamma": (_LIST_OR_NUMBER, "diagonal of γ, θ̂ adaptation, one per parameter"),
-        "theta0": ((list, str), "θ̂(0): a list, or 'nominal' (the URDF's times theta0_scale)"),
-        "theta0_scale": (_NUMBER, "factor on the nominal θ̂(0) [-]"),
-        "basis": ((str,), "coordinates of θ̂: auto | paper | base | base-split"),
-        "observer_gain": (_LIST_OR_NUMBER, "observer: K_O per joint [1/s]"),
-        "F0": (_LIST_OR_NUMBER, "F_est(0) [N m]"),
-        "model_error": (_NUMBER, "computed-torque, pd-gravity: factor on the model's inertias [-]"),
-        "coulomb_smoothing": (_NUMBER, "tanh scale of the regressor's Coulomb columns [rad/s]"),
-        "physical": ((bool,), "adaptive laws: keep θ̂ physically consistent (M̂ positive definite)"),
-    },
-    "simulator": {
-        "mode": ((str,), "continuous | sampled"),
-        "integrator": ((str,), "rk4 | euler"),
-        "dt": (_NUMBER, "integration step [s]"),
-        "control_dt": (_NUMBER, "sampled: controller period, a multiple of dt [s]"),
-        "duration": (_NUMBER, "simulated time [s]"),
-        "output_dt": (_NUMBER, "spacing of recorded samples, a multiple of dt [s]"),
-        "divergence_limit": (_NUMBER, "joint speed that counts as divergence [rad/s]"),
-        "acceleration_cutoff": (_NUMBER, "sampled: acceleration filter cut-off [Hz]"),
-        "realizability": ((str,), "sampled, the loop cannot be stable: error | warn"),
-    },
-    "metrics": {
-        "tail": (_NUMBER, "fraction of the run, at its end, that tail metrics cover [-]"),
-    },
-    "sensors": SENSOR_KEYS,
-    "actuators": ACTUATOR_KEYS,
-}
-
-_PAPER_ARM = "kelly_2dof"
+SECTIONS = (
+    "robot",
+    "plant",
+    "reference",
+    "controller",
+    "simulator",
+    "metrics",
+    "sensors",
+    "actuators",
+)
+"""The sections of a scenario, in the order they are built."""
 
 
-def paper_scenario(case: str = "a") -> dict[str, Any]:
-    """The paper's §5 worst condition on its arm, for case (a), (b) or (c) (decisions §9).
+def law_class(name: Any, source: str | None = None) -> type:
+    """The controller class that ``controller.name`` names.
 
-    (a) the proposed law, F̃ = τ_d - F_c; (b) the proposed law, F̃ = τ_d alone (Coulomb
-    acts but the estimate does not target it); (c) the compared method (dt = 1e-4 s,
-    decisions §12). λ_min = 1 reproduces the published bound (decisions §2).
+    Raises:
+        ConfigError: Not a string, or no such law (naming the known ones).
     """
-    from . import paper
+    from .controllers import CONTROLLERS
 
-    if case not in ("a", "b", "c"):
-        raise ConfigError("case", f"expected a, b or c, got '{case}'")
-    gains = {k: v.tolist() for k, v in paper.GAINS.items()}
-    scenario: dict[str, Any] = {
-        "robot": {"source": _PAPER_ARM},
-        "plant": {
-            "coulomb": paper.COULOMB.tolist(),
-            "disturbance": "paper",
-            "perturbation": "lumped",
-            "saturation": False,
-            "q0": [0.0, 0.0],
-            "dq0": [0.0, 0.0],
-        },
-        "reference": {"kind": "paper", "omega": 1.0},
-        "controller": {
-            "name": "arsmc",
-            "estimator": "oracle",
-            "lambda_min": 1.0,
-            "basis": "paper",
-            "theta0": paper.THETA0.tolist(),
-            **gains,
-        },
-        "simulator": {"mode": "continuous", "integrator": "rk4", "dt": 1e-3, "duration": 20.0},
-        "metrics": {"tail": 0.5},
-    }
-    if case == "b":
-        scenario["plant"]["perturbation"] = "disturbance"
-    if case == "c":
-        scenario["controller"]["name"] = "compared"
-        scenario["simulator"]["dt"] = 1e-4
-        scenario["simulator"]["output_dt"] = 1e-3
-    return scenario
+    if not isinstance(name, str):
+        raise ConfigError("controller.name", f"expected a string, got {name!r}", source)
+    if name not in CONTROLLERS:
+        raise ConfigError(
+            "controller.name", f"expected one of {', '.join(CONTROLLERS)}, got '{name}'", source
+        )
+    return CONTROLLERS[name]
 
 
-def defaults_for(source: str) -> dict[str, Any]:
-    """The defaults a scenario for ``source`` is merged over.
+def _default_law() -> str:
+    """The law when ``controller.name`` is not given: the paper's."""
+    return "arsmc"
 
-    For the paper's arm: :func:`paper_scenario` (case a). For any other arm: no extra
-    friction or disturbance, a per-joint sinusoid of 0.3 rad at 1 rad/s about a
-    posture inside the joint limits (resolved when the robot is loaded), the ``arsmc``
-    law with gains derived from the arm (:mod:`arsmc.controllers.gains`), θ̂(0) the
-    URDF's base parameters times 1.2, continuous RK4 at 1 ms for 10 s.
+
+def section_class(
+    section: str, table: dict[str, Any] | None = None, source: str | None = None
+) -> type[Config]:
+    """The dataclass that a section's table is built into (the law's, for ``controller``).
+
+    Raises:
+        ConfigError: An unknown section or law.
     """
-    if source == _PAPER_ARM:
-        return paper_scenario("a")
-    return {
-        "robot": {"source": source},
-        "plant": {"disturbance": "none", "perturbation": "lumped", "saturation": False},
-        "reference": {"kind": "sinusoid", "amplitude": 0.3, "omega": 1.0, "phase": 0.0},
-        "controller": {
-            "name": "arsmc",
-            "estimator": "oracle",
-            "basis": "auto",
-            "theta0": "nominal",
-            "theta0_scale": 1.2,
-        },
-        "simulator": {"mode": "continuous", "integrator": "rk4", "dt": 1e-3, "duration": 10.0},
-        "metrics": {"tail": 0.5},
+    from .simulator import SimulatorSettings
+
+    fixed: dict[str, type[Config]] = {
+        "robot": RobotConfig,
+        "plant": PlantConfig,
+        "reference": ReferenceConfig,
+        "simulator": SimulatorSettings,
+        "metrics": MetricsConfig,
+        "sensors": SensorsConfig,
+        "actuators": ActuatorsConfig,
     }
+    if section in fixed:
+        return fixed[section]
+    if section == "controller":
+        name = (table or {}).get("name", _default_law())
+        return law_class(name, source).Config
+    raise ConfigError(section, f"unknown section; expected one of {', '.join(SECTIONS)}", source)
 
 
-def _check_types(data: dict[str, Any], source: str | None) -> None:
+def _schema() -> dict[str, dict[str, Key]]:
+    """Every key of every section (for the controller: of any registered law)."""
+    from .controllers import CONTROLLERS
+
+    schema: dict[str, dict[str, Key]] = {}
+    for section in SECTIONS:
+        if section == "controller":
+            keys: dict[str, Key] = {"name": Key("the control law", (str,))}
+            for law in CONTROLLERS.values():
+                for name, key in law.Config.options().items():
+                    keys.setdefault(name, key)
+            schema[section] = keys
+        else:
+            schema[section] = section_class(section).options()
+    return schema
+
+
+class _Schema(dict):
+    """``SCHEMA[section][key]``: the key's :class:`~arsmc.config.Key`, computed on use."""
+
+    def _fill(self) -> None:
+        if not dict.__len__(self):
+            self.update(_schema())
+
+    def __getitem__(self, section: str) -> dict[str, Key]:
+        self._fill()
+        return dict.__getitem__(self, section)
+
+    def __contains__(self, section: object) -> bool:
+        self._fill()
+        return dict.__contains__(self, section)
+
+    def get(self, section: str, default: Any = None) -> Any:
+        self._fill()
+        return dict.get(self, section, default)
+
+    def __iter__(self):
+        self._fill()
+        return dict.__iter__(self)
+
+    def items(self):
+        self._fill()
+        return dict.items(self)
+
+    def keys(self):
+        self._fill()
+        return dict.keys(self)
+
+
+SCHEMA: dict[str, dict[str, Key]] = _Schema()
+"""Every key a section can take (for ``controller``, under any registered law)."""
+
+
+def _check(data: Any, source: str | None) -> None:
     if not isinstance(data, dict):
         raise ConfigError("scenario", "expected a table of sections", source)
     for section, table in data.items():
-        if section not in SCHEMA:
+        if section not in SECTIONS:
             raise ConfigError(
-                section, f"unknown section; expected one of {', '.join(SCHEMA)}", source
+                section, f"unknown section; expected one of {', '.join(SECTIONS)}", source
             )
         if not isinstance(table, dict):
             raise ConfigError(section, "expected a table of keys", source)
-        for key, value in table.items():
-            if key not in SCHEMA[section]:
-                raise ConfigError(
-                    f"{section}.{key}",
-                    f"unknown key; expected one of {', '.join(SCHEMA[section])}",
-                    source,
-                )
-            types, _ = SCHEMA[section][key]
-            if isinstance(value, bool) and bool not in types:
-                raise ConfigError(f"{section}.{key}", f"expected a number, got {value!r}", source)
-            if not isinstance(value, types):
-                names = " or ".join(t.__name__ for t in types)
-                raise ConfigError(
-                    f"{section}.{key}",
-                    f"expected {names}, got {type(value).__name__} {value!r}",
-                    source,
-                )
-            if isinstance(value, float) and not math.isfinite(value):
-                raise ConfigError(f"{section}.{key}", f"must be finite, got {value}", source)
-
-
-def _merge(base: dict[str, Any], update: dict[str, Any]) -> dict[str, Any]:
-    merged = copy.deepcopy(base)
-    for section, table in update.items():
-        merged.setdefault(section, {}).update(copy.deepcopy(table))
-    return merged
+        keys = dict(table)
+        if section == "controller":
+            keys.pop("name", None)
+        section_class(section, table, source).check(keys, source)
 
 
 def resolve(data: dict[str, Any] | None = None, source: str | None = None) -> dict[str, Any]:
-    """A complete scenario: ``data`` checked, then merged over its robot's defaults."""
-    data = data or {}
-    _check_types(data, source)
-    robot = data.get("robot", {}).get("source", _PAPER_ARM)
-    return _merge(defaults_for(robot), data)
+    """The user's scenario, checked (sections, keys of the chosen law, types), as a copy.
+
+    Defaults are not merged in: they complete each section when it is configured for
+    its robot (:func:`configure`, :func:`arsmc.build`).
+
+    Raises:
+        ConfigError: Unknown sections or keys, keys the chosen law or option does not
+            take, values of the wrong type; naming ``source`` if given.
+    """
+    data = copy.deepcopy(data or {})
+    _check(data, source)
+    return data
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """A scenario with every section built and completed for its robot.
+
+    Attributes:
+        robot, plant, reference, simulator, metrics, sensors, actuators: The sections'
+            dataclasses.
+        law: The controller class ``controller.name`` names.
+        controller: The law's configuration (an instance of ``law.Config``).
+        source: The file it came from, if any.
+    """
+
+    robot: RobotConfig
+    plant: PlantConfig
+    reference: ReferenceConfig
+    law: type
+    controller: Config
+    simulator: Any  # SimulatorSettings (imported late: simulator imports the engine)
+    metrics: MetricsConfig
+    sensors: SensorsConfig
+    actuators: ActuatorsConfig
+    source: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """Every key that is set, defaults included: what reruns this scenario exactly."""
+        plant = self.plant.to_dict()
+        if not self.controller.uses_perturbation:  # what an oracle would be handed
+            plant.pop("perturbation", None)
+        return {
+            "robot": self.robot.to_dict(),
+            "plant": plant,
+            "reference": self.reference.to_dict(),
+            "controller": {"name": self.law.name, **self.controller.to_dict()},
+            "simulator": self.simulator.to_dict(),
+            "metrics": self.metrics.to_dict(),
+            **{
+                name: table
+                for name, table in (
+                    ("sensors", self.sensors.to_dict()),
+                    ("actuators", self.actuators.to_dict()),
+                )
+                if table
+            },
+        }
+
+
+def configure(
+    data: dict[str, Any] | None, robot: Any = None, source: str | None = None
+) -> tuple[Scenario, Any]:
+    """Build every section from the user's keys, then complete it for the robot.
+
+    Args:
+        data: The user's scenario (as :func:`load_scenario` returns it).
+        robot: The robot, if already loaded (must be the scenario's).
+        source: The file the scenario came from, for error messages.
+
+    Returns:
+        The typed scenario and the robot.
+
+    Raises:
+        ConfigError: Any key or value the sections do not take, naming it.
+    """
+    from .robot import load_robot
+
+    data = resolve(data, source)
+    robot_config = RobotConfig.from_table(data.get("robot", {}), None, source)
+    if robot is None:
+        robot = load_robot(robot_config.source, robot_config.lock_joints)
+    built: dict[str, Any] = {}
+    for section in ("plant", "reference", "simulator", "metrics", "sensors", "actuators"):
+        built[section] = section_class(section).from_table(data.get(section, {}), robot, source)
+    table = dict(data.get("controller", {}))
+    law = law_class(table.pop("name", _default_law()), source)
+    controller = law.Config.from_table(table, robot, source)
+    if "perturbation" in data.get("plant", {}) and not controller.uses_perturbation:
+        uses = (
+            "the observer estimates the perturbation itself"
+            if getattr(controller, "estimator", None) == "observer"
+            else f"{controller.label} is handed no F̃"
+        )
+        raise ConfigError(
+            "plant.perturbation",
+            f"chooses what an oracle estimator is handed, and {uses}; remove it",
+            source,
+        )
+    scenario = Scenario(robot=robot_config, law=law, controller=controller, source=source, **built)
+    return scenario, robot
 
 
 def load_scenario(path: str | Path | None = None, overrides: list[str] | None = None) -> dict:
@@ -268,7 +311,7 @@ def load_scenario(path: str | Path | None = None, overrides: list[str] | None = 
             data = tomllib.loads(path.read_text())
         except tomllib.TOMLDecodeError as exc:
             raise ConfigError("scenario", f"malformed TOML: {exc}", where) from None
-        _check_types(data, where)
+        _check(data, where)
     data = apply_overrides(data, overrides or [])
     return resolve(data, where)
 
@@ -294,7 +337,7 @@ def is_key(section: str, key: str) -> bool:
     head, dot, _ = key.partition(".")
     if not dot:
         return key in table
-    return head in table and dict in table[head][0]
+    return head in table and dict in table[head].types
 
 
 def set_key(data: dict[str, Any], section: str, key: str, value: Any) -> None:
@@ -315,8 +358,12 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any
     data = copy.deepcopy(data)
     for text in overrides:
         section, key, value = parse_override(text)
-        check: dict[str, Any] = {}
+        if section not in SECTIONS:
+            raise ConfigError(
+                section, f"unknown section; expected one of {', '.join(SECTIONS)}", "--set"
+            )
+        check = {section: copy.deepcopy(data.get(section, {}))}
         set_key(check, section, key, value)
-        _check_types(check, "--set")
-        set_key(data, section, key, value)
+        _check(check, "--set")
+        data[section] = check[section]
     return data

@@ -27,10 +27,13 @@ import math
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import numpy as np
 
+from . import paper
 from .closed_loop import ClosedLoop
+from .config import NUMBER, TEXT, Config, option
 from .controllers.base import Controller
 from .digital import SampledController
 from .errors import ConfigError, RealizabilityError
@@ -53,31 +56,53 @@ MODES = ("continuous", "sampled")
 INTEGRATORS = ("rk4", "euler")
 
 
-@dataclass(frozen=True)
-class SimulatorSettings:
-    """How a run is integrated.
+_SAMPLED = {"mode": ("sampled",)}
+
+
+@dataclass(frozen=True, eq=False)
+class SimulatorSettings(Config):
+    """``[simulator]``: how a run is integrated.
 
     Attributes:
-        mode: ``"continuous"`` or ``"sampled"``.
+        mode: ``"continuous"`` or ``"sampled"`` (decisions §4).
         integrator: ``"rk4"`` or ``"euler"`` (semi-implicit).
         dt: Integration step [s].
         duration: Simulated time [s].
-        control_dt: Controller period in sampled mode [s]; a multiple of ``dt``.
-        output_dt: Spacing of the recorded samples [s]; a multiple of ``dt``.
+        control_dt: Controller period in sampled mode [s]; a multiple of ``dt``; None: dt.
+        output_dt: Spacing of the recorded samples [s]; a multiple of ``dt``; None: dt.
         divergence_limit: A joint speed above this counts as divergence [rad/s].
         acceleration_cutoff: Cut-off of the sampled acceleration filter [Hz].
         realizability: ``"error"`` or ``"warn"`` when the sampled loop cannot be stable.
     """
 
-    mode: str = "continuous"
-    integrator: str = "rk4"
-    dt: float = 1e-3
-    duration: float = 20.0
-    control_dt: float | None = None
-    output_dt: float | None = None
-    divergence_limit: float = 1e3
-    acceleration_cutoff: float = 50.0
-    realizability: str = "error"
+    section: ClassVar[str] = "simulator"
+    label: ClassVar[str] = "[simulator]"
+
+    mode: str = option("continuous | sampled", TEXT, default="continuous")
+    integrator: str = option("rk4 | euler", TEXT, default="rk4")
+    dt: float = option("integration step [s]", NUMBER, default=1e-3)
+    duration: float = option("simulated time [s]", NUMBER, default=20.0)
+    control_dt: float | None = option(
+        "sampled: controller period, a multiple of dt [s]", NUMBER, only=_SAMPLED, derived="dt"
+    )
+    output_dt: float | None = option(
+        "spacing of recorded samples, a multiple of dt [s]", NUMBER, derived="dt"
+    )
+    divergence_limit: float = option(
+        "joint speed that counts as divergence [rad/s]", NUMBER, default=1e3
+    )
+    acceleration_cutoff: float = option(
+        "sampled: acceleration filter cut-off [Hz]", NUMBER, only=_SAMPLED, default=50.0
+    )
+    realizability: str = option(
+        "sampled, the loop cannot be stable: error | warn", TEXT, only=_SAMPLED, default="error"
+    )
+
+    @classmethod
+    def defaults(cls, robot: Any) -> dict[str, Any]:
+        if paper.is_paper_arm(robot):
+            return dict(paper.SIMULATOR)
+        return {"duration": 10.0}
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:

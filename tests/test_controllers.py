@@ -11,7 +11,7 @@ import pytest
 
 from arsmc import paper
 from arsmc.basis_regressor import BasisRegressor, kinematic_model
-from arsmc.controllers import CONTROLLERS, ArsmcController
+from arsmc.controllers import CONTROLLERS, ArsmcConfig, ArsmcController
 from arsmc.experiment import build, simulate
 from arsmc.parameters import base_parameters
 from arsmc.robot import Robot
@@ -104,10 +104,10 @@ def _poisoned(robot: Robot) -> Robot:
 def test_controller_never_reads_the_true_parameters(robots, estimator):
     """Built on a robot whose true parameters are all NaN, the law gives the same torques."""
     robot = robots.get("kelly_2dof")
-    basis = paper.paper_basis(robot)
-    gains = dict(paper.GAINS, lambda_min=1.0, estimator=estimator)
-    honest = ArsmcController(robot, basis, paper.THETA0, **gains)
-    blind = ArsmcController(_poisoned(robot), basis, paper.THETA0, **gains)
+    config = ArsmcConfig.for_robot(robot, estimator=estimator)  # the paper's gains and θ̂(0)
+    basis = paper.paper_basis(robot)  # the experimenter's, from the honest URDF
+    honest = ArsmcController(robot, config, basis=basis)
+    blind = ArsmcController(_poisoned(robot), config, basis=basis)
     rng = np.random.default_rng(3)
     q, dq = rng.normal(size=(1, 2)), rng.normal(size=(1, 2))
     ref = np.stack(paper_reference_sample(0.7))
@@ -169,10 +169,9 @@ def test_paper_basis_regressor_is_the_papers_closed_form(robots):
 def test_arsmc_law_equations(robots):
     """u, dθ̂ and dF_est against eqs. (10)-(11) written out with numpy."""
     robot = robots.get("kelly_2dof")
-    basis = paper.paper_basis(robot)
     gains = dict(paper.GAINS)
     lam = 3.0
-    c = ArsmcController(robot, basis, paper.THETA0, **gains, lambda_min=lam)
+    c = ArsmcController(robot, ArsmcConfig.for_robot(robot, lambda_min=lam))
     rng = np.random.default_rng(9)
     q, dq = rng.normal(size=(1, 2)), rng.normal(size=(1, 2))
     z = c.initial_state(q, dq)

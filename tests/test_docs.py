@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import importlib
-import inspect
 import re
 from pathlib import Path
 
@@ -13,10 +11,10 @@ import pytest
 from png_files import assert_figure
 
 from arsmc.cli import COMMANDS, build_parser
-from arsmc.controllers import ArsmcController
+from arsmc.config import key_rows
+from arsmc.controllers import CONTROLLERS
 from arsmc.reproduction import CLAIMS
-from arsmc.scenario import SCHEMA, defaults_for
-from arsmc.simulator import SimulatorSettings
+from arsmc.scenario import section_class
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -51,51 +49,37 @@ def _type_name(types: tuple[type, ...]) -> str:
 
 
 # -- scenario.md --------------------------------------------------------------------------
-def _scenario_rows() -> dict[str, list[str]]:
-    rows = {}
+def _scenario_tables() -> dict[str, list[list[str]]]:
+    """Rows of docs/scenario.md's key tables, by section (``controller:LAW`` per law)."""
+    tables: dict[str, list[list[str]]] = {}
+    where = None
     for line in (DOCS / "scenario.md").read_text().splitlines():
-        match = re.match(r"\| `(\w+)\.(\w+)` \|", line)
-        if match:
-            rows[f"{match[1]}.{match[2]}"] = _cells(line)
-    return rows
+        section = re.match(r"^### \[(\w+)\]", line)
+        law = re.match(r'^#### `name = "([\w-]+)"`', line)
+        if section:
+            where = section[1]
+        elif law:
+            where = f"controller:{law[1]}"
+        elif where and re.match(r"\| `\w+\.\w+` \|", line):
+            tables.setdefault(where, []).append(_cells(line))
+        if (section or law) and where not in tables:
+            tables[where] = []
+    return tables
 
 
-def test_scenario_md_lists_every_key_of_the_schema():
-    rows = _scenario_rows()
-    expected = [f"{s}.{k}" for s, keys in SCHEMA.items() for k in keys]
-    assert sorted(rows) == sorted(expected)
-
-
-@pytest.mark.parametrize("dotted", [f"{s}.{k}" for s, keys in SCHEMA.items() for k in keys])
-def test_scenario_md_row_matches_the_schema_and_defaults(dotted):
-    section, key = dotted.split(".")
-    _, kind, unit, paper, other, description = _scenario_rows()[dotted]
-    types, text = SCHEMA[section][key]
-    assert description == text
-    assert kind == _type_name(types)
-    bracket = re.search(r"\[([^\]]+)\]", text)
-    assert unit == (bracket[1] if bracket else "-")
-    for cell, source in ((paper, "kelly_2dof"), (other, "panda")):
-        defaults = defaults_for(source).get(section, {})
-        if key in defaults and dotted != "robot.source":
-            assert cell == f"`{_toml(defaults[key])}`", (dotted, source)
-        elif dotted != "robot.source":
-            assert not cell.startswith("`"), (dotted, source, "no default sets it")
-            assert cell == "—" or cell.endswith("(built-in)"), (dotted, cell)
-
-
-def test_scenario_md_built_in_values_are_the_codes():
-    rows = _scenario_rows()
-    for field in dataclasses.fields(SimulatorSettings):
-        cell = rows[f"simulator.{field.name}"][3]
-        if field.default is None:
-            assert cell == "dt (built-in)"
-        else:
-            assert cell in (f"`{_toml(field.default)}`", f"{_toml(field.default)} (built-in)")
-    signature = inspect.signature(ArsmcController.__init__).parameters
-    for key in ("observer_gain", "F0", "lambda_min"):
-        cell = rows[f"controller.{key}"][4]  # other arms: nothing in the defaults
-        assert cell == f"{_toml(float(signature[key].default))} (built-in)"
+def test_scenario_md_tables_are_the_sections_dataclasses_and_defaults(robots):
+    paper_arm, other = robots.get("kelly_2dof"), robots.get("panda")
+    tables = _scenario_tables()
+    expected = {
+        section: section_class(section)
+        for section in ("robot", "plant", "reference", "simulator", "metrics")
+    }
+    expected.update({f"controller:{name}": law.Config for name, law in CONTROLLERS.items()})
+    assert set(tables) == {*expected, "controller"}
+    assert tables["controller"] == []  # the laws' tables follow it
+    for where, cls in expected.items():
+        rows = key_rows(cls, (paper_arm, other))
+        assert tables[where] == [_cells("| " + " | ".join(r) + " |") for r in rows], where
 
 
 # -- cli.md -------------------------------------------------------------------------------

@@ -72,9 +72,8 @@ def test_standard_set_is_written_as_valid_pngs(short_run, tmp_path):
 
 
 def test_laws_without_estimates_skip_the_parameter_plot(tmp_path):
-    result = simulate(
-        paper_scenario("a"), overrides=["controller.name=pd-gravity", "simulator.duration=0.2"]
-    )
+    scenario = {**paper_scenario("a"), "controller": {"name": "pd-gravity"}}
+    result = simulate(scenario, overrides=["simulator.duration=0.2"])
     names = [p.name for p in plot_result(result, tmp_path)]
     assert "parameters.png" not in names
     assert "perturbation.png" in names  # the true F̃ is still worth seeing

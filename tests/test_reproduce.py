@@ -30,7 +30,7 @@ from arsmc.reproduction.verdicts import (
     within_limits,
 )
 from arsmc.result import SimulationResult
-from arsmc.scenario import load_scenario
+from arsmc.scenario import configure, load_scenario
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 NAN = float("nan")
@@ -172,7 +172,8 @@ def test_missing_or_diverged_runs_are_not_reproduced():
 # -- the shipped scenarios ---------------------------------------------------------------
 @pytest.mark.parametrize("run", RUNS, ids=lambda r: r.name)
 def test_each_study_run_is_its_shipped_file(run):
-    assert load_scenario(SCENARIOS / run.file, list(run.extra_overrides)) == run.scenario()
+    shipped = load_scenario(SCENARIOS / run.file, list(run.extra_overrides))
+    assert configure(shipped)[0].to_dict() == configure(run.scenario())[0].to_dict()
 
 
 @pytest.mark.parametrize("path", sorted(SCENARIOS.glob("*.toml")), ids=lambda p: p.name)

@@ -25,9 +25,13 @@ from arsmc.simulator import SimulatorSettings
     ("data", "key", "message"),
     [
         ({"controler": {}}, "controler", "unknown section"),
-        ({"controller": {"kp": 1}}, "controller.kp", "unknown key"),
-        ({"controller": {"Kp": [1.0, 2.0, 3.0]}}, "controller.Kp", "expected 2 values, got 3"),
-        ({"controller": {"Kp": [400.0, -1.0]}}, "controller.Kp", "positive definite"),
+        ({"controller": {"kp": 1}}, "controller.kp", "the arsmc law does not take 'kp'"),
+        (
+            {"controller": {"Kp": [1.0, 2.0, 3.0]}},
+            "controller.Kp",
+            "expected 2 values (one per joint), got 3",
+        ),
+        ({"controller": {"Kp": [400.0, -1.0]}}, "controller.Kp", "must be positive"),
         ({"controller": {"lambda_min": 0}}, "controller.lambda_min", "positive"),
         ({"controller": {"gamma": [1.0] * 6}}, "controller.gamma", "expected 7 values"),
         ({"controller": {"name": "pid"}}, "controller.name", "expected one of"),
@@ -40,11 +44,11 @@ from arsmc.simulator import SimulatorSettings
             "simulator.control_dt",
             "multiple of dt",
         ),
-        ({"simulator": {"dt": "fast"}}, "simulator.dt", "expected int or float"),
+        ({"simulator": {"dt": "fast"}}, "simulator.dt", "expected number, got str"),
         ({"plant": {"q0": [0.0]}}, "plant.q0", "expected 2 values"),
-        ({"plant": {"disturbance": "wind"}}, "plant.disturbance", "expected none, paper"),
-        ({"plant": {"disturbance": "step"}}, "plant.disturbance_amplitude", "needs its torques"),
-        ({"reference": {"kind": "circle"}}, "reference.kind", "expected paper, sinusoid"),
+        ({"plant": {"disturbance": "wind"}}, "plant.disturbance", "expected one of none, paper"),
+        ({"plant": {"disturbance": "step"}}, "plant.disturbance_amplitude", "needs its amplitudes"),
+        ({"reference": {"kind": "circle"}}, "reference.kind", "expected one of paper, sinusoid"),
         (
             {"robot": {"source": "panda"}, "reference": {"kind": "paper"}},
             "reference.kind",
@@ -57,6 +61,75 @@ def test_bad_scenarios_name_their_key(data, key, message):
         build(resolve(data))
     assert info.value.key == key
     assert message in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("data", "key", "message"),
+    [
+        (
+            {"controller": {"name": "pd-gravity", "Lambda": 3.0}},
+            "controller.Lambda",
+            "the pd-gravity law does not take 'Lambda'; it takes Kp, Kd, model_error",
+        ),
+        (
+            {"controller": {"name": "slotine-li", "estimator": "observer"}},
+            "controller.estimator",
+            "the slotine-li law does not take 'estimator'",
+        ),
+        (
+            {"simulator": {"mode": "continuous", "control_dt": 1e-3}},
+            "simulator.control_dt",
+            "takes 'control_dt' only with mode = 'sampled'; here mode = 'continuous'",
+        ),
+        (  # the mode is the default: found when the section is configured
+            {"simulator": {"acceleration_cutoff": 20.0}},
+            "simulator.acceleration_cutoff",
+            "only with mode = 'sampled'",
+        ),
+        (
+            {"controller": {"estimator": "observer"}, "plant": {"perturbation": "disturbance"}},
+            "plant.perturbation",
+            "the observer estimates the perturbation itself",
+        ),
+        (
+            {"controller": {"name": "compared"}, "plant": {"perturbation": "lumped"}},
+            "plant.perturbation",
+            "the compared law is handed no F̃",
+        ),
+        (
+            {"controller": {"observer_gain": 50.0}},
+            "controller.observer_gain",
+            "only with estimator = 'observer'",
+        ),
+        (
+            {"controller": {"theta0_scale": 2.0}},  # the paper's arm: θ̂(0) is the list of §5
+            "controller.theta0_scale",
+            "only with theta0 = 'nominal'",
+        ),
+        ({"plant": {"disturbance_omega": 1.0}}, "plant.disturbance_omega", "disturbance = 'sines'"),
+        ({"reference": {"goal": [1.0, 1.0]}}, "reference.goal", "kind = 'quintic'"),
+        ({"metrics": {"tail": 1.5}}, "metrics.tail", "at most 1"),
+        ({"metrics": {"tail": 0.0}}, "metrics.tail", "positive"),
+    ],
+)
+def test_keys_the_chosen_law_kind_or_mode_does_not_take_are_errors(data, key, message):
+    with pytest.raises(ConfigError) as info:
+        build(resolve(data))
+    assert info.value.key == key
+    assert message in str(info.value)
+
+
+def test_a_complete_scenario_reruns_as_it_is():
+    """What a result records (defaults included) is itself a valid scenario."""
+    for data in (
+        {},
+        {"controller": {"name": "compared"}},
+        {"controller": {"estimator": "observer"}},
+        {"robot": {"source": "double_pendulum"}, "controller": {"name": "pd-gravity"}},
+        {"simulator": {"mode": "sampled", "realizability": "warn"}},
+    ):
+        complete = build(resolve(data)).scenario
+        assert build(resolve(complete)).scenario == complete
 
 
 def test_oracle_needs_a_plant_that_reports_the_perturbation():
@@ -78,7 +151,8 @@ def test_overrides_and_files(tmp_path):
     assert scenario["controller"]["lambda_min"] == 70
     assert scenario["plant"]["q0"] == [4.0, 5.0]
     assert scenario["simulator"]["duration"] == 3
-    assert scenario["plant"]["coulomb"] == [50.0, 30.0]  # the paper's case (a) underneath
+    assert "coulomb" not in scenario["plant"]  # the user's keys only, defaults come later
+    assert build(scenario).scenario["plant"]["coulomb"] == [50.0, 30.0]  # the paper's (a)
     path.write_text("[controller\n")
     with pytest.raises(ConfigError, match="malformed TOML"):
         load_scenario(path)
@@ -202,7 +276,7 @@ def test_cli_simulate_writes_results_and_speaks_errors(tmp_path, capsys):
     capsys.readouterr()
     assert main(["simulate", "--set", "controller.Kp=[1, 2, 3]", "--out", str(tmp_path / "x")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "controller.Kp" in err[0] and "expected 2 values, got 3" in err[0]
+    assert len(err) == 1 and "controller.Kp" in err[0] and "expected 2 values" in err[0]
     assert not (tmp_path / "x").exists()
 
 
@@ -270,7 +344,10 @@ def test_a_batch_simulates_what_its_runs_do_alone(controller):
     overlapping; the batched ABA writing into the integrator's views) against each run
     simulated alone. The single-run path differs in round-off only."""
     scenario = paper_scenario("a")
-    scenario["controller"].update(controller)
+    if "name" in controller:  # another law: its own keys, not the paper law's
+        scenario["controller"] = dict(controller)
+    else:
+        scenario["controller"].update(controller)
     scenario["simulator"]["duration"] = 0.4
     scenario = resolve(scenario)
     B = 11

@@ -16,6 +16,7 @@ import pytest
 
 from arsmc.cli import main
 from arsmc.errors import StudyError, SweepError
+from arsmc.experiment import build
 from arsmc.sweep import (
     LocalExecutor,
     columns,
@@ -117,7 +118,8 @@ def test_base_file_inline_sections_and_overrides(tmp_path):
     assert study.name == "study"
     assert study.scenario["simulator"]["duration"] == 0.5  # inline over base
     assert study.scenario["controller"]["lambda_min"] == 5.0  # from the base
-    assert study.scenario["plant"]["disturbance"] == "paper"  # the robot's defaults below
+    assert "plant" not in study.scenario  # the user's keys; the robot's defaults come later
+    assert build(study.scenario).scenario["plant"]["disturbance"] == "paper"
     changed = load_study(
         path, ["controller.lambda_min=70", "study.converged_below=0.05", "axis.1.num=5"]
     )
@@ -407,7 +409,7 @@ def test_shipped_studies_load():
     assert doa.size >= 21 * 21 and doa.basin == ("q0.shoulder", "q0.elbow")
     for axis in doa.axes:
         assert min(axis.values) <= -math.pi + 1e-12 and max(axis.values) >= math.pi - 1e-12
-    assert doa.scenario["controller"]["name"] == "arsmc"  # the paper's case (a)
+    assert build(doa.scenario).scenario["controller"]["name"] == "arsmc"  # the paper's (a)
     mc = load_study(root / "monte_carlo.toml")
     assert {a.vary for a in mc.axes if a.random} == {"theta0_scale", "disturbance_scale"}
     assert mc.size == mc.samples * 2

@@ -85,11 +85,8 @@ def describe(result: SimulationResult) -> str:
         parts.append(f"estimator {info['estimator']}")
     if info.get("lambda_min") is not None:
         parts.append(f"lambda_min = {info['lambda_min']:g}")
-    sim = scenario["simulator"]
-    parts.append(
-        f"{sim.get('mode', 'continuous')} {sim.get('integrator', 'rk4')}, "
-        f"dt = {sim.get('dt', 1e-3):g} s, {sim.get('duration'):g} s"
-    )
+    sim = scenario["simulator"]  # complete: the defaults are in it
+    parts.append(f"{sim['mode']} {sim['integrator']}, dt = {sim['dt']:g} s, {sim['duration']:g} s")
     return ", ".join(parts)
 
 

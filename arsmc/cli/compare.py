@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from ..compare import Comparison, gain_rule, plan_comparison, run_comparison
+from ..paper import is_paper_arm
 from ..plots import plot_comparison
 from ..reproduction.claims import PAPER_BOUND
 from ..tables import metrics_table
@@ -83,7 +84,7 @@ def _bounds(comparison: Comparison) -> tuple[float, ...] | None:
     """The paper's bound on the zoomed view when every run is the paper's task."""
     for run in comparison.runs:
         scenario = run.scenario
-        if scenario["robot"].get("source") != "kelly_2dof":
+        if not is_paper_arm(scenario["robot"].get("source")):
             return None
         if scenario["reference"].get("kind") != "paper":
             return None

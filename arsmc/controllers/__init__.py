@@ -4,42 +4,64 @@
 - ``compared``: the paper's compared method, Table 1 (:mod:`.compared`).
 - ``slotine-li``: the classic adaptive law (:mod:`.slotine_li`).
 - ``computed-torque``, ``pd-gravity``, ``none``: baselines (:mod:`.model_based`).
+
+A law is a :class:`Controller` subclass with a registry ``name`` and a ``Config``: the
+frozen dataclass of its ``[controller]`` keys with their defaults (``defaults(robot)``).
+Adding one is its module plus one line in :data:`CONTROLLERS` (or :func:`register`).
 """
 
-from .arsmc_law import ArsmcController
+from .adaptive import AdaptiveSliding, SlidingConfig
+from .arsmc_law import ArsmcConfig, ArsmcController
 from .base import Controller, StateLayout
-from .compared import ComparedController
-from .gains import default_gains
-from .model_based import ComputedTorque, PassiveController, PdGravity, scaled_model
-from .slotine_li import SlotineLiController
+from .compared import ComparedConfig, ComparedController
+from .model_based import (
+    ComputedTorque,
+    ComputedTorqueConfig,
+    PassiveConfig,
+    PassiveController,
+    PdGravity,
+    PdGravityConfig,
+    scaled_model,
+)
+from .slotine_li import SlotineLiConfig, SlotineLiController
 
 CONTROLLERS: dict[str, type[Controller]] = {
-    cls.name: cls
-    for cls in (
-        ArsmcController,
-        ComparedController,
-        SlotineLiController,
-        ComputedTorque,
-        PdGravity,
-        PassiveController,
-    )
+    "arsmc": ArsmcController,
+    "compared": ComparedController,
+    "slotine-li": SlotineLiController,
+    "computed-torque": ComputedTorque,
+    "pd-gravity": PdGravity,
+    "none": PassiveController,
 }
 """Every controller by its registry name."""
 
-ADAPTIVE = ("arsmc", "compared", "slotine-li")
-"""The regressor-based laws, whose θ̂ lives in a parameter basis."""
+
+def register(law: type[Controller]) -> type[Controller]:
+    """Add a law to :data:`CONTROLLERS` under its ``name`` (usable as a class decorator)."""
+    if not law.name:
+        raise ValueError(f"{law.__name__} has no registry name (class attribute 'name')")
+    CONTROLLERS[law.name] = law
+    return law
+
 
 __all__ = [
-    "ADAPTIVE",
     "CONTROLLERS",
+    "AdaptiveSliding",
+    "ArsmcConfig",
     "ArsmcController",
+    "ComparedConfig",
     "ComparedController",
     "ComputedTorque",
+    "ComputedTorqueConfig",
     "Controller",
+    "PassiveConfig",
     "PassiveController",
     "PdGravity",
+    "PdGravityConfig",
+    "SlidingConfig",
+    "SlotineLiConfig",
     "SlotineLiController",
     "StateLayout",
-    "default_gains",
+    "register",
     "scaled_model",
 ]

@@ -2,48 +2,135 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any
+
 import numpy as np
 
+from .. import paper
 from ..basis_regressor import BasisRegressor
+from ..config import JOINTS, NUMBER, TEXT, LawConfig, choice, joints, number, option, parameters
 from ..errors import ConfigError
-from ..parameters import ParameterBasis
+from ..parameters import ParameterBasis, base_parameters
 from .base import ControlIO, Controller, StateLayout
-from .gains import diagonal
+from .gains import sliding_gains
 from .sliding import SlidingSurface
 
-__all__ = ["AdaptiveSliding"]
+__all__ = ["AdaptiveSliding", "SlidingConfig", "parameter_basis"]
+
+BASES = ("auto", "paper", "base", "base-split")
+
+
+def _theta0(key: str, value: Any, context: Any) -> Any:
+    if isinstance(value, str):
+        if value != "nominal":
+            raise ConfigError(key, f"expected a list or 'nominal', got '{value}'")
+        return value
+    return parameters()(key, value, context)
+
+
+@dataclass(frozen=True, eq=False)
+class SlidingConfig(LawConfig):
+    """What every regressor-based sliding law takes: the surface and θ̂'s coordinates.
+
+    Attributes:
+        Lambda: Diagonal of Λ in S = de + Λ e + β ∫e [1/s].
+        beta: Diagonal of β [1/s²].
+        basis: Coordinates of θ̂: ``auto`` (the paper's θ on the paper's arm, else
+            ``base``), ``paper``, ``base`` (QR base set plus friction) or ``base-split``
+            (decisions §10).
+        theta0: θ̂(0) in that basis, or ``"nominal"``: the URDF's values × theta0_scale.
+        theta0_scale: Factor on the nominal θ̂(0) [-] (only with theta0 = "nominal").
+        coulomb_smoothing: tanh scale of the regressor's Coulomb columns [rad/s]; 0: sign.
+        physical: Keep θ̂ physically consistent (:mod:`arsmc.projection`); off by default.
+    """
+
+    Lambda: np.ndarray = option("diagonal of Λ [1/s]", JOINTS, joints("positive"))
+    beta: np.ndarray = option("diagonal of β [1/s^2]", JOINTS, joints("positive"))
+    basis: str = option("coordinates of θ̂: auto | paper | base | base-split", TEXT, choice(*BASES))
+    theta0: Any = option(
+        "θ̂(0): a list, or 'nominal' (the URDF's times theta0_scale)", (list, str), _theta0
+    )
+    theta0_scale: float | None = option(
+        "factor on the nominal θ̂(0) [-]",
+        NUMBER,
+        number("positive"),
+        only={"theta0": ("nominal",)},
+    )
+    coulomb_smoothing: float = option(
+        "tanh scale of the regressor's Coulomb columns [rad/s]", NUMBER, number("non-negative")
+    )
+    physical: bool = option(
+        "keep θ̂ physically consistent (M̂ positive definite)", (bool,), default=False
+    )
+
+    @classmethod
+    def defaults(cls, robot: Any) -> dict[str, Any]:
+        generic = {
+            **sliding_gains(robot),
+            "basis": "auto",
+            "theta0": "nominal",
+            "theta0_scale": 1.2,
+            "coulomb_smoothing": 0.0,
+            "physical": False,
+        }
+        if paper.is_paper_arm(robot):
+            return cls.mine({**generic, "theta0_scale": 1.0, **paper.CONTROLLER})
+        return cls.mine(generic)
+
+
+def parameter_basis(robot, name: str) -> ParameterBasis:
+    """The coordinates θ̂ is adapted in (``controller.basis``, decisions §10)."""
+    if name == "auto":
+        name = "paper" if paper.is_paper_arm(robot) else "base"
+    if name == "paper":
+        try:
+            return paper.paper_basis(robot)
+        except ValueError as exc:
+            raise ConfigError("controller.basis", str(exc)) from None
+    if name in ("base", "base-split"):
+        return base_parameters(robot, split_gravity=name == "base-split")
+    raise ConfigError("controller.basis", f"expected one of {', '.join(BASES)}, got '{name}'")
 
 
 class AdaptiveSliding(Controller):
     """Base of ``arsmc``, ``compared`` and ``slotine-li``.
 
+    The constructor is the experimenter's side: it picks θ̂'s coordinates and, for
+    ``theta0 = "nominal"``, reads the URDF's values as the initial estimate. The law
+    itself sees only the kinematics and sizes of the arm.
+
     Args:
-        robot: The arm (only its kinematics and sizes are used).
-        basis: Coordinates of θ̂.
-        theta0: θ̂(0), (p,) or one row per run (B, p).
-        Lambda, beta: Sliding-surface diagonals, (nv,).
+        robot: The arm.
+        config: The law's configuration (its ``Config``); None: the defaults on ``robot``.
         batch: Number of runs.
-        coulomb_smoothing: tanh scale of the regressor's Coulomb columns [rad/s]; 0: sign.
+        theta0: Per-run θ̂(0) (B, p), overriding ``config.theta0`` (sweeps).
+        basis: θ̂'s coordinates if already found, instead of ``config.basis``.
     """
+
+    config: SlidingConfig
 
     def __init__(
         self,
         robot,
-        basis: ParameterBasis,
-        theta0,
+        config: SlidingConfig | None = None,
         *,
-        Lambda,
-        beta,
         batch: int = 1,
-        coulomb_smoothing: float = 0.0,
+        theta0: np.ndarray | None = None,
+        basis: ParameterBasis | None = None,
     ) -> None:
         super().__init__(robot.nq, robot.nv, batch)
-        nv = robot.nv
+        config = self.Config.for_robot(robot) if config is None else config
+        self.config = config
+        basis = parameter_basis(robot, config.basis) if basis is None else basis
         self.basis = basis
-        self.surface = SlidingSurface(
-            diagonal("controller.Lambda", Lambda, nv), diagonal("controller.beta", beta, nv), batch
-        )
-        self.regressor = BasisRegressor(robot.model, basis, batch, coulomb_smoothing)
+        self.surface = SlidingSurface(config.Lambda, config.beta, batch)
+        self.regressor = BasisRegressor(robot.model, basis, batch, config.coulomb_smoothing)
+        if theta0 is None:
+            if isinstance(config.theta0, str):  # "nominal": the URDF's values, scaled
+                theta0 = basis.values * config.theta0_scale
+            else:
+                theta0 = config.theta0
         theta0 = np.asarray(theta0, dtype=float)
         if theta0.shape not in ((basis.size,), (self.batch, basis.size)):
             raise ConfigError(

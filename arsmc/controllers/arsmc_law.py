@@ -17,17 +17,19 @@ only with λ_min near 1 (decisions §2); the default is 1.
 
 from __future__ import annotations
 
-from typing import ClassVar
+from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import numba
 import numpy as np
 
-from ..errors import ConfigError
-from .adaptive import AdaptiveSliding
-from .gains import diagonal, positive_scalar
+from ..config import JOINTS, NUMBER, TEXT, choice, joints, number, option, parameters
+from ..parameters import ParameterBasis
+from .adaptive import AdaptiveSliding, SlidingConfig
+from .gains import adaptation_rates, diagonal
 from .observer import MomentumObserver
 
-__all__ = ["ArsmcController"]
+__all__ = ["ArsmcConfig", "ArsmcController"]
 
 ESTIMATORS = ("oracle", "observer")
 
@@ -59,77 +61,102 @@ def _arsmc_law(Y, z, dz, at, e, S, ddq_r, target, joint, rate_theta, w):  # prag
             dz[b, i_F + i] = -joint[2, i] * sgn * abs(S[b, i])
 
 
+@dataclass(frozen=True, eq=False)
+class ArsmcConfig(SlidingConfig):
+    """The paper's law (``controller.name = "arsmc"``), eqs. (10)-(12).
+
+    Attributes:
+        Lambda, beta, basis, theta0, theta0_scale, coulomb_smoothing: As for every
+            sliding law (:class:`~arsmc.controllers.adaptive.SlidingConfig`).
+        Kp: Diagonal of K_p [N m s/rad].
+        KD: Diagonal of K_D, the acceleration feedback [N m s²/rad] (decisions §4).
+        Gamma: Diagonal of Γ, the F_est adaptation rate [N m/rad].
+        gamma: Diagonal of γ, the θ̂ adaptation rate, one per parameter of the basis;
+            None: 0.02 |θ̂(0)| per parameter (:func:`~arsmc.controllers.gains.adaptation_rates`).
+        lambda_min: λ_min of eq. (11) [-] (decisions §2).
+        estimator: Where sign(E) comes from: ``oracle`` or ``observer`` (decisions §3).
+        observer_gain: The observer's K_O per joint [1/s] (only with the observer).
+        F0: F_est(0) [N m].
+    """
+
+    label: ClassVar[str] = "the arsmc law"
+
+    Kp: np.ndarray = option("diagonal of K_p [N m s/rad]", JOINTS, joints("positive"))
+    KD: np.ndarray = option("diagonal of K_D [N m s^2/rad]", JOINTS, joints("non-negative"))
+    Gamma: np.ndarray = option(
+        "diagonal of Γ, F_est adaptation [N m/rad]", JOINTS, joints("positive")
+    )
+    gamma: np.ndarray | None = option(
+        "diagonal of γ, θ̂ adaptation, one per parameter",
+        JOINTS,
+        parameters("non-negative"),
+        derived="0.02 |θ̂(0)|",
+    )
+    lambda_min: float = option("λ_min of eq. (11) [-]", NUMBER, number("positive"))
+    estimator: str = option("oracle | observer", TEXT, choice(*ESTIMATORS))
+    observer_gain: np.ndarray | None = option(
+        "observer: K_O per joint [1/s]",
+        JOINTS,
+        joints("positive"),
+        only={"estimator": ("observer",)},
+    )
+    F0: np.ndarray = option("F_est(0) [N m]", JOINTS, joints())
+
+    @property
+    def uses_perturbation(self) -> bool:
+        return self.estimator == "oracle"
+
+    @classmethod
+    def defaults(cls, robot: Any) -> dict[str, Any]:
+        own = {"lambda_min": 1.0, "estimator": "oracle", "observer_gain": 100.0, "F0": 0.0}
+        return {**own, **super().defaults(robot)}  # the shared gains, the paper's on its arm
+
+
 class ArsmcController(AdaptiveSliding):
-    """The paper's law (``arsmc``).
+    """The paper's law (``arsmc``); see :class:`ArsmcConfig` for its gains.
 
     Args:
         robot: The arm (kinematics and sizes only).
-        basis: Coordinates of θ̂ (the paper's θ for its arm, decisions §10).
-        theta0: θ̂(0), (p,) or (B, p).
-        Lambda, beta, Kp, KD, Gamma: Per-joint diagonals.
-        gamma: Per-parameter diagonal, (p,).
-        lambda_min: The positive scalar λ_min of (11).
-        estimator: ``"oracle"`` or ``"observer"``.
-        observer_gain: K_O per joint [1/s] (observer only).
-        F0: F_est(0) [N m]; zero by default.
+        config: Its configuration; None: the defaults on ``robot``.
         batch: Number of runs.
-        coulomb_smoothing: tanh scale of the regressor's Coulomb columns [rad/s].
+        theta0: Per-run θ̂(0) (B, p), overriding ``config.theta0``.
     """
 
     name: ClassVar[str] = "arsmc"
     switching_parts: ClassVar[tuple[str, ...]] = ("theta_hat", "F_est")
     """State parts that change as sign(·)|S|: no first-order part on S = 0 (the
     realizability test holds them, decisions §14)."""
+    Config: ClassVar[type[ArsmcConfig]] = ArsmcConfig
+    config: ArsmcConfig
 
     def __init__(
         self,
         robot,
-        basis,
-        theta0,
+        config: ArsmcConfig | None = None,
         *,
-        Lambda,
-        beta,
-        Kp,
-        KD,
-        Gamma,
-        gamma,
-        lambda_min: float = 1.0,
-        estimator: str = "oracle",
-        observer_gain=100.0,
-        F0=0.0,
         batch: int = 1,
-        coulomb_smoothing: float = 0.0,
+        theta0: np.ndarray | None = None,
+        basis: ParameterBasis | None = None,
     ) -> None:
-        super().__init__(
-            robot,
-            basis,
-            theta0,
-            Lambda=Lambda,
-            beta=beta,
-            batch=batch,
-            coulomb_smoothing=coulomb_smoothing,
-        )
-        nv, p = robot.nv, basis.size
-        self.Kp = diagonal("controller.Kp", Kp, nv)
-        self.KD = diagonal("controller.KD", KD, nv, allow_zero=True)
-        self.Gamma = diagonal("controller.Gamma", Gamma, nv)
+        super().__init__(robot, config, batch=batch, theta0=theta0, basis=basis)
+        config = self.config
+        nv, p = robot.nv, self.basis.size
+        self.Kp = config.Kp
+        self.KD = config.KD
+        self.Gamma = config.Gamma
+        gamma = adaptation_rates(self.theta0) if config.gamma is None else config.gamma
         self.gamma = diagonal("controller.gamma", gamma, p, allow_zero=True)
-        self.lambda_min = positive_scalar("controller.lambda_min", lambda_min)
-        if estimator not in ESTIMATORS:
-            raise ConfigError(
-                "controller.estimator", f"expected one of {ESTIMATORS}, got '{estimator}'"
-            )
+        self.lambda_min = config.lambda_min
+        estimator = config.estimator
         self.estimator = estimator
-        self.F0 = np.broadcast_to(np.asarray(F0, dtype=float), (self.batch, nv)).copy()
+        self.F0 = np.broadcast_to(config.F0, (self.batch, nv)).copy()
         self.acceleration_gain = self.KD
         self._rate_theta = self.gamma / self.lambda_min
         self._rate_F = self.Gamma / self.lambda_min
         parts = [("F_est", nv)]
         self.observer: MomentumObserver | None = None
         if estimator == "observer":
-            self.observer = MomentumObserver(
-                self.regressor, diagonal("controller.observer_gain", observer_gain, nv)
-            )
+            self.observer = MomentumObserver(self.regressor, np.array(config.observer_gain))
             parts += [("observer_integral", nv), ("observer_p0", nv)]
             self.torque_input = "observer_integral"
         else:

@@ -31,6 +31,8 @@ from typing import ClassVar
 
 import numpy as np
 
+from ..config import LawConfig
+
 __all__ = ["ControlIO", "Controller", "StateLayout"]
 
 
@@ -120,6 +122,8 @@ class Controller(ABC):
     """
 
     name: ClassVar[str] = ""
+    Config: ClassVar[type[LawConfig]] = LawConfig
+    """The law's configuration dataclass (its ``[controller]`` keys and defaults)."""
     needs_perturbation: bool = False
     torque_input: str | None = None
 

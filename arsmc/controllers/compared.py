@@ -8,15 +8,18 @@ closed loop is stiff: fixed-step RK4 needs dt = 1e-4 s (decisions §12).
 
 from __future__ import annotations
 
-from typing import ClassVar
+from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import numba
 import numpy as np
 
-from .adaptive import AdaptiveSliding
-from .gains import diagonal
+from ..config import JOINTS, joints, option, parameters
+from ..parameters import ParameterBasis
+from .adaptive import AdaptiveSliding, SlidingConfig
+from .gains import adaptation_rates, diagonal
 
-__all__ = ["ComparedController"]
+__all__ = ["ComparedConfig", "ComparedController"]
 
 
 @numba.njit(cache=True)
@@ -38,49 +41,67 @@ def _compared_law(Y, z, dz, at, e, S, Kp, Gamma, gamma, w):  # pragma: no cover
             dz[b, i_theta + c] = -gamma[c] * acc
 
 
-class ComparedController(AdaptiveSliding):
-    """The compared method (``compared``).
+@dataclass(frozen=True, eq=False)
+class ComparedConfig(SlidingConfig):
+    """The compared method (``controller.name = "compared"``), Table 1.
 
-    Args:
-        robot, basis, theta0, Lambda, beta, batch, coulomb_smoothing: As for
-            :class:`~arsmc.controllers.adaptive.AdaptiveSliding`.
-        Kp: Per-joint diagonal of K_p.
-        Gamma: Per-joint adaptation rate of F_est.
-        gamma: Per-parameter adaptation rate of θ̂.
+    Attributes:
+        Lambda, beta, basis, theta0, theta0_scale, coulomb_smoothing: As for every
+            sliding law (:class:`~arsmc.controllers.adaptive.SlidingConfig`).
+        Kp: Diagonal of K_p [N m s/rad].
+        Gamma: Diagonal of Γ, the F_est adaptation rate [N m/rad].
+        gamma: Diagonal of γ, one per parameter; None: 0.02 |θ̂(0)| per parameter.
         F0: F_est(0) [N m].
     """
 
+    label: ClassVar[str] = "the compared law"
+
+    Kp: np.ndarray = option("diagonal of K_p [N m s/rad]", JOINTS, joints("positive"))
+    Gamma: np.ndarray = option(
+        "diagonal of Γ, F_est adaptation [N m/rad]", JOINTS, joints("positive")
+    )
+    gamma: np.ndarray | None = option(
+        "diagonal of γ, θ̂ adaptation, one per parameter",
+        JOINTS,
+        parameters("non-negative"),
+        derived="0.02 |θ̂(0)|",
+    )
+    F0: np.ndarray = option("F_est(0) [N m]", JOINTS, joints())
+
+    @classmethod
+    def defaults(cls, robot: Any) -> dict[str, Any]:
+        return {"F0": 0.0, **super().defaults(robot)}
+
+
+class ComparedController(AdaptiveSliding):
+    """The compared method (``compared``); see :class:`ComparedConfig` for its gains.
+
+    Args:
+        robot, config, batch, theta0: As for
+            :class:`~arsmc.controllers.adaptive.AdaptiveSliding`.
+    """
+
     name: ClassVar[str] = "compared"
+    Config: ClassVar[type[ComparedConfig]] = ComparedConfig
+    config: ComparedConfig
 
     def __init__(
         self,
         robot,
-        basis,
-        theta0,
+        config: ComparedConfig | None = None,
         *,
-        Lambda,
-        beta,
-        Kp,
-        Gamma,
-        gamma,
-        F0=0.0,
         batch: int = 1,
-        coulomb_smoothing: float = 0.0,
+        theta0: np.ndarray | None = None,
+        basis: ParameterBasis | None = None,
     ) -> None:
-        super().__init__(
-            robot,
-            basis,
-            theta0,
-            Lambda=Lambda,
-            beta=beta,
-            batch=batch,
-            coulomb_smoothing=coulomb_smoothing,
-        )
-        nv, p = robot.nv, basis.size
-        self.Kp = diagonal("controller.Kp", Kp, nv)
-        self.Gamma = diagonal("controller.Gamma", Gamma, nv)
+        super().__init__(robot, config, batch=batch, theta0=theta0, basis=basis)
+        config = self.config
+        nv, p = robot.nv, self.basis.size
+        self.Kp = config.Kp
+        self.Gamma = config.Gamma
+        gamma = adaptation_rates(self.theta0) if config.gamma is None else config.gamma
         self.gamma = diagonal("controller.gamma", gamma, p, allow_zero=True)
-        self.F0 = np.broadcast_to(np.asarray(F0, dtype=float), (self.batch, nv)).copy()
+        self.F0 = np.broadcast_to(config.F0, (self.batch, nv)).copy()
         self._set_layout(("F_est", nv))
 
     def initial_state(self, q0, dq0):

@@ -10,9 +10,10 @@ For the paper's arm θ̂ is the paper's θ = [θ1, θ2, θ3, b1, b2, θ4, θ5] (
 parameters plus one viscous term per joint (and a Coulomb term where the URDF gives
 friction); ``arsmc.base_parameters(robot).names`` lists the coordinates γ is given in.
 
-Defaults. For the paper's arm (``kelly_2dof``) they are the paper's (§5). For any other
-arm they are scaled by its inertia at the home posture, m_j = M(q_home)_jj (floored at
-1e-3 max_j m_j so that light wrist joints still get a usable gain):
+Defaults. For the paper's arm they are the paper's (§5, :mod:`arsmc.paper`); each law's
+configuration (``defaults(robot)``) chooses. For any other arm they are scaled by its
+inertia at the home posture, m_j = M(q_home)_jj (floored at 1e-3 max_j m_j so that
+light wrist joints still get a usable gain):
 
     Λ_j = 5 1/s, β_j = 6 1/s² (e converges like (s + 2)(s + 3) once S = 0),
     K_D,j = 0.3 μ with μ the smallest eigenvalue of M(q_home) (so |eig(M⁻¹K_D)| stays
@@ -34,11 +35,15 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ConfigError
-from ..paper import GAINS as PAPER_GAINS
 
-__all__ = ["default_gains", "diagonal", "positive_scalar"]
-
-PAPER_ARM = "kelly_2dof"
+__all__ = [
+    "adaptation_rates",
+    "computed_torque_gains",
+    "diagonal",
+    "pd_gravity_gains",
+    "positive_scalar",
+    "sliding_gains",
+]
 
 
 def diagonal(key: str, value, size: int, *, allow_zero: bool = False) -> np.ndarray:
@@ -82,38 +87,33 @@ def _home_inertia(robot) -> np.ndarray:
     return np.maximum(m, 1e-3 * m.max())
 
 
-def default_gains(robot, controller: str, theta0=None) -> dict[str, object]:
-    """The default gains of a controller on an arm (see the module docstring).
-
-    Args:
-        robot: The arm.
-        controller: Registry name of the controller.
-        theta0: θ̂(0) of an adaptive law, (p,) or (B, p) (sets the size and scale of γ).
-    """
-    theta = np.zeros(0) if theta0 is None else np.abs(np.atleast_2d(theta0)).max(axis=0)
-    n_parameters = theta.shape[0]
-    if robot.name == PAPER_ARM and n_parameters == len(PAPER_GAINS["gamma"]):
-        paper: dict[str, object] = {k: np.array(v) for k, v in PAPER_GAINS.items()}
-        paper["lambda_min"] = 1.0
-        if controller in ("arsmc", "compared", "slotine-li"):
-            return paper
+def sliding_gains(robot) -> dict[str, float | np.ndarray]:
+    """Λ, β, K_p, K_D and Γ of a sliding law on an arm (see the module docstring)."""
     m = _home_inertia(robot)
     nv = robot.nv
     KD = np.full(nv, 0.3 * np.linalg.eigvalsh(robot.mass_matrix(robot.neutral()))[0])
-    floor = 1e-3 * theta.max() if n_parameters else 0.0
-    sliding = {
-        "Lambda": np.full(nv, 5.0),
-        "beta": np.full(nv, 6.0),
+    return {
+        "Lambda": 5.0,
+        "beta": 6.0,
         "Kp": 50.0 * (m + KD),
         "KD": KD,
         "Gamma": 5000.0 * m,
-        "gamma": 0.02 * np.maximum(theta, floor),
-        "lambda_min": 1.0,
     }
-    if controller in ("arsmc", "compared", "slotine-li"):
-        return sliding
-    if controller == "computed-torque":
-        return {"Kp": np.full(nv, 100.0), "Kd": np.full(nv, 20.0)}
-    if controller == "pd-gravity":
-        return {"Kp": 225.0 * m, "Kd": 30.0 * m}
-    return {}
+
+
+def adaptation_rates(theta0) -> np.ndarray:
+    """γ from θ̂(0), (p,) or (B, p): 0.02 max(|θ̂_i(0)|, 1e-3 max_k |θ̂_k(0)|)."""
+    theta = np.abs(np.atleast_2d(np.asarray(theta0, dtype=float))).max(axis=0)
+    floor = 1e-3 * theta.max() if theta.size else 0.0
+    return 0.02 * np.maximum(theta, floor)
+
+
+def computed_torque_gains(robot) -> dict[str, float]:
+    """K_p = 100 1/s², K_d = 20 1/s on every joint: ω_n = 10 rad/s, critically damped."""
+    return {"Kp": 100.0, "Kd": 20.0}
+
+
+def pd_gravity_gains(robot) -> dict[str, np.ndarray]:
+    """K_p,j = ω_n² m_j, K_d,j = 2 ω_n m_j with ω_n = 15 rad/s."""
+    m = _home_inertia(robot)
+    return {"Kp": 225.0 * m, "Kd": 30.0 * m}

@@ -7,16 +7,26 @@ never see the plant's own model.
 
 from __future__ import annotations
 
-from typing import ClassVar
+from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import numba
 import numpy as np
 import pinocchio as pin
 
+from ..config import JOINTS, NUMBER, LawConfig, joints, number, option
 from .base import Controller
-from .gains import diagonal
+from .gains import computed_torque_gains, pd_gravity_gains
 
-__all__ = ["ComputedTorque", "PassiveController", "PdGravity", "scaled_model"]
+__all__ = [
+    "ComputedTorque",
+    "ComputedTorqueConfig",
+    "PassiveConfig",
+    "PassiveController",
+    "PdGravity",
+    "PdGravityConfig",
+    "scaled_model",
+]
 
 
 def scaled_model(model: pin.Model, factor: float) -> pin.Model:
@@ -46,11 +56,71 @@ def _pd(x, dq, ref, gains, out):  # pragma: no cover
             out[2, b, j] = gains[2, j] * dq[b, j]
 
 
-class _ModelBased(Controller):
-    _gains: np.ndarray  # rows K_p, K_d, F̂_v of the subclass
+_MODEL_ERROR = option(
+    "factor on the controller model's inertias and damping [-]", NUMBER, number("positive")
+)
 
-    def __init__(self, robot, nominal: pin.Model, batch: int = 1) -> None:
+
+@dataclass(frozen=True, eq=False)
+class ComputedTorqueConfig(LawConfig):
+    """Computed torque (``controller.name = "computed-torque"``) on a wrong model.
+
+    Attributes:
+        Kp: Stiffness of the commanded error dynamics [1/s²].
+        Kd: Damping of the commanded error dynamics [1/s].
+        model_error: Factor on every inertia and damping of the controller's model [-].
+    """
+
+    label: ClassVar[str] = "the computed-torque law"
+
+    Kp: np.ndarray = option("stiffness per joint [1/s^2]", JOINTS, joints("positive"))
+    Kd: np.ndarray = option("damping per joint [1/s]", JOINTS, joints("non-negative"))
+    model_error: float = _MODEL_ERROR
+
+    @classmethod
+    def defaults(cls, robot: Any) -> dict[str, Any]:
+        return {**computed_torque_gains(robot), "model_error": 1.2}
+
+
+@dataclass(frozen=True, eq=False)
+class PdGravityConfig(LawConfig):
+    """PD plus gravity (``controller.name = "pd-gravity"``) on a wrong model.
+
+    Attributes:
+        Kp: Proportional gain per joint [N m/rad].
+        Kd: Derivative gain per joint [N m s/rad].
+        model_error: Factor on every inertia and damping of the controller's model [-].
+    """
+
+    label: ClassVar[str] = "the pd-gravity law"
+
+    Kp: np.ndarray = option("proportional gain per joint [N m/rad]", JOINTS, joints("positive"))
+    Kd: np.ndarray = option("derivative gain per joint [N m s/rad]", JOINTS, joints("non-negative"))
+    model_error: float = _MODEL_ERROR
+
+    @classmethod
+    def defaults(cls, robot: Any) -> dict[str, Any]:
+        return {**pd_gravity_gains(robot), "model_error": 1.2}
+
+
+@dataclass(frozen=True, eq=False)
+class PassiveConfig(LawConfig):
+    """No control (``controller.name = "none"``): the law takes no keys."""
+
+    label: ClassVar[str] = "the none law"
+
+
+class _ModelBased(Controller):
+    """The experimenter hands these laws a model: the URDF's scaled by ``model_error``."""
+
+    _gains: np.ndarray  # rows K_p, K_d, F̂_v of the subclass
+    config: ComputedTorqueConfig | PdGravityConfig
+
+    def __init__(self, robot, config=None, *, batch: int = 1) -> None:
         super().__init__(robot.nq, robot.nv, batch)
+        config = self.Config.for_robot(robot) if config is None else config
+        self.config = config
+        nominal = scaled_model(robot.model, config.model_error)
         self.nominal = nominal
         self.data = nominal.createData()
         self.damping = np.asarray(nominal.damping, dtype=float).copy()
@@ -82,17 +152,20 @@ class ComputedTorque(_ModelBased):
     """u = M̂(q)(ddq_d - K_d de - K_p e) + Ĉ(q, dq) dq + ĝ(q) + F̂_v dq (``computed-torque``).
 
     Args:
-        robot: The arm (sizes).
-        nominal: The controller's model.
-        Kp: Per-joint stiffness [1/s^2]. Kd: per-joint damping [1/s].
+        robot: The arm; the controller's model is its URDF's × ``config.model_error``.
+        config: Its gains (:class:`ComputedTorqueConfig`); None: the defaults.
+        batch: Number of runs.
     """
 
     name: ClassVar[str] = "computed-torque"
+    Config: ClassVar[type[ComputedTorqueConfig]] = ComputedTorqueConfig
 
-    def __init__(self, robot, nominal, *, Kp, Kd, batch: int = 1) -> None:
-        super().__init__(robot, nominal, batch)
-        self.Kp = diagonal("controller.Kp", Kp, robot.nv)
-        self.Kd = diagonal("controller.Kd", Kd, robot.nv, allow_zero=True)
+    def __init__(
+        self, robot, config: ComputedTorqueConfig | None = None, *, batch: int = 1
+    ) -> None:
+        super().__init__(robot, config, batch=batch)
+        self.Kp = self.config.Kp
+        self.Kd = self.config.Kd
         self._gains = np.stack([self.Kp, self.Kd, self.damping])
 
     def bind(self, io):
@@ -105,14 +178,15 @@ class ComputedTorque(_ModelBased):
 
 
 class PdGravity(_ModelBased):
-    """u = -K_p e - K_d de + ĝ(q) (``pd-gravity``); K_p [N m/rad], K_d [N m s/rad]."""
+    """u = -K_p e - K_d de + ĝ(q) (``pd-gravity``); see :class:`PdGravityConfig`."""
 
     name: ClassVar[str] = "pd-gravity"
+    Config: ClassVar[type[PdGravityConfig]] = PdGravityConfig
 
-    def __init__(self, robot, nominal, *, Kp, Kd, batch: int = 1) -> None:
-        super().__init__(robot, nominal, batch)
-        self.Kp = diagonal("controller.Kp", Kp, robot.nv)
-        self.Kd = diagonal("controller.Kd", Kd, robot.nv, allow_zero=True)
+    def __init__(self, robot, config: PdGravityConfig | None = None, *, batch: int = 1) -> None:
+        super().__init__(robot, config, batch=batch)
+        self.Kp = self.config.Kp
+        self.Kd = self.config.Kd
         self._gains = np.stack([self.Kp, self.Kd, np.zeros(robot.nv)])
 
     def bind(self, io):
@@ -128,9 +202,11 @@ class PassiveController(Controller):
     """u = 0 (``none``): the passive arm, for conservation checks and free motion."""
 
     name: ClassVar[str] = "none"
+    Config: ClassVar[type[PassiveConfig]] = PassiveConfig
 
-    def __init__(self, robot, batch: int = 1) -> None:
+    def __init__(self, robot, config: PassiveConfig | None = None, *, batch: int = 1) -> None:
         super().__init__(robot.nq, robot.nv, batch)
+        self.config = PassiveConfig() if config is None else config
 
     def initial_state(self, q0, dq0):
         return np.zeros((self.batch, 0))

@@ -8,14 +8,18 @@ constant parameters; it has no term for a perturbation.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import ClassVar
 
 import numba
+import numpy as np
 
-from .adaptive import AdaptiveSliding
-from .gains import diagonal
+from ..config import JOINTS, joints, option, parameters
+from ..parameters import ParameterBasis
+from .adaptive import AdaptiveSliding, SlidingConfig
+from .gains import adaptation_rates, diagonal
 
-__all__ = ["SlotineLiController"]
+__all__ = ["SlotineLiConfig", "SlotineLiController"]
 
 
 @numba.njit(cache=True)
@@ -36,35 +40,49 @@ def _slotine_li_law(Y, z, dz, at, e, S, K, gamma, w):  # pragma: no cover
             dz[b, i_theta + c] = -gamma[c] * acc
 
 
+@dataclass(frozen=True, eq=False)
+class SlotineLiConfig(SlidingConfig):
+    """The Slotine-Li law (``controller.name = "slotine-li"``).
+
+    Attributes:
+        Lambda, beta, basis, theta0, theta0_scale, coulomb_smoothing: As for every
+            sliding law (:class:`~arsmc.controllers.adaptive.SlidingConfig`).
+        Kp: Diagonal of K in u = Y θ̂ - K S [N m s/rad].
+        gamma: Diagonal of γ, one per parameter; None: 0.02 |θ̂(0)| per parameter.
+    """
+
+    label: ClassVar[str] = "the slotine-li law"
+
+    Kp: np.ndarray = option("diagonal of K [N m s/rad]", JOINTS, joints("positive"))
+    gamma: np.ndarray | None = option(
+        "diagonal of γ, θ̂ adaptation, one per parameter",
+        JOINTS,
+        parameters("non-negative"),
+        derived="0.02 |θ̂(0)|",
+    )
+
+
 class SlotineLiController(AdaptiveSliding):
-    """Slotine-Li adaptive control (``slotine-li``); K is the ``Kp`` gain."""
+    """Slotine-Li adaptive control (``slotine-li``); see :class:`SlotineLiConfig`."""
 
     name: ClassVar[str] = "slotine-li"
+    Config: ClassVar[type[SlotineLiConfig]] = SlotineLiConfig
+    config: SlotineLiConfig
 
     def __init__(
         self,
         robot,
-        basis,
-        theta0,
+        config: SlotineLiConfig | None = None,
         *,
-        Lambda,
-        beta,
-        Kp,
-        gamma,
         batch: int = 1,
-        coulomb_smoothing: float = 0.0,
+        theta0: np.ndarray | None = None,
+        basis: ParameterBasis | None = None,
     ) -> None:
-        super().__init__(
-            robot,
-            basis,
-            theta0,
-            Lambda=Lambda,
-            beta=beta,
-            batch=batch,
-            coulomb_smoothing=coulomb_smoothing,
-        )
-        nv, p = robot.nv, basis.size
-        self.K = diagonal("controller.Kp", Kp, nv)
+        super().__init__(robot, config, batch=batch, theta0=theta0, basis=basis)
+        config = self.config
+        p = self.basis.size
+        self.K = config.Kp
+        gamma = adaptation_rates(self.theta0) if config.gamma is None else config.gamma
         self.gamma = diagonal("controller.gamma", gamma, p, allow_zero=True)
         self._set_layout()
 

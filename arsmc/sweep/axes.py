@@ -120,7 +120,9 @@ def number(value, key: str, source) -> float:
     return float(value)
 
 
-def parse_axis(i: int, spec: dict[str, Any], joints, parameters, source) -> Axis:
+def parse_axis(
+    i: int, spec: dict[str, Any], joints, parameters, source, scenario: dict | None = None
+) -> Axis:
     where = f"axis.{i}"
     if "vary" not in spec:
         raise StudyError(f"{where}.vary", "every axis needs 'vary'", source)
@@ -221,7 +223,7 @@ def parse_axis(i: int, spec: dict[str, Any], joints, parameters, source) -> Axis
         if distribution == "normal" and params["std"] < 0:
             raise StudyError(f"{where}.std", "must not be negative", source)
     axis = Axis(vary, label, target, values, distribution, params)
-    _check_values(axis, where, source)
+    _check_values(axis, where, source, scenario or {})
     return axis
 
 
@@ -237,8 +239,9 @@ def _linspace(spec, where, source) -> tuple[float, ...]:
     return tuple(start + k * step if k < num - 1 else stop for k in range(num))
 
 
-def _check_values(axis: Axis, where: str, source) -> None:
-    """Values of the right type: numbers for per-run axes, valid scenario values otherwise."""
+def _check_values(axis: Axis, where: str, source, scenario: dict) -> None:
+    """Values of the right type: numbers for per-run axes, valid scenario values otherwise
+    (checked in the base scenario's section: a controller key against its law)."""
     if axis.per_run:
         for value in axis.values or ():
             number(value, f"{where}.values", source)
@@ -251,7 +254,7 @@ def _check_values(axis: Axis, where: str, source) -> None:
     )
     for value in samples:
         try:
-            data: dict[str, Any] = {}
+            data: dict[str, Any] = {section: dict(scenario.get(section, {}))}
             set_key(data, section, key, value)
             resolve(data)
         except ConfigError as exc:

@@ -18,6 +18,7 @@ import numpy as np
 
 from ..experiment import build, to_result
 from ..robot import Robot, load_robot
+from ..sections import RobotConfig
 from .rows import error_row, metric_row
 from .runs import Batch, Run
 from .study import Study
@@ -29,9 +30,8 @@ _ROBOTS: dict[tuple, Robot] = {}
 
 def _robot(scenario: dict[str, Any]) -> Robot:
     """The scenario's robot, loaded once per worker process."""
-    section = scenario.get("robot", {})
-    lock = section.get("lock_joints")
-    key = (section.get("source", "kelly_2dof"), None if lock is None else tuple(lock))
+    section = RobotConfig.from_table(scenario.get("robot", {}), None)
+    key = (section.source, section.lock_joints)
     if key not in _ROBOTS:
         _ROBOTS[key] = load_robot(key[0], key[1])
     return _ROBOTS[key]

@@ -178,7 +178,7 @@ def parse_study(
     joint_names, parameter_names, start = _inspect(scenario)
 
     axes = tuple(
-        parse_axis(i, spec, joint_names, parameter_names, source)
+        parse_axis(i, spec, joint_names, parameter_names, source, scenario)
         for i, spec in enumerate(axes_data, start=1)
     )
     labels = [axis.label for axis in axes]
