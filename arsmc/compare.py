@@ -39,7 +39,16 @@ from .errors import ConfigError
 from .experiment import Experiment, build, simulate
 from .matching import MATCHED_KEYS, RULE, matched_gains, reference_inertia
 from .result import SimulationResult
-from .scenario import apply_overrides, configure, law_class, load_scenario, paper_scenario
+from .robot import load_robot
+from .scenario import (
+    apply_overrides,
+    controller_table,
+    law_class,
+    law_tables,
+    load_scenario,
+    paper_scenario,
+)
+from .sections import RobotConfig
 from .simulator import SimulatorSettings
 
 if sys.version_info >= (3, 11):
@@ -141,7 +150,9 @@ def parse_controllers(text: str | Sequence[str] | None) -> list[str] | None:
     return names
 
 
-def _raw(path: str | None, overrides: Sequence[str]) -> dict[str, Any]:
+def _raw(
+    path: str | None, overrides: Sequence[str], laws: tuple[str, ...] | None = None
+) -> dict[str, Any]:
     """What the user wrote (file plus overrides), before defaults are merged in; with no
     file, the paper's case (a), whose gains are the paper's choice."""
     data: dict[str, Any] = {}
@@ -149,7 +160,7 @@ def _raw(path: str | None, overrides: Sequence[str]) -> dict[str, Any]:
         data = {"controller": paper_scenario("a")["controller"]}
     else:
         data = tomllib.loads(Path(path).read_text())
-    return apply_overrides(data, list(overrides))
+    return apply_overrides(data, list(overrides), laws)
 
 
 def match_gains(
@@ -185,15 +196,16 @@ def _with_law(
     scenario = copy.deepcopy(base)
     own = scenario.get("controller", {})
     if robot is None:
-        robot = configure(base, None, source)[1]
-    if own.get("name", "arsmc") == name:
-        return scenario, [], robot
+        where = RobotConfig.from_table(base.get("robot", {}), None, source)
+        robot = load_robot(where.source, where.lock_joints)
     law = law_class(name)
     keys = law.Config.options()
-    dropped = [f"controller.{k}" for k in own if k != "name" and k not in keys]
-    table = {k: v for k, v in own.items() if k in keys}
-    scenario["controller"] = {"name": name, **table}
+    mine, laws = law_tables(own)
+    dropped = [f"controller.{k}" for k in mine if k != "name" and k not in keys]
+    table = {k: v for k, v in mine.items() if k in keys}
+    scenario["controller"] = {"name": name, **table, **laws}
     plant = scenario.get("plant", {})
+    table = controller_table(scenario["controller"], name)
     if "perturbation" in plant and not law.Config.from_table(table, robot).uses_perturbation:
         del plant["perturbation"]
         dropped.append("plant.perturbation")
@@ -302,8 +314,9 @@ def plan_comparison(
     planned = []
     for path in scenarios:
         source = None if path is None else str(path)
-        base = load_scenario(source, list(overrides))
-        raw = _raw(source, overrides)
+        laws = None if controllers is None else tuple(controllers)
+        base = load_scenario(source, list(overrides), laws)
+        raw = _raw(source, overrides, laws)
         names = controllers or [base.get("controller", {}).get("name", "arsmc")]
         stem = Path(source).stem if source else "paper_case_a"
         robot = None

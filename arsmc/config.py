@@ -304,7 +304,9 @@ class Config:
             if name not in keys:
                 taken = ", ".join(keys) or "no keys"
                 raise ConfigError(
-                    dotted, f"{cls.label} does not take '{name}'; it takes {taken}", source
+                    dotted,
+                    f"unknown key: {cls.label} does not take '{name}'; it takes {taken}",
+                    source,
                 )
             types = keys[name].types
             if isinstance(value, bool) and bool not in types:

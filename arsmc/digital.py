@@ -345,6 +345,8 @@ def digital_controller(
         resolved = load_scenario(scenario, list(overrides))
     else:
         resolved = resolve(apply_overrides(dict(scenario), list(overrides)))
+    simulator = resolved.setdefault("simulator", {})
+    simulator.setdefault("mode", "sampled")  # a digital controller is the sampled loop's
     experiment = build(resolved)
     sampled = experiment.sampled_controller()
     digital = DigitalController(sampled)

@@ -129,6 +129,8 @@ def _schema() -> dict[str, dict[str, Key]]:
     for section in SECTIONS:
         if section == "controller":
             keys: dict[str, Key] = {"name": Key("the control law", (str,))}
+            for name in CONTROLLERS:  # [controller.LAW]: keys for that law alone
+                keys[name] = Key(f"keys for the {name} law alone", (dict,))
             for law in CONTROLLERS.values():
                 for name, key in law.Config.options().items():
                     keys.setdefault(name, key)
@@ -174,7 +176,53 @@ SCHEMA: dict[str, dict[str, Key]] = _Schema()
 """Every key a section can take (for ``controller``, under any registered law)."""
 
 
-def _check(data: Any, source: str | None) -> None:
+def law_tables(table: dict[str, Any]) -> tuple[dict[str, Any], dict[str, dict[str, Any]]]:
+    """A ``[controller]`` table split into its own keys and its per-law sub-tables.
+
+    ``[controller.computed-torque]`` holds keys for that law alone: they apply when
+    that law is the one run (``--set controller.name=...``, ``arsmc compare
+    --controllers``) and are checked against its keys, not the chosen law's.
+    """
+    from .controllers import CONTROLLERS
+
+    own = {k: v for k, v in table.items() if not (k in CONTROLLERS and isinstance(v, dict))}
+    laws = {k: v for k, v in table.items() if k in CONTROLLERS and isinstance(v, dict)}
+    return own, laws
+
+
+def controller_table(table: dict[str, Any], name: str) -> dict[str, Any]:
+    """The keys law ``name`` is built from: the section's own, then its sub-table's."""
+    own, laws = law_tables(table)
+    own.pop("name", None)
+    return {**own, **laws.get(name, {})}
+
+
+def _check_controller(
+    table: dict[str, Any], source: str | None, laws: tuple[str, ...] | None
+) -> None:
+    own, sub = law_tables(table)
+    for name, keys in sub.items():
+        law_class(name, source).Config.check(keys, source)
+    own.pop("name", None)
+    if laws is None:
+        section_class("controller", table, source).check(own, source)
+        return
+    # one task under several laws: each key must be the file's own law's or one of
+    # theirs, of the right type (each law is then built from the keys it takes)
+    laws = (table.get("name", _default_law()), *laws)
+    configs = [law_class(name, source).Config for name in laws]
+    for key, value in own.items():
+        takers = [c for c in configs if key in c.options()]
+        if not takers:
+            raise ConfigError(
+                f"controller.{key}",
+                f"unknown key: none of the laws ({', '.join(dict.fromkeys(laws))}) takes '{key}'",
+                source,
+            )
+        takers[0].check({key: value}, source)
+
+
+def _check(data: Any, source: str | None, laws: tuple[str, ...] | None = None) -> None:
     if not isinstance(data, dict):
         raise ConfigError("scenario", "expected a table of sections", source)
     for section, table in data.items():
@@ -184,14 +232,21 @@ def _check(data: Any, source: str | None) -> None:
             )
         if not isinstance(table, dict):
             raise ConfigError(section, "expected a table of keys", source)
-        keys = dict(table)
         if section == "controller":
-            keys.pop("name", None)
-        section_class(section, table, source).check(keys, source)
+            _check_controller(table, source, laws)
+        else:
+            section_class(section, table, source).check(table, source)
 
 
-def resolve(data: dict[str, Any] | None = None, source: str | None = None) -> dict[str, Any]:
+def resolve(
+    data: dict[str, Any] | None = None,
+    source: str | None = None,
+    laws: tuple[str, ...] | None = None,
+) -> dict[str, Any]:
     """The user's scenario, checked (sections, keys of the chosen law, types), as a copy.
+
+    ``laws``: the laws the scenario will be run under instead of ``controller.name``
+    (a comparison); then each controller key must be one of theirs.
 
     Defaults are not merged in: they complete each section when it is configured for
     its robot (:func:`configure`, :func:`arsmc.build`).
@@ -201,7 +256,7 @@ def resolve(data: dict[str, Any] | None = None, source: str | None = None) -> di
             take, values of the wrong type; naming ``source`` if given.
     """
     data = copy.deepcopy(data or {})
-    _check(data, source)
+    _check(data, source, laws)
     return data
 
 
@@ -276,9 +331,9 @@ def configure(
     built: dict[str, Any] = {}
     for section in ("plant", "reference", "simulator", "metrics", "sensors", "actuators"):
         built[section] = section_class(section).from_table(data.get(section, {}), robot, source)
-    table = dict(data.get("controller", {}))
-    law = law_class(table.pop("name", _default_law()), source)
-    controller = law.Config.from_table(table, robot, source)
+    section = data.get("controller", {})
+    law = law_class(section.get("name", _default_law()), source)
+    controller = law.Config.from_table(controller_table(section, law.name), robot, source)
     if "perturbation" in data.get("plant", {}) and not controller.uses_perturbation:
         uses = (
             "the observer estimates the perturbation itself"
@@ -294,8 +349,15 @@ def configure(
     return scenario, robot
 
 
-def load_scenario(path: str | Path | None = None, overrides: list[str] | None = None) -> dict:
+def load_scenario(
+    path: str | Path | None = None,
+    overrides: list[str] | None = None,
+    laws: tuple[str, ...] | None = None,
+) -> dict:
     """Read a scenario file (or none: the paper's case a), apply ``--set`` overrides.
+
+    ``laws``: the laws it will be run under instead of its own (``arsmc compare
+    --controllers``); each controller key must then be one of theirs.
 
     Raises:
         ConfigError: Missing file, malformed TOML, unknown keys, wrong types.
@@ -311,9 +373,9 @@ def load_scenario(path: str | Path | None = None, overrides: list[str] | None = 
             data = tomllib.loads(path.read_text())
         except tomllib.TOMLDecodeError as exc:
             raise ConfigError("scenario", f"malformed TOML: {exc}", where) from None
-        _check(data, where)
-    data = apply_overrides(data, overrides or [])
-    return resolve(data, where)
+        _check(data, where, laws)
+    data = apply_overrides(data, overrides or [], laws)
+    return resolve(data, where, laws)
 
 
 def parse_override(text: str) -> tuple[str, str, Any]:
@@ -352,7 +414,9 @@ def set_key(data: dict[str, Any], section: str, key: str, value: Any) -> None:
         data.setdefault(section, {})[key] = value
 
 
-def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
+def apply_overrides(
+    data: dict[str, Any], overrides: list[str], laws: tuple[str, ...] | None = None
+) -> dict[str, Any]:
     """Apply ``--set SECTION.KEY=VALUE`` overrides (checked like file keys);
     ``--set plant.payload.mass=2`` sets one key of a sub-table."""
     data = copy.deepcopy(data)
@@ -364,6 +428,6 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any
             )
         check = {section: copy.deepcopy(data.get(section, {}))}
         set_key(check, section, key, value)
-        _check(check, "--set")
+        _check(check, "--set", laws)
         data[section] = check[section]
     return data

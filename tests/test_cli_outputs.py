@@ -70,10 +70,7 @@ def test_a_diverged_run_is_saved_and_exit_1(tmp_path, capsys):
     ("arguments", "expected"),
     [
         (["simulate", "missing.toml"], "scenario: no such file: missing.toml"),
-        (
-            ["simulate", "--set", "plant.nonsense=1"],
-            "--set: plant.nonsense: [plant] does not take 'nonsense'",
-        ),
+        (["simulate", "--set", "plant.nonsense=1"], "--set: plant.nonsense: unknown key"),
         (["simulate", "--set", "noequals"], "--set: expected SECTION.KEY=VALUE"),
         (["show", "missing.npz"], "result: no such file: missing.npz"),
     ],

@@ -192,5 +192,5 @@ def test_bad_key_in_a_file_names_the_file(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["compare", str(bad), "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and f"{bad}: plant.bogus: [plant] does not take 'bogus'" in err[0]
+    assert len(err) == 1 and f"{bad}: plant.bogus: unknown key" in err[0]
     assert not out.exists()

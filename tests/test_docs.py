@@ -72,7 +72,15 @@ def test_scenario_md_tables_are_the_sections_dataclasses_and_defaults(robots):
     tables = _scenario_tables()
     expected = {
         section: section_class(section)
-        for section in ("robot", "plant", "reference", "simulator", "metrics")
+        for section in (
+            "robot",
+            "plant",
+            "reference",
+            "simulator",
+            "sensors",
+            "actuators",
+            "metrics",
+        )
     }
     expected.update({f"controller:{name}": law.Config for name, law in CONTROLLERS.items()})
     assert set(tables) == {*expected, "controller"}

@@ -53,6 +53,7 @@ position = {hold.tolist()}
 theta0 = "nominal"
 theta0_scale = 1.0
 gamma = 0.0
+[controller.computed-torque]
 model_error = 1.0
 [simulator]
 duration = 1.0

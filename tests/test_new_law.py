@@ -59,11 +59,15 @@ LAW = textwrap.dedent(
         def initial_state(self, q0, dq0):
             return np.zeros((self.batch, self.nv))
 
-        def evaluate(self, t, q, x, dq, reference, z, perturbation, w, dz):
-            e, de = x - reference[0], dq - reference[1]
-            c = self.config
-            w[:] = -c.Kp * e - c.Kd * de - c.Ki * z
-            dz[:] = e
+        def bind(self, io):
+            c, x, dq, z, w, dz = self.config, io.x, io.dq, io.z, io.w, io.dz
+
+            def step(t, reference):
+                e = x - reference[0]
+                w[:] = -c.Kp * e - c.Kd * (dq - reference[1]) - c.Ki * z
+                dz[:] = e
+
+            return step
     '''
 )
 

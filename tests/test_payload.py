@@ -133,9 +133,9 @@ def test_the_controller_never_sees_the_payload_and_theta_true_is_the_plants():
             + robot.damping * state[1]
         )
         np.testing.assert_allclose(basis.project(Y(*state)) @ truth, expected, atol=1e-9)
-    nominal = build(
-        load_scenario(SCENARIOS / "panda_payload.toml", ["controller.name=computed-torque"])
-    )
+    scenario = load_scenario(SCENARIOS / "panda_payload.toml")
+    own = scenario["controller"]["computed-torque"]  # [controller.computed-torque]
+    nominal = build({**scenario, "controller": {"name": "computed-torque", **own}})
     assert sum(nominal.controller.nominal.inertias[i].mass for i in range(1, 8)) == pytest.approx(
         sum(robot.model.inertias[i].mass for i in range(1, 8))
     )

@@ -103,11 +103,5 @@ def test_physical_option_keeps_the_model_positive_definite():
     tail = np.abs(physical.q_coordinates - physical.q_d)[-50:].max(axis=0)
     tail_plain = np.abs(plain.q_coordinates - plain.q_d)[-50:].max(axis=0)
     assert np.all(tail < 1.2 * tail_plain + 0.01)
-    with pytest.raises(ConfigError, match=r"controller\.physical"):
-        build(
-            resolve(
-                apply_overrides(
-                    scenario, ["controller.physical=true", "controller.name='computed-torque'"]
-                )
-            )
-        )
+    with pytest.raises(ConfigError, match=r"controller\.physical: unknown key"):
+        build(resolve({"controller": {"name": "computed-torque", "physical": True}}))
