@@ -1,0 +1,171 @@
+"""MuJoCo as the robot: the digital controller in a 1 kHz loop on a second simulator.
+
+    pip install 'arsmc[mujoco]'
+    python examples/mujoco_loop.py [SCENARIO.toml] [--set KEY=VALUE ...] [--out DIR]
+    arsmc show DIR/result.npz && arsmc view DIR/result.npz
+
+MuJoCo loads the scenario's URDF itself (geometry dropped, the joints arsmc locks made
+fixed, contacts and joint limits off, the plant's viscous damping, RK4 at
+``simulator.dt``). Every ``control_dt`` the loop reads MuJoCo's joint positions and
+velocities, calls ``DigitalController.step`` and holds the torque as an applied joint
+force until the next sample: exactly what a robot's loop does (docs/deploy.md). The
+scenario's disturbance and Coulomb friction, if any, are applied as joint forces held
+over each MuJoCo step. The run is saved as a ``result.npz`` that ``arsmc show`` and
+``arsmc view`` read.
+"""
+
+from __future__ import annotations
+
+import argparse
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+
+from arsmc.digital import DigitalController
+from arsmc.experiment import build, to_result
+from arsmc.recording import Trajectory
+from arsmc.scenario import load_scenario
+
+
+def mujoco_model(robot, damping, dt: float):
+    """A MuJoCo model of ``robot``'s URDF: its movable joints only, no geometry."""
+    import mujoco
+
+    tree = ET.parse(robot.path)
+    root = tree.getroot()
+    for link in root.iter("link"):
+        for tag in ("visual", "collision"):
+            for element in link.findall(tag):
+                link.remove(element)
+    for joint in root.iter("joint"):
+        if joint.get("type") != "fixed" and joint.get("name") not in robot.joint_names:
+            joint.set("type", "fixed")  # locked in arsmc: locked here
+        for mimic in joint.findall("mimic"):
+            joint.remove(mimic)
+    for old in root.findall("mujoco"):
+        root.remove(old)
+    extension = ET.SubElement(root, "mujoco")
+    ET.SubElement(
+        extension,
+        "compiler",
+        {"discardvisual": "true", "balanceinertia": "false", "fusestatic": "false"},
+    )
+    model = mujoco.MjModel.from_xml_string(ET.tostring(root, encoding="unicode"))
+    model.opt.timestep = dt
+    model.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_LIMIT)
+    order = [model.joint(name).dofadr[0] for name in robot.joint_names]
+    addresses = [model.joint(name).qposadr[0] for name in robot.joint_names]
+    model.dof_damping[:] = 0.0
+    model.dof_damping[order] = damping
+    model.dof_frictionloss[:] = 0.0
+    model.dof_armature[:] = 0.0
+    return model, np.array(order), np.array(addresses)
+
+
+def run(scenario=None, overrides=(), duration: float | None = None):
+    """Run a scenario's digital controller on MuJoCo; the :class:`SimulationResult`."""
+    import mujoco
+
+    resolved = load_scenario(scenario, list(overrides))
+    experiment = build(resolved)
+    robot, plant, settings = experiment.robot, experiment.plant, experiment.settings
+    if robot.nq != robot.nv:
+        raise SystemExit("this example maps joint angles one to one (no continuous joints)")
+    digital = DigitalController(experiment.sampled_controller())
+    model, dofs, positions = mujoco_model(robot, plant.damping, settings.dt)
+    data = mujoco.MjData(model)
+    data.qpos[positions] = experiment.q0[0]
+    data.qvel[dofs] = experiment.dq0[0]
+    mujoco.mj_forward(model, data)
+    digital.reset(experiment.q0[0], experiment.dq0[0])
+
+    every = settings.control_every
+    steps = round((duration or settings.duration) / settings.dt)
+    n = steps // every + 1
+    nv, nz = robot.nv, digital.sampled.z.shape[1]
+    rec = {k: np.full((1, n, nv), np.nan) for k in ("q", "dq", "ddq", "tau", "S", "F", "d")}
+    z = np.full((1, n, nz), np.nan)
+    reference = np.full((n, 3, nv), np.nan)
+    times = np.full(n, np.nan)
+    disturbance = plant.disturbance
+    tau_d = np.zeros(nv)
+    status_time, reason = np.nan, ""
+    for k in range(n):
+        t = k * every * settings.dt
+        q, dq = data.qpos[positions].copy(), data.qvel[dofs].copy()
+        z[0, k] = digital.sampled.z[0]
+        tau = digital.step(t, q, dq)
+        times[k] = t
+        rec["q"][0, k], rec["dq"][0, k], rec["tau"][0, k] = q, dq, tau
+        rec["S"][0, k] = digital.last["S"]
+        reference[k] = digital.sampled.ref
+        if k == n - 1:
+            break
+        for _ in range(every):
+            time = data.time
+            if not disturbance.is_zero:
+                disturbance.value_into(time, tau_d)
+            coulomb = plant.coulomb * np.sign(data.qvel[dofs])
+            data.qfrc_applied[:] = 0.0
+            data.qfrc_applied[dofs] = tau + tau_d - coulomb
+            mujoco.mj_step(model, data)
+        rec["ddq"][0, k] = data.qacc[dofs]
+        rec["d"][0, k] = tau_d
+        if (
+            not np.all(np.isfinite(data.qvel))
+            or np.max(np.abs(data.qvel)) > settings.divergence_limit
+        ):
+            status_time, reason = t, "joint speed over the limit"
+            break
+    trajectory = Trajectory(
+        t=times,
+        q=rec["q"],
+        dq=rec["dq"],
+        ddq=rec["ddq"],
+        tau=rec["tau"],
+        S=rec["S"],
+        z=z,
+        perturbation=rec["d"],
+        disturbance=rec["d"],
+        reference=reference,
+        diverged_at=np.array([status_time]),
+        diverged_reason=[reason],
+    )
+    result = to_result(experiment, trajectory)
+    result.info["plant"] = f"MuJoCo {mujoco.__version__}, RK4 at {settings.dt:g} s"
+    return result
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("scenario", nargs="?", default=None, help="scenario TOML (default: below)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[])
+    parser.add_argument("--out", type=Path, default=Path("out/mujoco_loop"))
+    args = parser.parse_args()
+    overrides = args.overrides
+    if args.scenario is None:
+        # the paper's arm with gains a 1 kHz loop realizes, its observer, no Coulomb
+        # friction (MuJoCo's would be a constraint, not this torque)
+        overrides = [
+            "simulator.mode=sampled",
+            "simulator.duration=5",
+            "controller.estimator=observer",
+            "controller.Kp=[40, 20]",
+            "controller.KD=[0.45, 0.2]",
+            "plant.q0=[1.5707963267948966, 1.0]",
+            *overrides,
+        ]
+    result = run(args.scenario, overrides)
+    path = result.save(args.out / "result.npz")
+    print(
+        f"{result.info['plant']}: {result.status}, max |e| tail = "
+        f"{np.round(result.metrics['max_abs_error_tail'], 5).tolist()} rad"
+    )
+    print(f"saved {path}  (arsmc show {path}; arsmc view {path})")
+
+
+if __name__ == "__main__":
+    main()
