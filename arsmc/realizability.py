@@ -525,7 +525,7 @@ def assess_defaults(
     ``SECTION.KEY=VALUE`` strings (sensors, actuators, the reference, ...)."""
     import warnings
 
-    from .controllers import ADAPTIVE, CONTROLLERS
+    from .controllers import CONTROLLERS
     from .experiment import build
     from .scenario import apply_overrides, resolve
 
@@ -541,12 +541,7 @@ def assess_defaults(
                 "realizability": "warn",
             },
         }
-        scenario = resolve(apply_overrides(data, [o for o in overrides]))
-        # the law's own defaults: keep only what says which θ̂ an adaptive law starts from
-        kept = ("basis", "theta0", "theta0_scale", "lambda_min") if law in ADAPTIVE else ()
-        own = {k: v for k, v in scenario["controller"].items() if k in kept}
-        scenario["controller"] = {**own, **data["controller"]}
-        scenario = apply_overrides(scenario, [o for o in overrides if o.startswith("controller.")])
+        scenario = resolve(apply_overrides(data, list(overrides)))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             results.append(assess(build(scenario), margin))
