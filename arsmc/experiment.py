@@ -21,7 +21,7 @@ from . import references as refs
 from .controllers.base import Controller
 from .errors import ConfigError, OracleUnavailableError, SimulationDivergedError
 from .metrics import compute_metrics
-from .parameters import ParameterBasis
+from .parameters import ParameterBasis, base_parameters
 from .payload import PLANT_MODEL_KEYS, parse_plant_difference, plant_model, true_base_parameters
 from .plant import Plant
 from .result import SimulationResult
@@ -178,6 +178,8 @@ def make_reference(
             omega=np.asarray(config.omega),
             phase=np.asarray(config.phase),
         )
+    if kind == "excitation":
+        return _excitation(robot, config)
     here = np.zeros(nv) if q0 is None else q0
     if kind == "quintic":
         start = here if config.start is None else config.start
@@ -186,6 +188,31 @@ def make_reference(
     if kind == "waypoints":
         return refs.Waypoints.from_csv(str(config.file), nv)
     return refs.Hold(np.asarray(here if config.position is None else config.position))
+
+
+def _excitation(robot: Robot, config: ReferenceConfig) -> refs.Reference:
+    """The Fourier series of lowest condition number (:func:`arsmc.identification.excitation`)."""
+    from .identification import excitation
+
+    nv = robot.nv
+    amplitude = np.broadcast_to(np.asarray(config.amplitude, dtype=float), (nv,))
+    offset = config.offset
+    if offset is None:
+        low = robot.position_lower + amplitude + 0.1
+        high = robot.position_upper - amplitude - 0.1
+        offset = np.clip(np.zeros(nv), low, np.maximum(low, high))
+    omega = np.asarray(config.omega, dtype=float)
+    reference, _ = excitation(
+        robot,
+        base_parameters(robot),
+        offset=np.broadcast_to(np.asarray(offset, dtype=float), (nv,)),
+        amplitude=amplitude,
+        base_frequency=float(omega.flat[0]),
+        harmonics=int(config.harmonics),
+        candidates=int(config.candidates),
+        seed=int(config.seed),
+    )
+    return reference
 
 
 def make_controller(

@@ -18,6 +18,7 @@ import scipy.interpolate
 from .errors import ConfigError
 
 __all__ = [
+    "Excitation",
     "Hold",
     "Quintic",
     "Reference",
@@ -101,6 +102,33 @@ class Sinusoid(Reference):
         out[:, 1] = np.sum(self.amplitude * self.omega * c, axis=2)
         out[:, 2] = -np.sum(self.amplitude * self.omega**2 * s, axis=2)
         return out
+
+
+class Excitation(Sinusoid):
+    """A finite Fourier series, the classic excitation trajectory for identification:
+
+        q_d,j(t) = offset_j + Σ_{k=1..K} a_jk sin(k ω_f t) + b_jk cos(k ω_f t),
+
+    periodic with period 2π/ω_f. :func:`arsmc.identification.excitation` chooses the
+    coefficients for a low condition number of the regressor along it.
+
+    Args:
+        offset: Per-joint offset [rad], (nv,).
+        sine, cosine: Coefficients a, b [rad], (nv, K).
+        base_frequency: ω_f [rad/s].
+    """
+
+    def __init__(self, offset, sine, cosine, base_frequency: float) -> None:
+        sine = np.atleast_2d(np.asarray(sine, dtype=float))
+        cosine = np.atleast_2d(np.asarray(cosine, dtype=float))
+        harmonics = np.arange(1, sine.shape[1] + 1, dtype=float)
+        super().__init__(
+            offset,
+            np.hypot(sine, cosine),
+            np.broadcast_to(base_frequency * harmonics, sine.shape),
+            np.arctan2(cosine, sine),
+        )
+        self.sine, self.cosine, self.base_frequency = sine, cosine, float(base_frequency)
 
 
 def _per_term(value, shape: tuple[int, int]) -> np.ndarray:

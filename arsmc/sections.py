@@ -45,7 +45,7 @@ __all__ = [
 ]
 
 DISTURBANCES = ("none", "paper", "step", "sines", "function")
-REFERENCES = ("paper", "sinusoid", "quintic", "waypoints", "hold")
+REFERENCES = ("paper", "sinusoid", "quintic", "waypoints", "hold", "excitation")
 
 
 @dataclass(frozen=True, eq=False)
@@ -196,7 +196,7 @@ class ReferenceConfig(Config):
     """``[reference]``: the desired trajectory q_d(t).
 
     Attributes:
-        kind: paper | sinusoid | quintic | waypoints | hold.
+        kind: paper | sinusoid | quintic | waypoints | hold | excitation.
         omega: paper: ω of eq. (20) [rad/s] (decisions §1); sinusoid: per joint [rad/s].
         offset: sinusoid: offset per joint [rad]; None: neutral, inside the limits.
         amplitude: sinusoid: amplitude per joint [rad].
@@ -206,27 +206,35 @@ class ReferenceConfig(Config):
         duration: quintic: motion time [s]; None: half the run.
         file: waypoints: CSV of time, q1..qn rows.
         position: hold: constant position [rad]; None: q0.
+        harmonics, candidates, seed: excitation: the Fourier series' number of harmonics,
+            the seeded candidates the one of lowest condition number is chosen from, their
+            seed (:func:`arsmc.identification.excitation`).
     """
 
     section: ClassVar[str] = "reference"
     label: ClassVar[str] = "[reference]"
 
-    kind: str = option("paper | sinusoid | quintic | waypoints | hold", TEXT, choice(*REFERENCES))
+    kind: str = option(
+        "paper | sinusoid | quintic | waypoints | hold | excitation", TEXT, choice(*REFERENCES)
+    )
     omega: float | np.ndarray | None = option(
-        "paper, sinusoid: angular frequency [rad/s]",
+        "paper, sinusoid: angular frequency; excitation: base frequency ω_f [rad/s]",
         JOINTS,
         lambda key, value, context: _omega(key, value, context),
-        only={"kind": ("paper", "sinusoid")},
+        only={"kind": ("paper", "sinusoid", "excitation")},
     )
     offset: np.ndarray | None = option(
-        "sinusoid: offset per joint [rad]",
+        "sinusoid, excitation: offset per joint [rad]",
         JOINTS,
         joints(),
-        only={"kind": ("sinusoid",)},
+        only={"kind": ("sinusoid", "excitation")},
         derived="neutral, inside the limits",
     )
     amplitude: np.ndarray | None = option(
-        "sinusoid: amplitude per joint [rad]", JOINTS, joints(), only={"kind": ("sinusoid",)}
+        "sinusoid: amplitude; excitation: largest excursion, per joint [rad]",
+        JOINTS,
+        joints(),
+        only={"kind": ("sinusoid", "excitation")},
     )
     phase: np.ndarray | None = option(
         "sinusoid: phase per joint [rad]", JOINTS, joints(), only={"kind": ("sinusoid",)}
@@ -254,10 +262,31 @@ class ReferenceConfig(Config):
     position: np.ndarray | None = option(
         "hold: constant position [rad]", JOINTS, joints(), only={"kind": ("hold",)}, derived="q0"
     )
+    harmonics: int | None = option(
+        "excitation: number of harmonics of the Fourier series [-]",
+        (int,),
+        only={"kind": ("excitation",)},
+    )
+    candidates: int | None = option(
+        "excitation: seeded candidates the lowest condition number is chosen from [-]",
+        (int,),
+        only={"kind": ("excitation",)},
+    )
+    seed: int | None = option(
+        "excitation: seed of the candidates [-]", (int,), only={"kind": ("excitation",)}
+    )
 
     @classmethod
     def defaults(cls, robot: Any) -> dict[str, Any]:
-        generic = {"kind": "sinusoid", "omega": 1.0, "amplitude": 0.3, "phase": 0.0}
+        generic = {
+            "kind": "sinusoid",
+            "omega": 1.0,
+            "amplitude": 0.3,
+            "phase": 0.0,
+            "harmonics": 5,
+            "candidates": 16,
+            "seed": 0,
+        }
         if paper.is_paper_arm(robot):
             return {**generic, **paper.REFERENCE}
         return generic
@@ -267,13 +296,17 @@ class ReferenceConfig(Config):
             raise ConfigError("reference.goal", "a quintic reference needs its goal")
         if self.kind == "waypoints" and self.file is None:
             raise ConfigError("reference.file", "a waypoints reference needs its CSV file")
+        if self.kind == "excitation" and not (self.harmonics or 0) >= 1:
+            raise ConfigError("reference.harmonics", "must be at least 1")
+        if self.kind == "excitation" and not (self.candidates or 0) >= 1:
+            raise ConfigError("reference.candidates", "must be at least 1")
 
 
 def _omega(key: str, value: Any, context: Context) -> float | np.ndarray:
     """ω: one positive number for the paper's reference, one per joint for a sinusoid."""
-    if context.values.get("kind") == "paper":
+    if context.values.get("kind") in ("paper", "excitation"):
         if isinstance(value, list):
-            raise ConfigError(key, f"the paper's reference (20) takes one ω, got {value!r}")
+            raise ConfigError(key, f"this reference takes one ω, got {value!r}")
         return number("positive")(key, value, context)
     return joints("positive")(key, value, context)
 

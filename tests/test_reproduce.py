@@ -105,8 +105,12 @@ def test_higher_torque_says_trade_off_or_dominated():
 
 
 # -- claims on made-up metrics ------------------------------------------------------------
-def _metrics(error=(0.05, 0.01), peak=(500.0, 150.0), variation=(900.0, 300.0)):
+def _metrics(error=(0.05, 0.01), peak=(500.0, 150.0), variation=(900.0, 300.0), tail=None):
     return {
+        "peak_torque_initial": list(peak),
+        "peak_torque_transient": [0.9 * p for p in peak],
+        "peak_torque_tail": list(tail or [0.8 * p for p in peak]),
+        "rms_torque_tail": [0.5 * p for p in (tail or peak)],
         "status": "ok",
         "duration": 20.0,
         "max_abs_error_tail": list(error),
@@ -121,7 +125,7 @@ def _study_metrics():
     return {
         "case_a": _metrics(error=(0.045, 0.011), variation=(800.0, 250.0)),
         "case_b": _metrics(error=(0.0452, 0.023), variation=(850.0, 297.0)),
-        "case_c": _metrics(error=(0.03, 0.006), peak=(2300.0, 1600.0)),
+        "case_c": _metrics(error=(0.03, 0.006), peak=(2300.0, 1600.0), tail=(400.0, 120.0)),
         "step": _metrics(error=(0.01, 0.005)),
         "initial_positions": _metrics(error=(0.07, 0.011)),
         "lambda_min_70": _metrics(error=(0.165, 0.062)),
@@ -144,7 +148,11 @@ def test_every_claim_from_made_up_metrics():
     assert verdicts["compensation_improves"].status == CAVEAT
     assert "not lower on joint 1" in verdicts["compensation_improves"].note
     assert verdicts["case_b_tracks"].status == REPRODUCED
-    assert verdicts["compared_tradeoff"].status == REPRODUCED
+    # 2300 against 500 at t = 0; the tail's (400, 120) N m are both the proposed law's
+    assert verdicts["compared_tradeoff_transient"].status == REPRODUCED
+    assert "4.60x" in verdicts["compared_tradeoff_transient"].note
+    assert verdicts["compared_tradeoff_steady"].status == NOT_REPRODUCED
+    assert "no trade-off" in verdicts["compared_tradeoff_steady"].note
     assert verdicts["domain_of_attraction"].status == CAVEAT  # 0.07: 17 % over 0.06
 
 
@@ -164,8 +172,9 @@ def test_missing_or_diverged_runs_are_not_reproduced():
     metrics["case_c"]["status"] = "diverged"
     verdicts = {c.claim.key: c.verdict for c in evaluate_claims(metrics)}
     assert verdicts["step"].status == NOT_REPRODUCED and "step missing" in verdicts["step"].note
-    assert verdicts["compared_tradeoff"].status == NOT_REPRODUCED
-    assert "case_c diverged" in verdicts["compared_tradeoff"].note
+    for key in ("compared_tradeoff_transient", "compared_tradeoff_steady"):
+        assert verdicts[key].status == NOT_REPRODUCED
+        assert "case_c diverged" in verdicts[key].note
     assert verdicts["uub"].status == REPRODUCED  # the others are unaffected
 
 
@@ -233,7 +242,10 @@ def test_reproduce_writes_the_report_and_its_figures(quick):
 def test_report_verdicts_are_the_computed_ones(quick):
     _, out, study = quick
     lines = (out / "reproduction.md").read_text().splitlines()
-    start = lines.index("| # | claim | paper | measured | verdict | why | settings |")
+    start = lines.index(
+        "| # | claim | paper | measured | verdict | at λ_min = 1 / 3 / 10 / 25 / 70 | why "
+        "| settings |"
+    )
     rows = [_cells(line) for line in lines[start + 2 : start + 2 + len(CLAIMS)]]
     expected = evaluate_claims(study.metrics())
     assert len(rows) == len(CLAIMS)
@@ -241,8 +253,9 @@ def test_report_verdicts_are_the_computed_ones(quick):
         assert row[3] == item.verdict.measured
         assert row[4].strip("*") == item.verdict.status
         for name in item.claim.runs:
-            assert f"`{study.runs[name].command}`" in row[6]
-        assert "λ_min = " in row[6]
+            assert f"`{study.runs[name].command}`" in row[7]
+        assert "λ_min = " in row[7]
+        assert row[5].startswith(("yes", "no", "caveat", "- (its run fixes λ_min)"))
 
 
 def test_report_runs_table_has_every_run_and_joint(quick):

@@ -17,7 +17,17 @@ from ..errors import ArsmcError, SimulationDivergedError
 
 __all__ = ["build_parser", "main"]
 
-COMMANDS = ("robots", "simulate", "view", "sweep", "compare", "reproduce", "show", "gains")
+COMMANDS = (
+    "robots",
+    "simulate",
+    "view",
+    "sweep",
+    "compare",
+    "reproduce",
+    "show",
+    "gains",
+    "identify",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

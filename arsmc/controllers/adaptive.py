@@ -23,8 +23,10 @@ BASES = ("auto", "paper", "base", "base-split")
 
 def _theta0(key: str, value: Any, context: Any) -> Any:
     if isinstance(value, str):
-        if value != "nominal":
-            raise ConfigError(key, f"expected a list or 'nominal', got '{value}'")
+        if value != "nominal" and not value.endswith(".json"):
+            raise ConfigError(
+                key, f"expected a list, 'nominal' or an identification.json, got '{value}'"
+            )
         return value
     return parameters()(key, value, context)
 
@@ -49,7 +51,9 @@ class SlidingConfig(LawConfig):
     beta: np.ndarray = option("diagonal of β [1/s^2]", JOINTS, joints("positive"))
     basis: str = option("coordinates of θ̂: auto | paper | base | base-split", TEXT, choice(*BASES))
     theta0: Any = option(
-        "θ̂(0): a list, or 'nominal' (the URDF's times theta0_scale)", (list, str), _theta0
+        "θ̂(0): a list, 'nominal' (the URDF's times theta0_scale) or an identification.json",
+        (list, str),
+        _theta0,
     )
     theta0_scale: float | None = option(
         "factor on the nominal θ̂(0) [-]",
@@ -93,6 +97,30 @@ def parameter_basis(robot, name: str) -> ParameterBasis:
     raise ConfigError("controller.basis", f"expected one of {', '.join(BASES)}, got '{name}'")
 
 
+def identified_theta0(path: str, basis: ParameterBasis) -> np.ndarray:
+    """θ̂(0) from the ``identification.json`` of ``arsmc identify``, in the same basis."""
+    import json
+    from pathlib import Path
+
+    file = Path(path)
+    if not file.is_file():
+        raise ConfigError("controller.theta0", f"no such file: {file}")
+    try:
+        data = json.loads(file.read_text())
+        names, values = data["names"], data["base_parameters"]
+    except (ValueError, KeyError, TypeError):
+        raise ConfigError(
+            "controller.theta0", f"{file}: not an identification.json of arsmc identify"
+        ) from None
+    if list(names) != list(basis.names):
+        raise ConfigError(
+            "controller.theta0",
+            f"{file}: identified in another basis ({data.get('basis')}, {len(names)} "
+            f"parameters) than the controller's ({basis.name}, {basis.size})",
+        )
+    return np.asarray(values, dtype=float)
+
+
 class AdaptiveSliding(Controller):
     """Base of ``arsmc``, ``compared`` and ``slotine-li``.
 
@@ -127,7 +155,9 @@ class AdaptiveSliding(Controller):
         self.surface = SlidingSurface(config.Lambda, config.beta, batch)
         self.regressor = BasisRegressor(robot.model, basis, batch, config.coulomb_smoothing)
         if theta0 is None:
-            if isinstance(config.theta0, str):  # "nominal": the URDF's values, scaled
+            if isinstance(config.theta0, str) and config.theta0.endswith(".json"):
+                theta0 = identified_theta0(config.theta0, basis)
+            elif isinstance(config.theta0, str):  # "nominal": the URDF's values, scaled
                 theta0 = basis.values * config.theta0_scale
             else:
                 theta0 = config.theta0

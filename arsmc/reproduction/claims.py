@@ -12,10 +12,10 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from .beyond import tradeoff_claims
 from .verdicts import (
     NOT_REPRODUCED,
     Verdict,
-    higher_torque,
     lower_everywhere,
     numbers,
     within_bound,
@@ -124,12 +124,6 @@ def _better(a: Metrics, b: Metrics) -> Verdict:
     )
 
 
-def _tradeoff(c: Metrics, a: Metrics) -> Verdict:
-    return higher_torque(
-        c["peak_torque"], a["peak_torque"], c["max_abs_error_tail"], a["max_abs_error_tail"]
-    )
-
-
 _BOUND_TEXT = f"|e1| <= {PAPER_BOUND[0]}, |e2| <= {PAPER_BOUND[1]} rad"
 _LIMITS_TEXT = "within 200 / 15 N m"
 
@@ -203,14 +197,7 @@ CLAIMS: tuple[Claim, ...] = (
         ("case_b",),
         _bound,
     ),
-    Claim(
-        "compared_tradeoff",
-        "The compared method must trade torque for ultimate bound: its torques are larger.",
-        "§7",
-        "weak: torque / bound trade-off",
-        ("case_c", "case_a"),
-        _tradeoff,
-    ),
+    *tradeoff_claims(Claim),
     Claim(
         "domain_of_attraction",
         "A wide domain of attraction: from q(0) = (4, 5) rad (table 2) the error still "

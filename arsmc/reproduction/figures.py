@@ -7,6 +7,7 @@ from pathlib import Path
 
 from ..plots import paper_figures as pf
 from ..plots._figure import DPI, save_figure
+from .beyond import figure_lambda_sweep, figure_long_run
 from .claims import PAPER_BOUND
 from .study import Study
 
@@ -112,6 +113,24 @@ FIGURES: tuple[ReportFigure, ...] = (
         "(tracking_and_sliding.png); arsmc simulate scenarios/paper_observer.toml "
         "(perturbation.png)",
     ),
+    ReportFigure(
+        "extra_lambda_sweep.png",
+        "λ_min sweep",
+        "Not in the paper: the tail max abs e of every run of the proposed law against "
+        "λ_min = 1, 3, 10, 25, 70, with the paper's bound dashed (docs/decisions.md §2)",
+        ("case_a",),
+        "arsmc simulate scenarios/paper_case_a.toml --set controller.lambda_min=V, for each V",
+    ),
+    ReportFigure(
+        "extra_long_run.png",
+        "Case (a) over 80 s",
+        "Not in the paper: θ̂ / θ, the smallest eigenvalue of M̂(q, θ̂) and the error per "
+        "10 s window over 80 s, with the published law (solid) and with θ̂ kept physically "
+        "consistent (dashed, controller.physical = true)",
+        ("long",),
+        "arsmc simulate scenarios/paper_case_a.toml --set simulator.duration=80 "
+        "[--set controller.physical=true] (parameters.png)",
+    ),
 )
 """The report's figures, in order."""
 
@@ -137,9 +156,15 @@ def write_figures(study: Study, folder: str | Path, dpi: int = DPI) -> list[Path
             r["case_a"], r["lambda_min_70"], PAPER_BOUND
         ),
         "extra_observer.png": lambda: pf.figure_observer(r["case_a"], r["observer"]),
+        "extra_lambda_sweep.png": lambda: (
+            figure_lambda_sweep(study.lambda_sweep, PAPER_BOUND) if study.lambda_sweep else None
+        ),
+        "extra_long_run.png": lambda: figure_long_run(r["long"], r.get("long_physical")),
     }
     written = []
     for figure in FIGURES:
         if all(name in r for name in figure.runs):
-            written.append(save_figure(makers[figure.file](), folder / figure.file, dpi))
+            drawn = makers[figure.file]()
+            if drawn is not None:
+                written.append(save_figure(drawn, folder / figure.file, dpi))
     return written

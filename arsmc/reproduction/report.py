@@ -15,6 +15,13 @@ from ..atomic import write_text
 from ..plots._figure import DPI
 from ..result import SimulationResult
 from ..tables import metrics_table
+from .beyond import (
+    LAMBDA_SWEEP,
+    beyond_section,
+    lambda_cell,
+    lambda_section,
+    lambda_verdicts,
+)
 from .claims import PAPER_BOUND, ClaimResult, evaluate_claims
 from .figures import FIGURES, write_figures
 from .study import QUICK_DURATION, Study, StudyRun
@@ -68,6 +75,12 @@ def run_settings(run: StudyRun, result: SimulationResult) -> str:
 
 
 def _claims_section(study: Study, claims: list[ClaimResult]) -> list[str]:
+    sweep_header = " / ".join(f"{v:g}" for v in LAMBDA_SWEEP)
+    by_lambda = (
+        lambda_verdicts(study.lambda_sweep, study.metrics(), evaluate_claims)
+        if study.lambda_sweep
+        else {}
+    )
     lines = [
         "## Claims",
         "",
@@ -76,10 +89,12 @@ def _claims_section(study: Study, claims: list[ClaimResult]) -> list[str]:
         "is within it and *reproduced with a caveat* within 20 % over it (the paper calls "
         "its bound approximate); torque limits with a caveat when exceeded for at most 5 % "
         f"of the run; comparisons joint by joint. Tail: the last {100 * _tail(study):.0f} % "
-        "of each run.",
+        "of each run. The λ_min column judges the claim again with every run of the "
+        "proposed law at each λ_min of the sweep (yes / caveat / no); a verdict that "
+        "holds only at some says so.",
         "",
-        "| # | claim | paper | measured | verdict | why | settings |",
-        "|---|---|---|---|---|---|---|",
+        f"| # | claim | paper | measured | verdict | at λ_min = {sweep_header} | why | settings |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for number, item in enumerate(claims, start=1):
         claim, verdict = item.claim, item.verdict
@@ -94,6 +109,7 @@ def _claims_section(study: Study, claims: list[ClaimResult]) -> list[str]:
             claim.paper_value,
             verdict.measured,
             _MARK[verdict.status],
+            lambda_cell(claim.key, claim.runs, by_lambda) if by_lambda else "-",
             verdict.note,
             settings,
         ]
@@ -136,6 +152,18 @@ def _lambda_section(study: Study, claims: list[ClaimResult]) -> list[str]:
     ]
 
 
+def _sweep_section(study: Study, claims: list[ClaimResult]) -> list[str]:
+    if not study.lambda_sweep:
+        return []
+    by_lambda = lambda_verdicts(study.lambda_sweep, study.metrics(), evaluate_claims)
+    keys = [c.claim.key for c in claims if any(n in study.lambda_sweep[1.0] for n in c.claim.runs)]
+    return [
+        *lambda_section(study.lambda_sweep, by_lambda, keys, PAPER_BOUND),
+        f'The sweep took {study.lambda_sweep_time:.0f} s; its figure is "λ_min sweep" below.',
+        "",
+    ]
+
+
 def _runs_section(study: Study) -> list[str]:
     names = list(study.results)
     table = metrics_table(
@@ -166,6 +194,8 @@ def _figures_section(study: Study, folder: str) -> list[str]:
     ]
     for figure in FIGURES:
         if not all(name in study.results for name in figure.runs):
+            continue
+        if figure.file == "extra_lambda_sweep.png" and not study.lambda_sweep:
             continue
         lines += [
             f"### {figure.title}",
@@ -261,6 +291,8 @@ def render_report(
     body = (
         _claims_section(study, claims)
         + _lambda_section(study, claims)
+        + _sweep_section(study, claims)
+        + beyond_section(study.results)
         + _runs_section(study)
         + _figures_section(study, folder)
         + _decisions(study)

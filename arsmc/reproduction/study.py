@@ -10,55 +10,17 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from ..experiment import simulate
 from ..result import SimulationResult
-from ..scenario import apply_overrides, paper_scenario, resolve
+from .beyond import BEYOND_RUNS, run_lambda_sweep, torque_windows
+from .study_run import QUICK_DURATION, StudyRun
 
 __all__ = ["QUICK_DURATION", "RUNS", "Study", "StudyRun", "extra_metrics", "run_study"]
-
-QUICK_DURATION = 1.0
-"""Simulated time of every run with ``quick`` [s] (for tests: verdicts mean little)."""
-
-
-@dataclass(frozen=True)
-class StudyRun:
-    """One run of the reproduction.
-
-    Attributes:
-        name: Key of the run (claims and figures refer to it).
-        title: What it is, for the report.
-        case: The paper's case it starts from: ``a``, ``b`` or ``c``.
-        file: The shipped scenario file (under ``scenarios/``) holding ``case`` plus
-            ``file_overrides``.
-        file_overrides: What that file changes from the case.
-        extra_overrides: ``--set`` overrides on top of the file.
-    """
-
-    name: str
-    title: str
-    case: str
-    file: str
-    file_overrides: tuple[str, ...] = ()
-    extra_overrides: tuple[str, ...] = ()
-
-    def scenario(self, quick: bool = False) -> dict[str, Any]:
-        """The resolved scenario of this run (``quick``: :data:`QUICK_DURATION` long)."""
-        overrides = list(self.file_overrides + self.extra_overrides)
-        if quick:
-            overrides.append(f"simulator.duration={QUICK_DURATION}")
-        return resolve(apply_overrides(paper_scenario(self.case), overrides))
-
-    @property
-    def command(self) -> str:
-        """The command that reruns this scenario alone."""
-        sets = "".join(f" --set {o.replace(' ', '')}" for o in self.extra_overrides)
-        return f"arsmc simulate scenarios/{self.file}{sets}"
-
 
 RUNS: tuple[StudyRun, ...] = (
     StudyRun(
@@ -99,8 +61,9 @@ RUNS: tuple[StudyRun, ...] = (
         "paper_observer.toml",
         ("controller.estimator='observer'", "controller.observer_gain=100.0"),
     ),
+    *BEYOND_RUNS,
 )
-"""The runs of the reproduction, in report order."""
+"""The runs of the reproduction, in report order: the paper's, then those beyond it."""
 
 
 def extra_metrics(result: SimulationResult, threshold: float = 10.0) -> dict[str, list]:
@@ -119,6 +82,7 @@ def extra_metrics(result: SimulationResult, threshold: float = 10.0) -> dict[str
         "max_torque_step": steps.max(axis=0).tolist(),
         "torque_steps_over_10": (steps > threshold).sum(axis=0).astype(int).tolist(),
         "peak_disturbance": np.abs(result.disturbance[finite]).max(axis=0).tolist(),
+        **torque_windows(result),
     }
 
 
@@ -132,6 +96,9 @@ class Study:
         runtimes: Wall-clock time of each run [s].
         quick: Whether the runs were shortened.
         total_time: Wall-clock time of all runs [s].
+        lambda_sweep: The proposed law's runs at every λ_min of the sweep, by λ_min and
+            run name (:func:`~.beyond.run_lambda_sweep`); empty if not run.
+        lambda_sweep_time: Wall-clock time of the sweep [s].
     """
 
     runs: dict[str, StudyRun]
@@ -139,6 +106,8 @@ class Study:
     runtimes: dict[str, float]
     quick: bool = False
     total_time: float = 0.0
+    lambda_sweep: dict = field(default_factory=dict)
+    lambda_sweep_time: float = 0.0
 
     def metrics(self) -> dict[str, dict[str, Any]]:
         """Metrics by run name (what the claims read)."""
@@ -149,6 +118,7 @@ def run_study(
     quick: bool = False,
     progress: Callable[[StudyRun], Callable[[int, int], None] | None] | None = None,
     runs: Sequence[StudyRun] = RUNS,
+    lambda_sweep: bool = True,
 ) -> Study:
     """Run every study run in order; a diverged run is kept, marked, not raised.
 
@@ -157,6 +127,7 @@ def run_study(
         progress: Gives each run's ``progress(step, steps)`` callback (or None); its
             ``close()``, if any, is called when the run ends.
         runs: The runs (default: all of :data:`RUNS`).
+        lambda_sweep: Also rerun the proposed law's runs at every λ_min of the sweep.
     """
     scenarios = {run.name: run.scenario(quick) for run in runs}  # check all before running
     results, runtimes = {}, {}
@@ -174,6 +145,8 @@ def run_study(
                 close()
         runtimes[run.name] = time.perf_counter() - begin
         results[run.name].metrics.update(extra_metrics(results[run.name]))
-    return Study(
-        {run.name: run for run in runs}, results, runtimes, quick, time.perf_counter() - start
-    )
+    by_name = {run.name: run for run in runs}
+    sweep, sweep_time = {}, 0.0
+    if lambda_sweep:
+        sweep, sweep_time = run_lambda_sweep(by_name, results, quick, extra_metrics, progress)
+    return Study(by_name, results, runtimes, quick, time.perf_counter() - start, sweep, sweep_time)

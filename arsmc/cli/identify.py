@@ -1,0 +1,88 @@
+"""``arsmc identify``: base parameters from a saved run or a CSV log."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..errors import ConfigError
+from ..identification import identify, identify_result, read_log, write_identification
+from .common import output_folder
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    parser = sub.add_parser(
+        "identify",
+        help="estimate the base parameters from a saved run or a CSV log",
+        description=(
+            "Estimate the robot's base parameters by weighted least squares on filtered "
+            "accelerations and write DIR/identification.json (base_parameters, std, "
+            "condition_number and, for a simulated run, relative_error against the plant's "
+            "true parameters). INPUT is RESULT.npz (arsmc simulate; its [sensors] "
+            "encoders and noise are applied to the logged joints) or a CSV log with a "
+            "header and the columns t, q1..qn, dq1..dqn, tau1..taun (then --robot names "
+            "the arm)."
+        ),
+    )
+    parser.add_argument("input", type=Path, metavar="INPUT", help="RESULT.npz or LOG.csv")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="output folder (default: the input's folder)",
+    )
+    parser.add_argument(
+        "--robot",
+        default=None,
+        metavar="SOURCE",
+        help="CSV logs: the arm (URDF path or a name of arsmc robots)",
+    )
+    parser.add_argument(
+        "--cutoff",
+        type=float,
+        default=5.0,
+        metavar="HZ",
+        help="cut-off of the zero-phase low-pass filter [Hz] (default 5)",
+    )
+    parser.add_argument(
+        "--ideal-sensors",
+        action="store_true",
+        help="RESULT.npz: use the logged joints as they are, without the [sensors] section",
+    )
+    parser.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if not (args.cutoff > 0):
+        raise ConfigError("--cutoff", f"must be positive, got {args.cutoff}")
+    out = output_folder(args.out or args.input.parent)
+    if args.input.suffix == ".csv":
+        if args.robot is None:
+            raise ConfigError("--robot", "a CSV log needs the arm it was recorded on")
+        from ..parameters import base_parameters
+        from ..robot import load_robot
+
+        robot = load_robot(args.robot)
+        t, q, dq, tau = read_log(args.input, robot.nv)
+        result = identify(robot, base_parameters(robot), t, q, dq, tau, cutoff=args.cutoff)
+    else:
+        from ..result import SimulationResult
+
+        result = identify_result(
+            SimulationResult.load(args.input), cutoff=args.cutoff, sensors=not args.ideal_sensors
+        )
+    path = write_identification(result, out)
+    if not args.quiet:
+        print(
+            f"{len(result.names)} base parameters ({result.basis} basis) from "
+            f"{result.samples} samples, filter {result.cutoff:g} Hz; condition number "
+            f"{result.condition_number:.4g}"
+        )
+        if result.relative_error is not None:
+            print(
+                f"relative error against the plant's true parameters: {result.relative_error:.4g}"
+            )
+        print(f"wrote {path}")
+    return 0
