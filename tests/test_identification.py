@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from arsmc.cli import main
-from arsmc.errors import ConfigError
 from arsmc.controllers.adaptive import parameter_basis as resolve_basis
+from arsmc.errors import ConfigError
 from arsmc.experiment import build, simulate
 from arsmc.identification import excitation, identify, measured_signals, write_identification
 from arsmc.parameters import base_parameters
@@ -114,18 +114,17 @@ def test_theta0_from_identification_shortens_the_transient(payload_identificatio
     """panda_payload with the reference's initial velocity (so only the parameter error
     drives the error): θ̂(0) from identification against the URDF's, over 2 s."""
     _, _, path, _ = payload_identification
+    base = tomllib.loads((SCENARIOS / "panda_payload.toml").read_text())
+    base["plant"]["dq0"] = 0.3
+    base["simulator"] = {"duration": 2.0}
     for law in ("slotine-li", "arsmc"):
         errors = []
         for start in ("nominal", str(path)):
-            run = simulate(
-                SCENARIOS / "panda_payload.toml",
-                overrides=[
-                    f"controller.name='{law}'",
-                    f"controller.theta0='{start}'",
-                    "plant.dq0=0.3",
-                    "simulator.duration=2.0",
-                ],
-            )
+            controller = {k: v for k, v in base["controller"].items() if k != "theta0_scale"}
+            controller.update(name=law, theta0=start)
+            if start == "nominal":
+                controller["theta0_scale"] = 1.0
+            run = simulate(resolve({**base, "controller": controller}))
             errors.append(np.abs(run.error).max())
         assert errors[1] < 0.2 * errors[0], (law, errors)
 
