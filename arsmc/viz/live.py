@@ -35,6 +35,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
+from scipy.ndimage import maximum_filter1d
 
 from ..errors import ConfigError, ViewerError
 from ..robot import Robot
@@ -483,9 +484,8 @@ class LiveStream:
         readout["behind"] = self.pacer is not None and not self.pacer.kept_up
         e = self._errors(q, q_d)
         tau = np.asarray(tau, dtype=float)
-        first = np.searchsorted(t, t[keep] - PEAK_WINDOW)
-        e_max = np.array([_peak(e[a : b + 1]) for a, b in zip(first, keep, strict=True)])
-        tau_max = np.array([_peak(tau[a : b + 1]) for a, b in zip(first, keep, strict=True)])
+        e_max = _trailing_peaks(t, e, keep)
+        tau_max = _trailing_peaks(t, tau, keep)
         readout["timeline"] = {
             "t": float_array(t[keep]),
             "e": float_array(e[keep]),
@@ -588,6 +588,24 @@ def _peak(rows: np.ndarray) -> np.ndarray:
     finite = np.isfinite(rows)
     out = np.where(finite, rows, -np.inf).max(axis=0, initial=-np.inf)
     return np.where(np.isfinite(out), out, np.nan)
+
+
+def _trailing_peaks(t: np.ndarray, rows: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    """max |x| over the last PEAK_WINDOW seconds before each kept sample (frames, nv).
+
+    The samples between two frames are reduced first, then the frames of the window;
+    frames are evenly spaced (an animation's), so the window is a fixed count of them.
+    """
+    magnitude = np.abs(np.asarray(rows, dtype=float))
+    magnitude[~np.isfinite(magnitude)] = -np.inf
+    starts = np.concatenate([[0], keep[:-1] + 1])
+    starts = np.minimum(starts, keep)  # a frame's own sample at least
+    blocks = np.maximum.reduceat(magnitude, starts, axis=0)
+    blocks = np.maximum(blocks, magnitude[keep])
+    spacing = np.median(np.diff(t[keep])) if len(keep) > 1 else PEAK_WINDOW
+    size = max(1, int(round(PEAK_WINDOW / spacing))) if spacing > 0 else 1
+    peaks = maximum_filter1d(blocks, size=size, axis=0, mode="nearest", origin=(size - 1) // 2)
+    return np.where(np.isfinite(peaks), peaks, np.nan)
 
 
 def _css(color: tuple[float, float, float]) -> str:
