@@ -3,6 +3,7 @@
     pip install 'arsmc[mujoco]'
     python examples/mujoco_loop.py [SCENARIO.toml] [--set KEY=VALUE ...] [--out DIR]
     arsmc show DIR/result.npz && arsmc view DIR/result.npz
+    python examples/mujoco_loop.py --live --realtime   # watch it in the browser as it runs
 
 MuJoCo loads the scenario's URDF itself (geometry dropped, the joints arsmc locks made
 fixed, contacts and joint limits off, the plant's viscous damping, RK4 at
@@ -12,11 +13,18 @@ force until the next sample: exactly what a robot's loop does (docs/deploy.md). 
 scenario's disturbance and Coulomb friction, if any, are applied as joint forces held
 over each MuJoCo step. The run is saved as a ``result.npz`` that ``arsmc show`` and
 ``arsmc view`` read.
+
+With ``--live`` the loop shows MuJoCo's arm in arsmc's live viewer while it runs: it
+draws the robot once (``viewer.stream``), hands over each sample
+(``viewer.publish(t, q, q_d, tau)``, a few microseconds), and leaves a replay of the
+whole run at the end (``viewer.finish``); ``--realtime`` or ``--speed X`` pace the loop
+to the wall clock (docs/viewer.md).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -65,8 +73,12 @@ def mujoco_model(robot, damping, dt: float):
     return model, np.array(order), np.array(addresses)
 
 
-def run(scenario=None, overrides=(), duration: float | None = None):
-    """Run a scenario's digital controller on MuJoCo; the :class:`SimulationResult`."""
+def run(scenario=None, overrides=(), duration: float | None = None, live=None, speed=None):
+    """Run a scenario's digital controller on MuJoCo; the :class:`SimulationResult`.
+
+    ``live``: an :class:`arsmc.viz.LiveViewer` to show the run in while it runs, paced
+    to ``speed`` times real time if given.
+    """
     import mujoco
 
     resolved = load_scenario(scenario, list(overrides))
@@ -81,6 +93,19 @@ def run(scenario=None, overrides=(), duration: float | None = None):
     data.qvel[dofs] = experiment.dq0[0]
     mujoco.mj_forward(model, data)
     digital.reset(experiment.q0[0], experiment.dq0[0])
+    if live is not None:
+        from arsmc.viz.live import default_error_bound
+
+        bound, name = default_error_bound(robot)
+        live.stream(
+            robot,
+            q0=experiment.q0[0],
+            reference=experiment.reference.sample,
+            duration=duration or settings.duration,
+            speed=speed,
+            error_bound=bound,
+            bound_name=name,
+        )
 
     every = settings.control_every
     steps = round((duration or settings.duration) / settings.dt)
@@ -102,6 +127,8 @@ def run(scenario=None, overrides=(), duration: float | None = None):
         rec["q"][0, k], rec["dq"][0, k], rec["tau"][0, k] = q, dq, tau
         rec["S"][0, k] = digital.last["S"]
         reference[k] = digital.sampled.ref
+        if live is not None:
+            live.publish(t, q, q_d=reference[k, 0], tau=tau)
         if k == n - 1:
             break
         for _ in range(every):
@@ -136,6 +163,8 @@ def run(scenario=None, overrides=(), duration: float | None = None):
     )
     result = to_result(experiment, trajectory)
     result.info["plant"] = f"MuJoCo {mujoco.__version__}, RK4 at {settings.dt:g} s"
+    if live is not None:
+        live.finish(result, "diverged" if result.status == "diverged" else "done")
     return result
 
 
@@ -144,6 +173,10 @@ def main() -> None:
     parser.add_argument("scenario", nargs="?", default=None, help="scenario TOML (default: below)")
     parser.add_argument("--set", dest="overrides", action="append", default=[])
     parser.add_argument("--out", type=Path, default=Path("out/mujoco_loop"))
+    parser.add_argument("--live", action="store_true", help="watch the run in the browser")
+    parser.add_argument("--realtime", action="store_true", help="with --live: real time")
+    parser.add_argument("--speed", type=float, help="with --live: X times real time")
+    parser.add_argument("--port", type=int, help="with --live: the viewer's web port")
     args = parser.parse_args()
     overrides = args.overrides
     if args.scenario is None:
@@ -158,8 +191,26 @@ def main() -> None:
             "plant.q0=[1.5707963267948966, 1.0]",
             *overrides,
         ]
-    result = run(args.scenario, overrides)
-    path = result.save(args.out / "result.npz")
+    speed = 1.0 if args.realtime else args.speed
+    if not args.live:
+        if speed is not None:
+            parser.error("--realtime and --speed need --live")
+        report(run(args.scenario, overrides), args.out)
+        return
+    from arsmc.viz import start_viewer
+
+    with start_viewer(port=args.port) as viewer:
+        print(f"live viewer: open {viewer.url} in a browser", flush=True)
+        report(run(args.scenario, overrides, live=viewer, speed=speed), args.out)
+        if viewer.live is not None and viewer.live.pace is not None:
+            print(f"live: {viewer.live.pace}")
+        print(f"replaying the whole run at {viewer.url}; Ctrl-C to stop", flush=True)
+        with contextlib.suppress(KeyboardInterrupt):
+            viewer.wait()
+
+
+def report(result, out: Path) -> None:
+    path = result.save(out / "result.npz")
     print(
         f"{result.info['plant']}: {result.status}, max |e| tail = "
         f"{np.round(result.metrics['max_abs_error_tail'], 5).tolist()} rad"

@@ -9,6 +9,7 @@ page against one of the same view with nothing in it; the process table.
 from __future__ import annotations
 
 import asyncio
+import importlib.util
 import os
 import signal
 import subprocess
@@ -210,6 +211,37 @@ def test_simulate_paced_to_real_time_takes_the_wall_time(viewer):
     wall = time.perf_counter() - start
     assert wall > 0.5  # 1 s simulated at 2x real time
     assert viewer.live.pacer is not None and viewer.live.pacer.speed == 2.0
+
+
+def test_a_digital_controller_loop_on_mujoco_streams_through_the_same_viewer(viewer):
+    pytest.importorskip("mujoco", reason="MuJoCo is the optional extra 'mujoco'")
+    example = Path(__file__).resolve().parents[1] / "examples" / "mujoco_loop.py"
+    spec = importlib.util.spec_from_file_location("mujoco_loop_live", example)
+    loop = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(loop)
+    overrides = [
+        "plant.coulomb=[0, 0]",
+        "plant.disturbance=none",
+        "simulator.mode=sampled",
+        "simulator.duration=1",
+        "controller.estimator=observer",
+        "controller.Kp=[40, 20]",
+        "controller.KD=[0.45, 0.2]",
+    ]
+    plain = loop.run(None, overrides)
+    listener = Listener(viewer.port)
+    try:
+        watched = loop.run(None, overrides, live=viewer, speed=2.0)  # 1 s at 2x: 0.5 s
+        time.sleep(0.3)
+    finally:
+        listener.close()
+    np.testing.assert_array_equal(watched.q, plain.q)  # watching changes nothing
+    stream = viewer.live
+    assert stream.frames >= 5 and stream.error is None and stream.pacer.kept_up
+    assert listener.of("set_transform", "/arsmc/ghost/")
+    assert listener.of("set_animation")
+    final = listener.of("set_property", READOUT_PATH)[-1][1]["value"]
+    assert final["status"] == "done" and final["tau_limit"] == pytest.approx([200.0, 15.0])
 
 
 # -- the command line -------------------------------------------------------------------

@@ -603,7 +603,7 @@ def _trailing_peaks(t: np.ndarray, rows: np.ndarray, keep: np.ndarray) -> np.nda
     blocks = np.maximum.reduceat(magnitude, starts, axis=0)
     blocks = np.maximum(blocks, magnitude[keep])
     spacing = np.median(np.diff(t[keep])) if len(keep) > 1 else PEAK_WINDOW
-    size = max(1, int(round(PEAK_WINDOW / spacing))) if spacing > 0 else 1
+    size = max(1, round(float(PEAK_WINDOW / spacing))) if spacing > 0 else 1
     peaks = maximum_filter1d(blocks, size=size, axis=0, mode="nearest", origin=(size - 1) // 2)
     return np.where(np.isfinite(peaks), peaks, np.nan)
 
@@ -681,7 +681,9 @@ def default_error_bound(robot: Robot) -> tuple[np.ndarray | None, str]:
     The paper's arm has the paper's published ultimate bound (|e1| <= 0.06 rad,
     |e2| <= 0.03 rad); no other arm has a bound by default.
     """
-    if robot.name == "kelly_2dof" and robot.nv == 2:
+    from ..paper import is_paper_arm
+
+    if is_paper_arm(robot) and robot.nv == 2:
         from ..reproduction.claims import PAPER_BOUND
 
         return np.asarray(PAPER_BOUND, dtype=float), "paper"
