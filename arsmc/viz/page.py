@@ -2,9 +2,9 @@
 
 The bridge (:mod:`arsmc.viz._bridge`) serves this page at ``/static/`` instead of
 meshcat's bare ``index.html``. It loads meshcat's bundled viewer from the same server,
-connects to the websocket, and draws a small panel in the top left corner: the legend
-and the **readout** (simulated time, tracking error per joint against its bound, torque
-against its limit, the pace of the run).
+connects to the websocket, and, once a live run sends its first readout, draws a small
+panel in the top left corner: the legend and the **readout** (simulated time, tracking
+error per joint against its bound, torque against its limit, the pace of the run).
 
 The readout travels as an ordinary meshcat command, ``set_property`` of the property
 ``arsmc`` on the node :data:`READOUT_PATH`; the page takes it before the viewer does.
@@ -13,8 +13,8 @@ value is either the state now (during a run) or, once the run is over, a timelin
 that the page reads at the replay's current time.
 
 The page sets ``data-arsmc-time`` (the simulated time shown) and ``data-arsmc-status``
-on ``<body>``, which is what tests read. This module imports nothing heavy: the bridge
-process loads it.
+on ``<body>``, which is what tests read. This module imports nothing but the standard
+library: the bridge process loads it.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ body { margin: 0; }
 #arsmc-panel {
   position: absolute; left: 8px; top: 8px; padding: 6px 9px; border-radius: 4px;
   font: 12px/1.35 sans-serif; color: #fff; background: rgba(0, 0, 0, 0.5);
-  pointer-events: none; min-width: 230px;
+  pointer-events: none; min-width: 230px; display: none;
 }
 #arsmc-panel .title { font-weight: bold; }
 #arsmc-panel .swatch { display: inline-block; width: 10px; height: 10px; margin-right: 6px; }
@@ -52,7 +52,7 @@ body { margin: 0; }
 <body>
 <div id="meshcat-pane"></div>
 <div id="arsmc-panel"><div class="title">arsmc live</div>
-<div id="arsmc-legend"></div><div id="arsmc-readout">waiting for the run</div></div>
+<div id="arsmc-legend"></div><div id="arsmc-readout"></div></div>
 <script type="text/javascript" src="main.min.js"></script>
 <script>
 (function () {
@@ -86,6 +86,7 @@ body { margin: 0; }
     return html;
   }
   function render(r) {
+    document.getElementById("arsmc-panel").style.display = "block";
     if (r.legend) {
       document.getElementById("arsmc-legend").innerHTML = r.legend.map(
         (item) => '<div><span class="swatch" style="background:' + item[1] + '"></span>' +
@@ -133,6 +134,7 @@ body { margin: 0; }
   try {
     viewer.connect();
   } catch (e) {
+    document.getElementById("arsmc-panel").style.display = "block";
     document.getElementById("arsmc-readout").textContent = "not connected: " + e;
   }
 })();
