@@ -28,7 +28,14 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["NativeTriples", "available", "disabled"]
+__all__ = [
+    "NativeDynamics",
+    "NativeTriples",
+    "addresses",
+    "available",
+    "disabled",
+    "dynamics_available",
+]
 
 # Joint types the C++ side rebuilds (its arsmc_arm_create), with whether they carry an axis.
 _TYPES = {
@@ -46,7 +53,8 @@ _TYPES = {
     "JointModelRevoluteUnboundedUnaligned": (11, True),
 }
 _P, _INT = ctypes.c_void_p, ctypes.POINTER(ctypes.c_int)
-_ABI = 1  # arsmc_abi_version() of the C++ side this module speaks to
+_ABI = (1, 2)  # arsmc_abi_version() of the C++ sides this module speaks to
+_DYNAMICS_ABI = 2  # from this version on: ABA, RNEA and one-run triples (arsmc.compiled)
 
 
 _enabled = True  # off inside disabled()
@@ -82,7 +90,7 @@ def _load() -> ctypes.CDLL | None:
                 warnings.warn(f"{path} does not load ({exc}); batches use composites", stacklevel=2)
                 return None
             version = getattr(lib, "arsmc_abi_version", None)
-            if version is None or version() != _ABI:
+            if version is None or version() not in _ABI:
                 warnings.warn(
                     f"{path} is a build of another version (rebuild with pip install); "
                     "batches use composites",
@@ -95,6 +103,14 @@ def _load() -> ctypes.CDLL | None:
             lib.arsmc_arm_sizes.argtypes = [_P, _INT]
             lib.arsmc_regressor_triples.restype = None
             lib.arsmc_regressor_triples.argtypes = [_P, _P, _P, ctypes.c_int, *[_P] * 5]
+            lib.dynamics = version() >= _DYNAMICS_ABI
+            if lib.dynamics:
+                lib.arsmc_arm_set_dynamics.argtypes = [_P, _P, _P]
+                for name in ("arsmc_aba", "arsmc_rnea"):
+                    getattr(lib, name).argtypes = [_P] * 5
+                    getattr(lib, name).restype = None
+                lib.arsmc_triple.argtypes = [_P] * 8
+                lib.arsmc_triple.restype = None
             return lib
     return None
 
@@ -159,6 +175,11 @@ class NativeTriples:
         self._arms.append(_Arm(lib, gravity) if gravity is not None else None)
         self._handles = [a.handle if a is not None else None for a in self._arms]
 
+    @property
+    def handles(self) -> np.ndarray:
+        """The three arms' addresses (0 for no gravity arm), for the compiled run loop."""
+        return np.array([h or 0 for h in self._handles], dtype=np.int64)
+
     @classmethod
     def create(
         cls, plus: pin.Model, free: pin.Model, gravity: pin.Model | None
@@ -220,6 +241,70 @@ class NativeTriples:
                 if not np.allclose(raw[b, slot], value, rtol=1e-12, atol=1e-12):
                     warnings.warn(
                         "the compiled batch regressor disagrees with Pinocchio; it is not used",
+                        stacklevel=3,
+                    )
+                    return False
+        return True
+
+
+def dynamics_available() -> bool:
+    """True if the extension is built with the entry points of the compiled run loop."""
+    lib = _library()
+    return lib is not None and lib.dynamics
+
+
+def addresses() -> dict[str, int]:
+    """The C addresses of ``aba``, ``rnea`` and ``triple`` (one run each), for the
+    compiled run loop, which calls them directly (:mod:`arsmc.compiled`)."""
+    lib = _library()
+    if lib is None or not lib.dynamics:
+        raise RuntimeError("the compiled run loop's entry points are not built")
+    return {
+        name: ctypes.cast(getattr(lib, f"arsmc_{name}"), ctypes.c_void_p).value
+        for name in ("aba", "rnea", "triple")
+    }
+
+
+class NativeDynamics:
+    """An arm rebuilt on the C++ side with its inertias and armature: ABA and RNEA of one
+    run by address. Build it with :meth:`create`, which checks both against Pinocchio's
+    in Python and returns None where the extension cannot serve."""
+
+    def __init__(self, lib, model: pin.Model) -> None:
+        self._arm = _Arm(lib, model)
+        parameters = np.concatenate(
+            [model.inertias[i].toDynamicParameters() for i in range(1, model.njoints)]
+        )
+        armature = np.ascontiguousarray(model.armature, dtype=float)
+        lib.arsmc_arm_set_dynamics(self._arm.handle, parameters.ctypes.data, armature.ctypes.data)
+        self.handle: int = self._arm.handle
+
+    @classmethod
+    def create(cls, model: pin.Model) -> NativeDynamics | None:
+        lib = _library()
+        if lib is None or not lib.dynamics:
+            return None
+        try:
+            arm = cls(lib, model)
+        except ValueError:
+            return None
+        return arm if arm._agrees(lib, model) else None
+
+    def _agrees(self, lib, model: pin.Model) -> bool:
+        rng = np.random.default_rng(1)
+        data = model.createData()
+        neutral = pin.neutral(model)
+        out = np.zeros(model.nv)
+        for _ in range(3):
+            q = pin.integrate(model, neutral, rng.uniform(-3, 3, model.nv))
+            v, a = rng.uniform(-2, 2, model.nv), rng.uniform(-2, 2, model.nv)
+            for name, call in (("aba", pin.aba), ("rnea", pin.rnea)):
+                getattr(lib, f"arsmc_{name}")(self.handle, *(x.ctypes.data for x in (q, v, a, out)))
+                expected = call(model, data, q, v, a)
+                if not np.allclose(out, expected, rtol=1e-10, atol=1e-10):
+                    warnings.warn(
+                        f"the compiled {name} disagrees with Pinocchio; the run loop stays in "
+                        "Python",
                         stacklevel=3,
                     )
                     return False

@@ -31,7 +31,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from . import paper
+from . import compiled, paper
 from .closed_loop import ClosedLoop
 from .config import NUMBER, TEXT, Config, option
 from .controllers.base import Controller
@@ -345,7 +345,11 @@ def run_batch(
     n_out = steps // every + 1
     rec = Recorder(B, n_out, nq, nv, nz)
     if sampled is None:
-        integrate_continuous(f, X, settings, rec, progress)
+        packs = compiled.plan(f, settings)  # one compiled loop where it serves the run
+        if packs is not None:
+            compiled.integrate_compiled(f, X, settings, rec, progress, packs)
+        else:
+            integrate_continuous(f, X, settings, rec, progress)
     else:
         integrate_sampled(f, X, settings, rec, progress, sampled)
     return rec.trajectory()

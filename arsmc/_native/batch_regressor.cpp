@@ -9,7 +9,9 @@
 //
 // C interface (loaded with ctypes), row-major arrays of doubles.
 #include <pinocchio/multibody.hpp>
+#include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/regressor.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
 
 #include <string>
 
@@ -30,7 +32,7 @@ extern "C" {
 
 // The interface's version: arsmc/native.py loads a library only if it matches (a stale
 // build from another version of this file is ignored, not called).
-int arsmc_abi_version() { return 1; }
+int arsmc_abi_version() { return 2; }
 
 // Joint types: 0-2 revolute about x, y, z; 3 revolute about ``axis``; 4-6 prismatic
 // along x, y, z; 7 prismatic along ``axis``; 8-10 continuous about x, y, z;
@@ -115,6 +117,43 @@ void arsmc_regressor_triples(void* plus, void* free, void* gravity, int batch, c
           pin::computeJointTorqueRegressor(G->model, G->data, q_b, zero, zero);
     }
   }
+}
+
+// The dynamics of an arm for the compiled run loop (arsmc/compiled.py): its inertias
+// (10 standard parameters per body, Pinocchio's toDynamicParameters order) and
+// armature. arsmc/native.py checks the rebuilt dynamics against Pinocchio's in Python.
+void arsmc_arm_set_dynamics(void* handle, const double* parameters, const double* armature) {
+  auto* arm = static_cast<Arm*>(handle);
+  for (pin::JointIndex i = 1; i < static_cast<pin::JointIndex>(arm->model.njoints); ++i) {
+    Eigen::Map<const Eigen::Matrix<double, 10, 1>> pi(parameters + 10 * (i - 1));
+    arm->model.inertias[i] = pin::Inertia::FromDynamicParameters(pi);
+  }
+  arm->model.armature = Eigen::Map<const Eigen::VectorXd>(armature, arm->model.nv);
+  arm->data = pin::Data(arm->model);
+}
+
+// One run, every argument a pointer (the compiled loop calls these by address):
+// ddq = ABA(q, v, tau); tau = RNEA(q, v, a); raw = the triple of
+// arsmc_regressor_triples for one run.
+void arsmc_aba(void* handle, const double* q, const double* v, const double* tau, double* ddq) {
+  auto* arm = static_cast<Arm*>(handle);
+  const Eigen::Index nq = arm->model.nq, nv = arm->model.nv;
+  Eigen::Map<Eigen::VectorXd>(ddq, nv) = pin::aba(
+      arm->model, arm->data, Eigen::Map<const Eigen::VectorXd>(q, nq),
+      Eigen::Map<const Eigen::VectorXd>(v, nv), Eigen::Map<const Eigen::VectorXd>(tau, nv));
+}
+
+void arsmc_rnea(void* handle, const double* q, const double* v, const double* a, double* tau) {
+  auto* arm = static_cast<Arm*>(handle);
+  const Eigen::Index nq = arm->model.nq, nv = arm->model.nv;
+  Eigen::Map<Eigen::VectorXd>(tau, nv) = pin::rnea(
+      arm->model, arm->data, Eigen::Map<const Eigen::VectorXd>(q, nq),
+      Eigen::Map<const Eigen::VectorXd>(v, nv), Eigen::Map<const Eigen::VectorXd>(a, nv));
+}
+
+void arsmc_triple(void* plus, void* free, void* gravity, const double* q, const double* v_plus,
+                  const double* v_minus, const double* a, double* raw) {
+  arsmc_regressor_triples(plus, free, gravity, 1, q, v_plus, v_minus, a, raw);
 }
 
 }  // extern "C"

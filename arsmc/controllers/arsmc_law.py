@@ -35,9 +35,10 @@ ESTIMATORS = ("oracle", "observer")
 
 
 @numba.njit(cache=True)
-def _arsmc_law(Y, z, dz, at, e, S, ddq_r, target, joint, rate_theta, w):  # pragma: no cover
+def arsmc_law(Y, z, dz, at, e, S, ddq_r, target, joint, rate_theta, w):  # pragma: no cover
     """w and dz of eqs. (10)-(11); ``at`` = offsets of ∫e, θ̂, F_est in z; ``joint`` =
-    rows K_p, K_D, Γ/λ_min."""
+    rows K_p, K_D, Γ/λ_min; ``rate_theta`` γ/λ_min (the laws' common kernel signature,
+    see :mod:`arsmc.compiled`)."""
     B, n, p = Y.shape
     i_int, i_theta, i_F = at[0], at[1], at[2]
     y_theta = np.empty(n)
@@ -162,7 +163,8 @@ class ArsmcController(AdaptiveSliding):
         else:
             self.needs_perturbation = True
         self._set_layout(*parts)
-        self._joint_gains = np.stack([self.Kp, self.KD, self._rate_F])
+        self.kernel = arsmc_law
+        self.kernel_gains = (np.stack([self.Kp, self.KD, self._rate_F]), self._rate_theta)
 
     def initial_state(self, q0: np.ndarray, dq0: np.ndarray) -> np.ndarray:
         z = self._zero_state_with_theta0()
@@ -192,9 +194,9 @@ class ArsmcController(AdaptiveSliding):
         s = self.surface
         e, S, ddq_r = s.e, io.S, s.ddq_r
         z, dz, w = io.z, io.dz, io.w
-        offsets, joint, rate = self._offsets, self._joint_gains, self._rate_theta
+        offsets, (joint, rate) = self._offsets, self.kernel_gains
 
         def law():
-            _arsmc_law(Y, z, dz, offsets, e, S, ddq_r, target, joint, rate, w)
+            arsmc_law(Y, z, dz, offsets, e, S, ddq_r, target, joint, rate, w)
 
         return law

@@ -23,8 +23,11 @@ __all__ = ["ComparedConfig", "ComparedController"]
 
 
 @numba.njit(cache=True)
-def _compared_law(Y, z, dz, at, e, S, Kp, Gamma, gamma, w):  # pragma: no cover
+def compared_law(Y, z, dz, at, e, S, ddq_r, target, gains, rates, w):  # pragma: no cover
+    """w and dz; ``gains`` rows K_p, Γ; ``rates`` γ (the laws' common kernel signature,
+    see :mod:`arsmc.compiled`)."""
     B, n, p = Y.shape
+    Kp, Gamma, gamma = gains[0], gains[1], rates
     i_int, i_theta, i_F = at[0], at[1], at[2]
     for b in range(B):
         for i in range(n):
@@ -103,6 +106,8 @@ class ComparedController(AdaptiveSliding):
         self.gamma = diagonal("controller.gamma", gamma, p, allow_zero=True)
         self.F0 = np.broadcast_to(config.F0, (self.batch, nv)).copy()
         self._set_layout(("F_est", nv))
+        self.kernel = compared_law
+        self.kernel_gains = (np.stack([self.Kp, self.Gamma]), self.gamma)
 
     def initial_state(self, q0, dq0):
         z = self._zero_state_with_theta0()
@@ -110,11 +115,12 @@ class ComparedController(AdaptiveSliding):
         return z
 
     def _bind_law(self, Y, io, target):
-        e, S, offsets = self.surface.e, io.S, self._offsets
-        Kp, Gamma, gamma = self.Kp, self.Gamma, self.gamma
+        s = self.surface
+        e, S, ddq_r, offsets = s.e, io.S, s.ddq_r, self._offsets
+        gains, rates = self.kernel_gains
         z, dz, w = io.z, io.dz, io.w
 
         def law():
-            _compared_law(Y, z, dz, offsets, e, S, Kp, Gamma, gamma, w)
+            compared_law(Y, z, dz, offsets, e, S, ddq_r, target, gains, rates, w)
 
         return law

@@ -23,8 +23,11 @@ __all__ = ["SlotineLiConfig", "SlotineLiController"]
 
 
 @numba.njit(cache=True)
-def _slotine_li_law(Y, z, dz, at, e, S, K, gamma, w):  # pragma: no cover
+def slotine_li_law(Y, z, dz, at, e, S, ddq_r, target, gains, rates, w):  # pragma: no cover
+    """w and dz; ``gains`` row K; ``rates`` γ (the laws' common kernel signature, see
+    :mod:`arsmc.compiled`)."""
     B, n, p = Y.shape
+    K, gamma = gains[0], rates
     i_int, i_theta = at[0], at[1]
     for b in range(B):
         for i in range(n):
@@ -85,15 +88,19 @@ class SlotineLiController(AdaptiveSliding):
         gamma = adaptation_rates(self.theta0) if config.gamma is None else config.gamma
         self.gamma = diagonal("controller.gamma", gamma, p, allow_zero=True)
         self._set_layout()
+        self.kernel = slotine_li_law
+        self.kernel_gains = (self.K[None].copy(), self.gamma)
 
     def initial_state(self, q0, dq0):
         return self._zero_state_with_theta0()
 
     def _bind_law(self, Y, io, target):
-        e, S, offsets, K, gamma = self.surface.e, io.S, self._offsets, self.K, self.gamma
+        s = self.surface
+        e, S, ddq_r, offsets = s.e, io.S, s.ddq_r, self._offsets
+        gains, rates = self.kernel_gains
         z, dz, w = io.z, io.dz, io.w
 
         def law():
-            _slotine_li_law(Y, z, dz, offsets, e, S, K, gamma, w)
+            slotine_li_law(Y, z, dz, offsets, e, S, ddq_r, target, gains, rates, w)
 
         return law

@@ -1,0 +1,119 @@
+"""The compiled run loop against the Python path: the same runs to round-off, the same
+records, the runs it leaves to the Python path, and the callback between its chunks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from arsmc import compiled
+from arsmc.closed_loop import ClosedLoop
+from arsmc.experiment import build, simulate
+from arsmc.scenario import paper_scenario, resolve
+
+pytestmark = pytest.mark.skipif(
+    not compiled.enabled(), reason="the extension is not built with the compiled loop's calls"
+)
+
+FIELDS = ("q", "dq", "ddq", "tau", "S", "controller_state", "perturbation", "disturbance")
+
+
+def _both(scenario, monkeypatch):
+    fast = simulate(scenario, raise_on_divergence=False)
+    monkeypatch.setenv("ARSMC_COMPILED", "0")
+    slow = simulate(scenario, raise_on_divergence=False)
+    monkeypatch.delenv("ARSMC_COMPILED")
+    return fast, slow
+
+
+def _served(scenario) -> bool:
+    ex = build(resolve(scenario))
+    ex.plant.close_loop(ex.controller.acceleration_gain)
+    return compiled.plan(ClosedLoop(ex.plant, ex.controller, ex.reference), ex.settings) is not None
+
+
+@pytest.mark.parametrize(
+    "scenario",
+    [
+        {"simulator": {"duration": 0.3}},
+        {"controller": {"name": "compared"}, "simulator": {"duration": 0.05, "dt": 1e-4}},
+        {"controller": {"name": "slotine-li"}, "simulator": {"duration": 0.3}},
+        {"controller": {"name": "pd-gravity"}, "simulator": {"duration": 0.3}},
+        {"controller": {"name": "none"}, "simulator": {"duration": 0.3}},
+        {
+            "robot": {"source": "panda"},
+            "controller": {"name": "computed-torque", "model_error": 1.2},
+            "simulator": {"duration": 0.3},
+        },
+        {"robot": {"source": "ur5"}, "simulator": {"duration": 0.2}},
+    ],
+    ids=["paper", "compared", "slotine-li", "pd-gravity", "none", "computed-torque", "ur5"],
+)
+def test_compiled_run_is_the_python_run(scenario, monkeypatch):
+    assert _served(scenario)
+    fast, slow = _both(scenario, monkeypatch)
+    np.testing.assert_array_equal(fast.t, slow.t)
+    for field in FIELDS:
+        a, b = getattr(fast, field), getattr(slow, field)
+        scale = max(1.0, float(np.max(np.abs(b)))) if b.size else 1.0
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-10 * scale, err_msg=field)
+
+
+def test_a_compiled_batch_is_its_runs(monkeypatch):
+    """Three runs of a sweep-like batch, compiled, against the same batch in Python."""
+    scenario = resolve({"simulator": {"duration": 0.2}})
+    q0 = np.array([[0.1, 0.2], [1.0, -0.5], [-1.0, 2.0]])
+    runs = []
+    for setting in ("1", "0"):
+        monkeypatch.setenv("ARSMC_COMPILED", setting)
+        ex = build(scenario, batch=3)
+        ex.q0 = q0
+        runs.append(ex.run())
+    for field in ("q", "dq", "tau", "S", "z"):
+        np.testing.assert_allclose(
+            getattr(runs[0], field), getattr(runs[1], field), rtol=0, atol=1e-9, err_msg=field
+        )
+
+
+@pytest.mark.parametrize(
+    "scenario",
+    [
+        {"controller": {"estimator": "observer"}},
+        {"plant": {"saturation": True}},
+        {"robot": {"source": "kinova"}},
+        {"simulator": {"integrator": "euler"}},
+        {"controller": {"physical": True}},
+    ],
+    ids=["observer", "saturation", "continuous joints", "euler", "physical"],
+)
+def test_what_the_compiled_loop_leaves_to_python(scenario):
+    assert not _served(scenario)
+
+
+def test_progress_between_chunks_sees_the_records(monkeypatch):
+    seen = []
+
+    class Watch:
+        every = 50
+
+        def attach(self, rec):
+            self.rec = rec
+
+        def __call__(self, step, steps):
+            seen.append((step, self.rec.i))
+
+    simulate({"simulator": {"duration": 0.3}}, progress=Watch())
+    steps = [s for s, _ in seen]
+    assert steps[-1] == 300 and steps == sorted(steps) and len(steps) >= 6
+    assert all(i >= step for step, i in seen)  # 1 kHz records: sample n is step n
+
+
+def test_divergence_is_caught_in_the_compiled_loop(monkeypatch):
+    """The compared method is stiff: RK4 at 1 ms diverges (decisions §12)."""
+    scenario = paper_scenario("c")
+    scenario["simulator"].update(dt=1e-3, duration=5.0)
+    scenario["simulator"].pop("output_dt")
+    assert _served(scenario)
+    fast, slow = _both(scenario, monkeypatch)
+    assert fast.status == slow.status == "diverged"
+    assert fast.message == slow.message
