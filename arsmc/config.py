@@ -134,14 +134,27 @@ def option(
 
 
 # -- converters --------------------------------------------------------------------------
+def _plain_numbers(key: str, value: Any, whole: Any = None) -> None:
+    """Numbers only, in lists of equal lengths: no strings (even "1"), no booleans, no
+    tables, no ragged rows (which numpy would turn into objects or refuse obscurely)."""
+    whole = value if whole is None else whole
+    if isinstance(value, list):
+        lengths = {len(v) if isinstance(v, list) else -1 for v in value}
+        if len(lengths) > 1:
+            raise ConfigError(key, f"rows of different lengths (a ragged list): {whole!r}")
+        for item in value:
+            _plain_numbers(key, item, whole)
+    elif isinstance(value, bool) or not isinstance(value, (int, float)):
+        kind = "a boolean" if isinstance(value, bool) else f"{type(value).__name__} {value!r}"
+        where = f" in {whole!r}" if whole is not value else ""
+        raise ConfigError(key, f"expected numbers, got {kind}{where}")
+
+
 def _array(key: str, value: Any) -> np.ndarray:
-    if isinstance(value, bool) or (
-        isinstance(value, list) and any(isinstance(v, (bool, str)) for v in np.ravel(value))
-    ):
-        raise ConfigError(key, f"expected numbers, got {value!r}")
+    _plain_numbers(key, value)
     try:
         array = np.array(value, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ConfigError(key, f"expected numbers, got {value!r}") from None
     if not np.all(np.isfinite(array)):
         raise ConfigError(key, f"values must be finite, got {array.tolist()}")

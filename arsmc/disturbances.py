@@ -132,42 +132,81 @@ def paper_disturbance() -> SumOfSines:
 
 
 class FunctionDisturbance(Disturbance):
-    """A user function ``f(t) -> sequence of nv torques`` [N m]."""
+    """A user function ``f(t) -> sequence of nv torques`` [N m].
 
-    def __init__(self, nv: int, function: Callable[[float], np.ndarray], name: str = "") -> None:
+    The function is called once at t = 0 when this is made, so a function that raises
+    or returns the wrong number of torques is refused before any run starts.
+    """
+
+    def __init__(
+        self,
+        nv: int,
+        function: Callable[[float], np.ndarray],
+        name: str = "",
+        key: str = "plant.disturbance_function",
+    ) -> None:
         super().__init__(nv)
         self.function = function
         self.name = name or getattr(function, "__name__", "function")
+        self.key = key
+        self.value_into(0.0, np.zeros(nv))
 
     def value_into(self, t: float, out: np.ndarray) -> None:
-        value = np.asarray(self.function(t), dtype=float)
+        try:
+            value = np.asarray(self.function(t), dtype=float)
+        except Exception as exc:
+            reason = " ".join(str(exc).split())
+            raise ConfigError(
+                self.key, f"{self.name}(t) raised at t = {t:g} s: {type(exc).__name__}: {reason}"
+            ) from None
         if value.shape != (self.nv,):
             raise ConfigError(
-                "plant.disturbance_function",
-                f"{self.name}(t) must return {self.nv} torques, got shape {value.shape}",
+                self.key, f"{self.name}(t) must return {self.nv} torques, got shape {value.shape}"
             )
+        if not np.all(np.isfinite(value)):
+            raise ConfigError(self.key, f"{self.name}(t) returned {value.tolist()} at t = {t:g} s")
         out[:] = value
 
 
 def load_function(spec: str, key: str = "plant.disturbance_function") -> Callable:
-    """Import ``module:attribute`` (or ``path/to/file.py:attribute``)."""
+    """Import ``module:attribute`` (or ``path/to/file.py:attribute``).
+
+    Raises:
+        ConfigError: A malformed spec, a module that cannot be found or imported (a
+            syntax error in it, an error while it runs), a missing or non-callable
+            attribute; naming the key and the file.
+    """
+    import importlib
+    import importlib.util
+
     module_name, sep, attribute = spec.partition(":")
     if not sep or not module_name or not attribute:
-        raise ConfigError(key, f"expected 'module:function', got '{spec}'")
+        raise ConfigError(key, f"expected 'module:function' or 'file.py:function', got '{spec}'")
     try:
         if module_name.endswith(".py"):
-            import importlib.util
+            from .errors import read_text
 
+            source = read_text(module_name, key)  # missing, unreadable, not UTF-8
             spec_ = importlib.util.spec_from_file_location("arsmc_user_disturbance", module_name)
             if spec_ is None or spec_.loader is None:
                 raise ImportError(module_name)
             module = importlib.util.module_from_spec(spec_)
-            spec_.loader.exec_module(module)
+            exec(compile(source, module_name, "exec"), module.__dict__)
         else:
             module = importlib.import_module(module_name)
         function = getattr(module, attribute)
-    except (ImportError, AttributeError, FileNotFoundError) as exc:
+    except ConfigError:
+        raise
+    except SyntaxError as exc:
+        raise ConfigError(
+            key, f"{exc.filename}, line {exc.lineno}: syntax error: {exc.msg}"
+        ) from None
+    except (ImportError, AttributeError) as exc:
         raise ConfigError(key, f"cannot import '{spec}': {exc}") from None
+    except Exception as exc:  # the module's own code raised while it was imported
+        raise ConfigError(
+            key, f"importing '{module_name}' raised {type(exc).__name__}: {exc}"
+        ) from None
     if not callable(function):
         raise ConfigError(key, f"'{spec}' is not callable")
     return function

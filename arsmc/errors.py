@@ -6,7 +6,8 @@ line turns it into one line on stderr and exit status 2. Anything else is a bug.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+import contextlib
+from collections.abc import Iterable, Iterator, Sequence
 from typing import Any
 
 
@@ -90,8 +91,11 @@ class ConfigError(ArsmcError, ValueError):
         self.key = key
         self.reason = reason
         self.source = source
-        where = f"{source}: " if source else ""
-        super().__init__(f"{where}{key}: {reason}")
+        super().__init__(key, reason)
+
+    def __str__(self) -> str:
+        where = f"{self.source}: " if self.source else ""
+        return f"{where}{self.key}: {self.reason}"
 
 
 class OracleUnavailableError(ConfigError):
@@ -105,9 +109,9 @@ class RealizabilityError(ConfigError):
         bound: The quantity that must stay below one (``max |eig(M^-1 K_D)|``).
     """
 
-    def __init__(self, key: str, reason: str, bound: float) -> None:
+    def __init__(self, key: str, reason: str, bound: float, source: str | None = None) -> None:
         self.bound = bound
-        super().__init__(key, reason)
+        super().__init__(key, reason, source)
 
 
 class SimulationDivergedError(ArsmcError, RuntimeError):
@@ -168,3 +172,79 @@ class SweepError(ArsmcError, RuntimeError):
         self.path = None if path is None else str(path)
         where = f"{self.path}: " if self.path else ""
         super().__init__(f"{where}{reason}")
+
+
+class InputFileError(ConfigError):
+    """An input file that cannot be read as text: missing, a folder, unreadable, not UTF-8.
+
+    Attributes:
+        key: What the file was given as (``scenario``, ``reference.file``, ``--html``).
+        source: The file.
+    """
+
+    def __init__(self, path: str, key: str, reason: str) -> None:
+        super().__init__(key, reason, str(path))
+
+
+class UsageError(ArsmcError, ValueError):
+    """A command line that cannot be parsed (an unknown option, a value of the wrong type).
+
+    Attributes:
+        reason: argparse's message.
+    """
+
+    def __init__(self, reason: str) -> None:
+        self.reason = reason
+        super().__init__(reason)
+
+
+def origin(key: str, source: str | None, overrides: Sequence[str] = ()) -> str | None:
+    """The input a configuration key came from: ``--set`` when an override sets it (or
+    the section it lies in), else ``source`` (the file being read)."""
+    for text in overrides:
+        name = text.partition("=")[0].strip()
+        if name and (key == name or key.startswith(name + ".") or name.startswith(key + ".")):
+            return "--set"
+    return source
+
+
+@contextlib.contextmanager
+def located(source: str | None, overrides: Sequence[str] = ()) -> Iterator[None]:
+    """Name the input of a :class:`ConfigError` raised in the block that names none.
+
+    Values are checked where they are used (after the file was read), so the check
+    knows the key but not the file: this adds it, or ``--set`` for an override.
+    """
+    try:
+        yield
+    except ConfigError as exc:
+        if exc.source is None:
+            exc.source = origin(exc.key, source, overrides)
+        raise
+
+
+def read_text(path: Any, key: str) -> str:
+    """The text of an input file (UTF-8), or an :class:`InputFileError` naming it and ``key``.
+
+    One reader for every text input (scenarios, studies, CSV files, disturbance modules),
+    so a missing, unreadable, non-UTF-8 file or a folder all fail alike.
+    """
+    import os
+
+    name = os.fspath(path)
+    try:
+        with open(name, "rb") as handle:
+            data = handle.read()
+    except FileNotFoundError:
+        raise InputFileError(name, key, "no such file") from None
+    except IsADirectoryError:
+        raise InputFileError(name, key, "is a folder, not a file") from None
+    except OSError as exc:
+        raise InputFileError(name, key, f"cannot be read ({exc.strerror or exc})") from None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        raise InputFileError(
+            name, key, f"is not UTF-8 text (byte 0x{data[exc.start]:02x} on line {line})"
+        ) from None

@@ -21,6 +21,7 @@ from . import references as refs
 from .controllers.base import Controller
 from .errors import ConfigError, OracleUnavailableError, SimulationDivergedError
 from .metrics import compute_metrics
+from .notices import recorded
 from .parameters import ParameterBasis, base_parameters
 from .payload import PLANT_MODEL_KEYS, parse_plant_difference, plant_model, true_base_parameters
 from .plant import Plant
@@ -30,6 +31,7 @@ from .scenario import Scenario, apply_overrides, configure, load_scenario, resol
 from .sections import PlantConfig, ReferenceConfig
 from .sensors import Actuators, Sensors, actuators_from, sensors_from
 from .simulator import SimulatorSettings, Trajectory, run_batch
+from .validation import check_run
 
 if TYPE_CHECKING:
     from .viz.server import LiveViewer
@@ -264,6 +266,7 @@ def build(
     config, robot = configure(scenario, robot, source)
     nv = robot.nv
     plant_config, settings = config.plant, config.simulator
+    check_run(settings, nv, batch, source)  # the record fits in memory, before it is made
 
     per_run = np.ones(batch) if disturbance_scale is None else np.asarray(disturbance_scale, float)
     given = {k: getattr(plant_config, k) for k in PLANT_MODEL_KEYS}
@@ -440,17 +443,20 @@ def simulate(
         given = load_scenario(scenario, overrides)
     else:
         given = resolve(apply_overrides(scenario, overrides or []))
-    experiment = build(given, source=source)
-    if live is None:
-        trajectory = experiment.run(progress)
-        result = to_result(experiment, trajectory)
-    else:
-        from .viz.live import watch_run
+    with recorded() as messages:  # kept with the run, and raised again for the caller
+        experiment = build(given, source=source)
+        if live is None:
+            trajectory = experiment.run(progress)
+        else:
+            from .viz.live import watch_run
 
-        with watch_run(live, experiment, speed, progress, **(live_options or {})) as monitor:
-            trajectory = experiment.run(monitor)
-            result = to_result(experiment, trajectory)
-            monitor.finish(result)
+            with watch_run(live, experiment, speed, progress, **(live_options or {})) as monitor:
+                trajectory = experiment.run(monitor)
+                result = to_result(experiment, trajectory)
+                monitor.finish(result)
+    if live is None:
+        result = to_result(experiment, trajectory)
+    result.metrics["warnings"] = messages
     if result.status == "diverged" and raise_on_divergence:
         t_div = float(trajectory.diverged_at[0])
         index = int(np.argmax(~np.isfinite(result.t) | (result.t >= t_div))) - 1

@@ -223,32 +223,45 @@ class Waypoints(Reference):
     @classmethod
     def from_csv(cls, path: str | Path, nv: int) -> Waypoints:
         """Read ``time, q1, ..., q_nv`` rows (a header line is allowed)."""
+        from .errors import read_text
+
         path = Path(path)
-        if not path.is_file():
-            raise ConfigError("reference.file", f"no such file: {path}")
+        source = str(path)
+        text = read_text(path, "reference.file")  # missing, a folder, unreadable, not UTF-8
         rows: list[list[float]] = []
-        with path.open(newline="") as handle:
-            for number, row in enumerate(csv.reader(handle), start=1):
-                if not row or row[0].strip().startswith("#"):
-                    continue
-                try:
-                    values = [float(x) for x in row]
-                except ValueError:
-                    if not rows and number == 1:
-                        continue  # header
-                    raise ConfigError(
-                        "reference.file", f"{path}:{number}: not numbers: {row}"
-                    ) from None
-                if len(values) != nv + 1:
-                    raise ConfigError(
-                        "reference.file",
-                        f"{path}:{number}: expected time and {nv} joint values, "
-                        f"got {len(values)} columns",
-                    )
-                rows.append(values)
+        for number, row in enumerate(csv.reader(text.splitlines()), start=1):
+            if not row or row[0].strip().startswith("#"):
+                continue
+            try:
+                values = [float(x) for x in row]
+            except ValueError:
+                if not rows and number == 1:
+                    continue  # header
+                raise ConfigError(
+                    "reference.file", f"line {number}: not numbers: {row}", source
+                ) from None
+            if len(values) != nv + 1:
+                raise ConfigError(
+                    "reference.file",
+                    f"line {number}: expected time and {nv} joint values, "
+                    f"got {len(values)} columns",
+                    source,
+                )
+            if not all(math.isfinite(v) for v in values):
+                raise ConfigError(
+                    "reference.file", f"line {number}: values must be finite, got {row}", source
+                )
+            if rows and values[0] <= rows[-1][0]:
+                raise ConfigError(
+                    "reference.file",
+                    f"line {number}: times must be strictly increasing, {values[0]:g} follows "
+                    f"{rows[-1][0]:g}",
+                    source,
+                )
+            rows.append(values)
         data = np.array(rows)
         if data.shape[0] < 2:
-            raise ConfigError("reference.file", f"{path}: need at least 2 waypoints")
+            raise ConfigError("reference.file", "need at least 2 waypoints", source)
         return cls(data[:, 0], data[:, 1:])
 
     def sample_into(self, t: float, out: np.ndarray) -> None:

@@ -134,22 +134,73 @@ class SimulationResult:
         Raises:
             ConfigError: The file is missing or is not an arsmc result.
         """
+        import zipfile
+
         path = Path(path)
-        if not path.is_file():
-            raise ConfigError("result", f"no such file: {path}")
+        source = str(path)
+        if not path.exists():
+            raise ConfigError("result", "no such file", source)
+        if path.is_dir():
+            raise ConfigError("result", "is a folder, not a result file", source)
+        if not zipfile.is_zipfile(path):
+            raise ConfigError(
+                "result",
+                "is not an arsmc result (not an .npz archive: written by "
+                "'arsmc simulate' or 'arsmc compare --save-results'?)",
+                source,
+            )
         try:
             with np.load(path, allow_pickle=False) as data:
+                missing = [name for name in (*_ARRAYS, "meta") if name not in data.files]
+                if missing:
+                    raise ConfigError(
+                        "result", f"is not an arsmc result (no {', '.join(missing)})", source
+                    )
                 arrays = {name: data[name] for name in _ARRAYS}
                 meta = json.loads(str(data["meta"]))
                 coords = data["q_coordinates"] if "q_coordinates" in data.files else None
-        except (KeyError, ValueError, OSError) as exc:
-            raise ConfigError("result", f"{path} is not an arsmc result ({exc})") from None
+        except ConfigError:
+            raise
+        except Exception as exc:  # a damaged archive: BadZipFile, zlib.error, EOFError, ...
+            reason = " ".join(str(exc).split())
+            raise ConfigError(
+                "result",
+                f"is damaged or not an arsmc result ({type(exc).__name__}: {reason})",
+                source,
+            ) from None
+        if not isinstance(meta, dict):
+            raise ConfigError("result", "is not an arsmc result (its meta is not a table)", source)
+        _check_arrays(arrays, meta, source)
         info = dict(meta.get("info", {}))
         if coords is not None:
             info["q_coordinates"] = coords
         known = {f.name for f in fields(cls)}
         extra = {k: meta[k] for k in ("scenario", "metrics", "status", "message") if k in known}
         return cls(**arrays, info=info, **extra)
+
+
+def _check_arrays(arrays: dict[str, np.ndarray], meta: dict, source: str) -> None:
+    """Refuse a result whose arrays do not fit together (an archive edited or damaged)."""
+    t = arrays["t"]
+    if t.ndim != 1 or t.size == 0 or t.dtype.kind not in "fiu":
+        raise ConfigError("result", f"is damaged (t has shape {t.shape}, {t.dtype})", source)
+    for name, array in arrays.items():
+        if array.dtype.kind not in "fiub":
+            raise ConfigError("result", f"is damaged ({name} holds {array.dtype})", source)
+        if name != "t" and (array.ndim != 2 or array.shape[0] != t.size):
+            raise ConfigError(
+                "result",
+                f"is damaged ({name} has shape {array.shape}, expected ({t.size}, n))",
+                source,
+            )
+    for name in ("tau", "q_d", "S"):
+        if arrays[name].shape[1] != arrays["dq"].shape[1]:
+            raise ConfigError(
+                "result", f"is damaged ({name} has {arrays[name].shape[1]} columns)", source
+            )
+    for key in ("scenario", "info", "metrics"):
+        if key in meta and not isinstance(meta[key], dict):
+            raise ConfigError("result", f"is damaged (its {key} is not a table)", source)
 
 
 def _jsonable(value: Any) -> Any:

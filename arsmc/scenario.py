@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from .config import Config, Key
-from .errors import ConfigError
+from .errors import ConfigError, read_text
 from .paper import paper_scenario
 from .sections import (
     ActuatorsConfig,
@@ -366,11 +366,9 @@ def load_scenario(
     where = None
     if path is not None:
         where = str(path)
-        path = Path(path)
-        if not path.is_file():
-            raise ConfigError("scenario", f"no such file: {path}")
+        text = read_text(path, "scenario")  # missing, a folder, unreadable, not UTF-8
         try:
-            data = tomllib.loads(path.read_text())
+            data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise ConfigError("scenario", f"malformed TOML: {exc}", where) from None
         _check(data, where, laws)

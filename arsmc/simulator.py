@@ -135,6 +135,13 @@ class SimulatorSettings(Config):
             raise ConfigError(
                 "simulator.duration", f"must be at least dt = {self.dt:g} s, got {self.duration:g}"
             )
+        ratio = self.duration / self.dt
+        if abs(ratio - round(ratio)) > 1e-9 * max(ratio, 1.0):  # else a run ends early or late
+            raise ConfigError(
+                "simulator.duration",
+                f"must be a whole number of steps dt = {self.dt:g} s, got {self.duration:g} s "
+                f"({ratio:.6g} steps)",
+            )
 
     @property
     def steps(self) -> int:

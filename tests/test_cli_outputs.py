@@ -69,10 +69,10 @@ def test_a_diverged_run_is_saved_and_exit_1(tmp_path, capsys):
 @pytest.mark.parametrize(
     ("arguments", "expected"),
     [
-        (["simulate", "missing.toml"], "scenario: no such file: missing.toml"),
+        (["simulate", "missing.toml"], "error: missing.toml: scenario: no such file"),
         (["simulate", "--set", "plant.nonsense=1"], "--set: plant.nonsense: unknown key"),
         (["simulate", "--set", "noequals"], "--set: expected SECTION.KEY=VALUE"),
-        (["show", "missing.npz"], "result: no such file: missing.npz"),
+        (["show", "missing.npz"], "error: missing.npz: result: no such file"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch, arguments, expected):
@@ -88,7 +88,7 @@ def test_show_refuses_a_file_that_is_not_a_result(tmp_path, capsys):
     fake.write_bytes(b"not a zip file")
     assert main(["show", str(fake), "--no-plots"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and f"{fake} is not an arsmc result" in err[0]
+    assert len(err) == 1 and f"{fake}: result: is not an arsmc result" in err[0]
 
 
 class _Terminal(io.StringIO):
@@ -125,7 +125,7 @@ def test_an_output_that_is_a_file_is_bad_input(simulated, tmp_path, capsys, comm
     target.write_text("a file, not a folder")
     assert main([*command, "--out", str(target)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and f"--out: {target} exists and is not a folder" in err[0]
+    assert len(err) == 1 and f"{target}: --out: exists and is not a folder" in err[0]
     assert target.read_text() == "a file, not a folder"
 
 
@@ -134,7 +134,7 @@ def test_an_output_inside_a_file_is_bad_input(tmp_path, capsys):
     blocker.write_text("")
     assert main(["simulate", *SHORT, "--out", str(blocker / "sub")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and f"--out: cannot create {blocker / 'sub'}: " in err[0]
+    assert len(err) == 1 and f"{blocker / 'sub'}: --out: cannot be created: " in err[0]
 
 
 def test_a_bad_gain_leaves_no_output_folder(tmp_path, capsys):

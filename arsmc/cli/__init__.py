@@ -1,21 +1,36 @@
 """The ``arsmc`` command line: parse, call the library, print.
 
 Each sub-command lives in a module of this package with a ``register(subparsers)``
-function that adds its parser and sets ``func``. Errors derived from
-:class:`~arsmc.errors.ArsmcError` become one line on stderr and exit status 2
-(1 for a run that diverged); a traceback is for bugs only.
+function that adds its parser and sets ``func``. :func:`main` is the one place where
+the policy of docs/errors.md is enforced for every command:
+
+* every error is one line on stderr, ``arsmc CMD: error: FILE: KEY: reason``, and exit
+  status 2, whatever raised it (a bug too: the line says so); ``--debug`` or
+  ``ARSMC_DEBUG=1`` adds the traceback;
+* every warning is one line, ``arsmc: warning: ...``, without Python's file, line and
+  source; ``--quiet`` silences them (they are still saved with the run);
+* SIGTERM ends a command as Ctrl-C does: the ``finally`` blocks run (child processes
+  stopped, locks released, temporaries removed), then exit status 128 + the signal.
+
+A run that diverged is a result, not an error: ``simulate`` saves it and exits 1.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import os
+import signal
 import sys
-from collections.abc import Sequence
+import traceback
+import warnings
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 
-from ..errors import ArsmcError, SimulationDivergedError
+from ..errors import ArsmcError, ConfigError, SimulationDivergedError, UsageError, origin
 
-__all__ = ["build_parser", "main"]
+__all__ = ["COMMANDS", "Interrupted", "build_parser", "console", "main"]
 
 COMMANDS = (
     "robots",
@@ -30,33 +45,166 @@ COMMANDS = (
 )
 
 
+class Interrupted(KeyboardInterrupt):
+    """SIGTERM (or SIGINT) received: unwinds like Ctrl-C so that cleanup runs.
+
+    Attributes:
+        signum: The signal.
+    """
+
+    def __init__(self, signum: int) -> None:
+        self.signum = signum
+        super().__init__(signal.Signals(signum).name)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a bad command line raises instead of printing usage and exiting."""
+
+    def error(self, message: str):  # type: ignore[override]
+        if message.startswith("argument "):  # "argument --out: ..." -> "--out: ..."
+            message = message[len("argument ") :]
+        raise UsageError(f"{message} (see {self.prog} --help)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every sub-command registered."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="arsmc",
         description="Adaptive robust sliding-mode control for any URDF robot arm.",
     )
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    parser.add_argument(
+        "--debug",
+        action="store_true",
+        help="show the traceback of an error (also ARSMC_DEBUG=1)",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMANDS:
         importlib.import_module(f".{name}", __name__).register(sub)
     return parser
 
 
+def _command(argv: Sequence[str]) -> str:
+    """The sub-command named on a command line, for the error line of a bad one."""
+    return next((a for a in argv if a in COMMANDS), "")
+
+
+def one_line(text: object) -> str:
+    """``text`` on one line: line breaks become '; ', runs of blanks one blank."""
+    lines = [" ".join(part.split()) for part in str(text).splitlines()]
+    return "; ".join(line for line in lines if line)
+
+
+def error_line(exc: BaseException) -> str:
+    """What follows ``arsmc CMD: error: `` for an exception: its file, key and reason."""
+    if isinstance(exc, ArsmcError):
+        return one_line(exc)
+    if isinstance(exc, MemoryError):
+        return "out of memory" + (f" ({one_line(exc)})" if str(exc) else "")
+    if isinstance(exc, OSError):
+        where = f"{exc.filename}: " if exc.filename else ""
+        return one_line(f"{where}{exc.strerror or exc}")
+    return one_line(
+        f"internal error, {type(exc).__name__}: {exc} (a bug in arsmc; "
+        "--debug shows where, please report it)"
+    )
+
+
+def _show_warning(quiet: bool):
+    def show(message, category, filename, lineno, file=None, line=None) -> None:
+        if not quiet:
+            print(f"arsmc: warning: {one_line(message)}", file=sys.stderr, flush=True)
+
+    return show
+
+
+@contextmanager
+def _policy(quiet: bool) -> Iterator[None]:
+    """Warnings printed as one line (or not at all), SIGTERM raised as :class:`Interrupted`."""
+    received: list[int] = []
+
+    def terminate(signum, frame) -> None:
+        if not received:  # the first signal unwinds; more during cleanup are ignored
+            received.append(signum)
+            raise Interrupted(signum)
+
+    previous = {}
+    for signum in (signal.SIGTERM, signal.SIGINT):
+        with contextlib.suppress(ValueError):  # not the main thread: leave them alone
+            previous[signum] = signal.signal(signum, terminate)
+    with warnings.catch_warnings():
+        warnings.simplefilter("default")
+        warnings.filterwarnings("ignore", category=DeprecationWarning)
+        warnings.filterwarnings("ignore", category=PendingDeprecationWarning)
+        warnings.showwarning = _show_warning(quiet)
+        try:
+            yield
+        finally:
+            for signum, handler in previous.items():
+                signal.signal(signum, handler)
+
+
+def _locate(exc: ConfigError, args: argparse.Namespace) -> None:
+    """Name the input file of an error raised after the file was read (range checks)."""
+    if exc.source is not None:
+        return
+    files = [getattr(args, name, None) for name in ("scenario", "study")]
+    files += list(getattr(args, "scenarios", None) or [])
+    files = [str(f) for f in files if f]
+    exc.source = origin(
+        exc.key, files[0] if len(files) == 1 else None, getattr(args, "overrides", None) or ()
+    )
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``arsmc`` console script; returns the exit status."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
-        parser.print_help()
-        return 2
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = os.environ.get("ARSMC_DEBUG", "") not in ("", "0") or "--debug" in argv
+    argv = [a for a in argv if a != "--debug"]  # a global switch, before or after the command
+    command = _command(argv)
+    args = None
     try:
-        return int(args.func(args) or 0)
+        args = build_parser().parse_args(argv)
+        command = args.command or ""
+        if not getattr(args, "func", None):
+            raise UsageError(
+                f"a command is needed, one of {', '.join(COMMANDS)} (see arsmc --help)"
+            )
+        with _policy(bool(getattr(args, "quiet", False))):
+            return int(args.func(args) or 0)
     except SimulationDivergedError as exc:
-        print(f"arsmc {args.command}: {exc}", file=sys.stderr)
+        print(f"arsmc {command}: {one_line(exc)}", file=sys.stderr)
         return 1
-    except ArsmcError as exc:
-        print(f"arsmc {args.command}: error: {exc}", file=sys.stderr)
+    except KeyboardInterrupt as exc:
+        signum = exc.signum if isinstance(exc, Interrupted) else signal.SIGINT
+        print(f"arsmc {command}: interrupted ({signal.Signals(signum).name})", file=sys.stderr)
+        return 128 + int(signum)
+    except SystemExit as exc:  # --help, --version; or sys.exit() in user code
+        return exc.code if isinstance(exc.code, int) else 2
+    except BaseException as exc:
+        if isinstance(exc, ConfigError) and args is not None:
+            _locate(exc, args)
+        if debug:
+            traceback.print_exc()
+        prefix = f"arsmc {command}" if command else "arsmc"
+        print(f"{prefix}: error: {error_line(exc)}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"arsmc {args.command}: interrupted", file=sys.stderr)
-        return 130
+
+
+def console() -> None:
+    """The ``arsmc`` console script: :func:`main`, then exit.
+
+    After a signal the interpreter is not torn down module by module (a second or more
+    with Pinocchio, numba and matplotlib loaded), so that the helpers that wait for this
+    process to end (multiprocessing's resource tracker) end within moments of the
+    signal: every cleanup has run by then (``finally`` blocks, then the atexit hooks).
+    """
+    import atexit
+
+    status = main()
+    if status >= 128:
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(Exception):
+                stream.flush()
+        atexit._run_exitfuncs()
+        os._exit(status)
+    sys.exit(status)

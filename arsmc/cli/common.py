@@ -1,11 +1,18 @@
-"""Helpers the sub-commands share: writing files atomically, describing and printing runs."""
+"""Helpers the sub-commands share: checking the command line, writing output folders
+whole, describing and printing runs."""
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import ctypes
+import fnmatch
 import json
 import math
 import os
+import shutil
+import tempfile
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -16,10 +23,17 @@ from ..result import SimulationResult
 
 __all__ = [
     "add_common_options",
+    "at_least",
     "describe",
     "format_metrics",
+    "output_file",
     "output_folder",
+    "path_argument",
+    "port_number",
+    "positive_number",
     "progress_bar",
+    "staged_entries",
+    "staged_output",
     "write_json",
     "write_text",
 ]
@@ -42,7 +56,7 @@ def add_common_options(
             metavar="KEY=VALUE",
             help="override one scenario key, e.g. controller.lambda_min=70 (repeatable)",
         )
-    parser.add_argument("--out", type=Path, default=None, metavar="DIR", help=out_help)
+    parser.add_argument("--out", type=path_argument, default=None, metavar="DIR", help=out_help)
     if plots:
         parser.add_argument(
             "--no-plots", dest="plots", action="store_false", help="write no PNG plots"
@@ -52,23 +66,220 @@ def add_common_options(
     )
 
 
-def output_folder(path: Path) -> Path:
+# -- the command line's values, checked by argparse before anything runs ----------------
+def at_least(minimum: int):
+    """An argparse type: an integer of at least ``minimum``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got '{text}'") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be at least {minimum}, got {value}")
+        return value
+
+    parse.__name__ = f"integer >= {minimum}"
+    return parse
+
+
+def positive_number(text: str) -> float:
+    """An argparse type: a positive finite number."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got '{text}'") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be positive and finite, got {text}")
+    return value
+
+
+def port_number(text: str) -> int:
+    """An argparse type: a TCP port, 1..65535."""
+    value = at_least(1)(text)
+    if value > 65535:
+        raise argparse.ArgumentTypeError(f"expected a port in 1..65535, got {value}")
+    return value
+
+
+def path_argument(text: str) -> Path:
+    """An argparse type: a path, not empty (``--out ""`` would mean the current folder)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("expected a path, got an empty string")
+    if "\0" in text:
+        raise argparse.ArgumentTypeError("a path cannot hold a NUL character")
+    return Path(text)
+
+
+# -- outputs ----------------------------------------------------------------------------
+def _writable_place(path: Path, key: str) -> None:
+    ancestor = path.absolute().parent
+    while not ancestor.exists():
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise ConfigError(key, f"cannot be created: {ancestor} is not a folder", str(path))
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise ConfigError(key, f"cannot be created: {ancestor} is not writable", str(path))
+
+
+def output_folder(path: Path, key: str = "--out") -> Path:
     """Check, before anything runs, that the output folder can be written, or fail naming
-    ``--out``. Nothing is created: a run that fails on bad input leaves no empty folder.
+    ``key``. Nothing is created: a run that fails on bad input leaves no empty folder.
 
     Raises:
         ConfigError: The path is a file, or sits in a place that cannot be written.
     """
+    path = Path(path)
     if path.exists() and not path.is_dir():
-        raise ConfigError("--out", f"{path} exists and is not a folder")
-    ancestor = path.absolute()
-    while not ancestor.exists():
-        ancestor = ancestor.parent
-    if not ancestor.is_dir():
-        raise ConfigError("--out", f"cannot create {path}: {ancestor} is not a folder")
-    if not os.access(ancestor, os.W_OK | os.X_OK):
-        raise ConfigError("--out", f"cannot create {path}: {ancestor} is not writable")
+        raise ConfigError(key, "exists and is not a folder", str(path))
+    if path.is_dir():
+        if not os.access(path, os.W_OK | os.X_OK):
+            raise ConfigError(key, "is not writable", str(path))
+        if not os.access(path.absolute().parent, os.W_OK | os.X_OK):
+            raise ConfigError(key, "cannot be replaced: its parent is not writable", str(path))
+        return path
+    _writable_place(path, key)
     return path
+
+
+def output_file(path: Path, key: str) -> Path:
+    """Check, before anything runs, that a file can be written at ``path``.
+
+    Raises:
+        ConfigError: It is a folder, lies under a file, or in a place that cannot be written.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise ConfigError(key, "is a folder; give the file to write", str(path))
+    if path.exists() and not os.access(path, os.W_OK):
+        raise ConfigError(key, "is not writable", str(path))
+    _writable_place(path, key)
+    return path
+
+
+def _replaceable(folder: Path, own: Sequence[str]) -> None:
+    """Refuse to replace a folder that holds anything arsmc did not write there."""
+    foreign = [
+        entry.name
+        for entry in folder.iterdir()
+        if not any(fnmatch.fnmatch(entry.name, pattern) for pattern in own)
+    ]
+    if foreign:
+        shown = ", ".join(sorted(foreign)[:3]) + (", ..." if len(foreign) > 3 else "")
+        raise ConfigError(
+            "--out",
+            f"holds files that arsmc did not write ({shown}); a run replaces its "
+            "output folder whole: choose another --out, or empty it",
+            str(folder),
+        )
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap two paths in one step (Linux renameat2 RENAME_EXCHANGE); False if unsupported."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        renameat2 = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    at_fdcwd, exchange = -100, 2
+    done = renameat2(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), exchange)
+    return done == 0
+
+
+@contextlib.contextmanager
+def staged_output(out: Path, own: Sequence[str] = ("*",)) -> Iterator[Path]:
+    """A temporary folder beside ``out``, renamed into place whole when the block succeeds.
+
+    Every output folder is written this way: a run that fails or is interrupted leaves
+    the previous ``out`` (or none) as it was and no temporary; a run that succeeds
+    replaces ``out`` whole, so nothing of an earlier run (its plots, say) stays beside
+    the new result. A folder holding files that do not match ``own`` (what the command
+    writes) is refused, so that ``--out ~`` cannot erase a home folder.
+
+    Raises:
+        ConfigError: ``out`` is a file, cannot be written, or holds foreign files.
+    """
+    out = Path(out)
+    output_folder(out)
+    if out.is_dir():
+        _replaceable(out, own)
+    parent = out.absolute().parent
+    made = _make_parents(parent)
+    stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=parent))
+    os.chmod(stage, 0o777 & ~_umask())
+    done = False
+    try:
+        yield stage
+        _replace(stage, out)
+        done = True
+    finally:
+        if stage.exists():
+            shutil.rmtree(stage, ignore_errors=True)
+        if not done:
+            for folder in reversed(made):  # the folders made for it, if still empty
+                with contextlib.suppress(OSError):
+                    folder.rmdir()
+
+
+def _make_parents(folder: Path) -> list[Path]:
+    """Make ``folder`` and its missing parents; the ones made, outermost first."""
+    missing = []
+    while not folder.exists():
+        missing.append(folder)
+        folder = folder.parent
+    made = []
+    for path in reversed(missing):
+        with contextlib.suppress(FileExistsError):
+            path.mkdir()
+            made.append(path)
+    return made
+
+
+def _replace(new: Path, old: Path) -> None:
+    """Put ``new`` where ``old`` is, whole: a swap in one step where the system has it."""
+    if old.is_dir() and new.is_dir() and _exchange(new, old):
+        shutil.rmtree(new, ignore_errors=True)  # new now holds the old one
+        return
+    aside = None
+    if old.is_dir():
+        aside = old.with_name(f".{old.name}.{os.getpid()}.old")
+        os.replace(old, aside)
+    os.replace(new, old)
+    if aside is not None:
+        shutil.rmtree(aside, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def staged_entries(out: Path) -> Iterator[Path]:
+    """A temporary folder whose entries, when the block succeeds, each replace the entry
+    of the same name in ``out`` whole (a file atomically, a folder as a whole).
+
+    For outputs written into a folder that holds other things too (``arsmc reproduce
+    --out docs``): the report and its figures folder are replaced, nothing else is touched.
+    """
+    out = Path(out)
+    output_folder(out)
+    made = _make_parents(out.absolute())
+    stage = Path(tempfile.mkdtemp(prefix=".arsmc.", suffix=".tmp", dir=out))
+    done = False
+    try:
+        yield stage
+        for entry in sorted(stage.iterdir()):
+            _replace(entry, out / entry.name)
+        done = True
+    finally:
+        if stage.exists():
+            shutil.rmtree(stage, ignore_errors=True)
+        if not done:
+            for folder in reversed(made):
+                with contextlib.suppress(OSError):
+                    folder.rmdir()
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def progress_bar(label: str, quiet: bool) -> ProgressBar:

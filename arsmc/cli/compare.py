@@ -10,7 +10,7 @@ from ..paper import is_paper_arm
 from ..plots import plot_comparison
 from ..reproduction.claims import PAPER_BOUND
 from ..tables import metrics_table
-from .common import add_common_options, output_folder, progress_bar, write_text
+from .common import add_common_options, output_folder, progress_bar, staged_output, write_text
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -95,6 +95,10 @@ def _file_name(label: str) -> str:
     return "".join(c if c.isalnum() or c in "-_." else "_" for c in label) + ".npz"
 
 
+OUTPUTS = ("*.png", "*.npz", "metrics.csv", "metrics.md")
+"""What ``compare`` writes into its folder (an older comparison's folder is replaced whole)."""
+
+
 def run(args: argparse.Namespace) -> int:
     scenarios = list(args.scenarios)
     controllers = args.controllers
@@ -117,16 +121,19 @@ def run(args: argparse.Namespace) -> int:
                 print(f"{run_.label}: {_gain_text(run_.gains)}")
             if run_.note:
                 print(run_.note)
-    comparison = run_comparison(plan, lambda r: progress_bar(r.label, args.quiet))
-    labelled = list(comparison.labelled().items())
-    table = metrics_table(labelled, comparison.runtimes)
-    written = []
-    if args.plots:
-        written += plot_comparison(comparison.labelled(), out, bounds=_bounds(comparison))
-    if args.save_results:
-        written += [result.save(out / _file_name(label)) for label, result in labelled]
-    written.append(write_text(out / "metrics.csv", table.to_csv()))
-    written.append(write_text(out / "metrics.md", _markdown(comparison, table.to_markdown(), rule)))
+    with staged_output(out, OUTPUTS) as stage:  # out is replaced whole, or left as it was
+        comparison = run_comparison(plan, lambda r: progress_bar(r.label, args.quiet))
+        labelled = list(comparison.labelled().items())
+        table = metrics_table(labelled, comparison.runtimes)
+        written = []
+        if args.plots:
+            written += plot_comparison(comparison.labelled(), stage, bounds=_bounds(comparison))
+        if args.save_results:
+            written += [result.save(stage / _file_name(label)) for label, result in labelled]
+        written.append(write_text(stage / "metrics.csv", table.to_csv()))
+        written.append(
+            write_text(stage / "metrics.md", _markdown(comparison, table.to_markdown(), rule))
+        )
     if not args.quiet:
         print(table.to_text())
         for label in comparison.diverged:

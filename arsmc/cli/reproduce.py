@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 from pathlib import Path
 
 from ..reproduction import run_study, write_report
-from .common import output_folder, progress_bar
+from .common import output_folder, path_argument, progress_bar, staged_entries
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -23,7 +24,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--out",
-        type=Path,
+        type=path_argument,
         default=Path("out") / "reproduction",
         metavar="DIR",
         help="output folder (default: out/reproduction; "
@@ -44,7 +45,13 @@ def run(args: argparse.Namespace) -> int:
     output_folder(args.out)
     start = time.perf_counter()
     study = run_study(args.quick, lambda r: progress_bar(r.name, args.quiet))
-    report = write_report(study, args.out)
+    with staged_entries(args.out) as stage:  # the report and figures/ replaced whole
+        staged = write_report(study, stage)
+    report = dataclasses.replace(
+        staged,
+        markdown=args.out / staged.markdown.name,
+        figures=[args.out / p.relative_to(stage) for p in staged.figures],
+    )
     total = time.perf_counter() - start
     if not args.quiet:
         width = max(len(item.claim.key) for item in report.claims)

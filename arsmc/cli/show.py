@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from ..plots import plot_result
 from ..result import SimulationResult
-from .common import describe, format_metrics, output_folder
+from .common import describe, format_metrics, output_folder, path_argument, staged_output
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -19,10 +18,10 @@ def register(sub: argparse._SubParsersAction) -> None:
             "print its settings and metrics and write its PNG plots into DIR."
         ),
     )
-    parser.add_argument("result", type=Path, metavar="RESULT.npz", help="a saved result")
+    parser.add_argument("result", type=path_argument, metavar="RESULT.npz", help="a saved result")
     parser.add_argument(
         "--out",
-        type=Path,
+        type=path_argument,
         default=None,
         metavar="DIR",
         help="folder of the plots (default: the result's folder)",
@@ -37,9 +36,13 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     result = SimulationResult.load(args.result)
     out = args.out or args.result.parent
-    if args.plots:
-        output_folder(out)
-    plots = plot_result(result, out) if args.plots else []
+    plots = []
+    if args.plots and out.absolute() == args.result.absolute().parent:
+        output_folder(out)  # beside the result: each plot replaced atomically
+        plots = plot_result(result, out)
+    elif args.plots:
+        with staged_output(out, ("*.png",)) as stage:  # a folder of its own: replaced whole
+            plots = [out / p.name for p in plot_result(result, stage)]
     if not args.quiet:
         print(describe(result))
         if result.status != "ok":

@@ -20,8 +20,12 @@ from .common import (
     add_common_options,
     describe,
     format_metrics,
+    output_file,
     output_folder,
+    path_argument,
+    port_number,
     progress_bar,
+    staged_output,
     write_json,
 )
 
@@ -47,12 +51,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--html",
-        type=Path,
+        type=path_argument,
         metavar="FILE",
         help="after the run, write a standalone HTML animation that opens offline",
     )
     parser.add_argument(
-        "--port", type=int, help="web port of the live viewer (default: the first free from 7000)"
+        "--port",
+        type=port_number,
+        help="web port of the live viewer (default: the first free from 7000)",
     )
     live = parser.add_argument_group("watching the run while it runs")
     live.add_argument(
@@ -80,6 +86,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
+OUTPUTS = ("result.npz", "metrics.json", "*.png", "*.html")
+"""What ``simulate`` writes into its folder (an older run's folder is replaced whole)."""
+
+
 def run(args: argparse.Namespace) -> int:
     out = args.out or Path("out") / (Path(args.scenario).stem if args.scenario else "paper_case_a")
     scenario = load_scenario(args.scenario, args.overrides)  # bad input fails before any file
@@ -88,6 +98,8 @@ def run(args: argparse.Namespace) -> int:
     output_folder(out)
     if args.live and args.view:
         raise ConfigError("--view", "--live already serves the run: give one of them")
+    if args.html is not None:
+        output_file(args.html, "--html")
     if args.live:
         # Ending a watched run waits for the command to exit: skip the final collection of
         # every object (about a second after a run), which changes nothing at exit.
@@ -135,19 +147,20 @@ def _run(args, scenario, out: Path, viewer, speed, bound) -> int:
             f"live viewer: open {viewer.url} in a browser (the run starts now{paced})", flush=True
         )
     options = {} if bound is None else {"error_bound": bound}
-    with progress_bar("simulate", args.quiet) as bar:
-        result = simulate(
-            scenario,
-            progress=bar,
-            raise_on_divergence=False,
-            live=viewer,
-            speed=speed,
-            live_options=options or None,
-        )
-    status = 1 if result.status == "diverged" else 0
-    result.save(out / "result.npz")
-    write_json(out / "metrics.json", result.metrics)
-    plots = plot_result(result, out) if args.plots else []
+    with staged_output(out, OUTPUTS) as stage:  # out is replaced whole, or left as it was
+        with progress_bar("simulate", args.quiet) as bar:
+            result = simulate(
+                scenario,
+                progress=bar,
+                raise_on_divergence=False,
+                live=viewer,
+                speed=speed,
+                live_options=options or None,
+            )
+        status = 1 if result.status == "diverged" else 0
+        result.save(stage / "result.npz")
+        write_json(stage / "metrics.json", result.metrics)
+        plots = plot_result(result, stage) if args.plots else []
     if not args.quiet:
         print(describe(result))
         if args.scenario is None and not args.overrides:

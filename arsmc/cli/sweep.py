@@ -8,7 +8,8 @@ import time
 from pathlib import Path
 
 from ..sweep import EXECUTORS, load_study, run_sweep
-from .common import add_common_options, output_folder
+from ..sweep.executors import check_executor
+from .common import add_common_options, at_least, output_folder, path_argument
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -21,7 +22,7 @@ def register(sub: argparse._SubParsersAction) -> None:
             "resumes; a DIR made by another study is refused. See docs/sweeps.md."
         ),
     )
-    parser.add_argument("study", type=Path, help="study TOML file")
+    parser.add_argument("study", type=path_argument, help="study TOML file")
     parser.add_argument(
         "--set",
         dest="overrides",
@@ -33,7 +34,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--limit",
-        type=int,
+        type=at_least(0),
         default=None,
         metavar="N",
         help="run the first N runs of the study only",
@@ -52,14 +53,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--workers",
-        type=int,
+        type=at_least(1),
         default=None,
         metavar="N",
         help="worker processes (local, Dask LocalCluster); default: all cores",
     )
     parser.add_argument(
         "--batch",
-        type=int,
+        type=at_least(1),
         default=None,
         metavar="B",
         help="runs per batch at most (default: the study's, else 64)",
@@ -72,6 +73,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_executor(args.executor, args.scheduler, args.workers)  # before the study is built
     study = load_study(args.study, args.overrides)
     out = output_folder(args.out or Path("out") / study.name)
     started = time.perf_counter()

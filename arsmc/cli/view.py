@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from .common import output_file, path_argument, port_number, positive_number
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser(
@@ -16,12 +18,20 @@ def register(sub: argparse._SubParsersAction) -> None:
             "and exit; otherwise serve it on 127.0.0.1 until Ctrl-C."
         ),
     )
-    parser.add_argument("result", type=Path, help="a result.npz written by 'arsmc simulate'")
-    parser.add_argument("--html", type=Path, metavar="FILE", help="write a standalone HTML page")
     parser.add_argument(
-        "--port", type=int, help="web port of the live viewer (default: the first free from 7000)"
+        "result", type=path_argument, help="a result.npz written by 'arsmc simulate'"
     )
-    parser.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30)")
+    parser.add_argument(
+        "--html", type=path_argument, metavar="FILE", help="write a standalone HTML page"
+    )
+    parser.add_argument(
+        "--port",
+        type=port_number,
+        help="web port of the live viewer (default: the first free from 7000)",
+    )
+    parser.add_argument(
+        "--fps", type=positive_number, default=30.0, help="frames per second (default 30)"
+    )
     parser.add_argument(
         "--no-serve",
         action="store_true",
@@ -46,6 +56,8 @@ def run(args: argparse.Namespace) -> int:
     html = args.html
     if html is None and args.no_serve:
         html = args.result.with_suffix(".html")
+    if html is not None:
+        output_file(html, "--html")
     return present(
         result,
         html=html,

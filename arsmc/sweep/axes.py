@@ -233,6 +233,8 @@ def _linspace(spec, where, source) -> tuple[float, ...]:
     num = spec["num"]
     if num < 1:
         raise StudyError(f"{where}.num", f"must be at least 1, got {num}", source)
+    if num > 1_000_000:  # the study's own limit on runs (arsmc.sweep.study.MAX_RUNS)
+        raise StudyError(f"{where}.num", f"at most 1,000,000 grid values, got {num:,}", source)
     if num == 1:
         return (start,)
     step = (stop - start) / (num - 1)

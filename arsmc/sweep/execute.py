@@ -10,20 +10,23 @@ turns that run only, and runs the simulator stopped become ``diverged`` rows.
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from ..experiment import build, to_result
+from ..notices import recorded
 from ..robot import Robot, load_robot
 from ..sections import RobotConfig
 from .rows import error_row, metric_row
 from .runs import Batch, Run
 from .study import Study
 
-__all__ = ["PerRun", "execute_batch", "per_run_arrays"]
+__all__ = ["WARNING_SEPARATOR", "PerRun", "execute_batch", "per_run_arrays"]
+
+WARNING_SEPARATOR = " | "
+"""Between the warnings of one run in its ``warnings`` cell."""
 
 _ROBOTS: dict[tuple, Robot] = {}
 
@@ -100,12 +103,15 @@ def _error(study: Study, runs, exc: BaseException) -> list[dict[str, Any]]:
 
 
 def execute_batch(study: Study, batch: Batch) -> list[dict[str, Any]]:
-    """Simulate the runs of ``batch`` in lock-step; one row per run, in run order."""
+    """Simulate the runs of ``batch`` in lock-step; one row per run, in run order.
+
+    The warnings raised while the batch is built and run go into every row's
+    ``warnings`` cell (the runs share them); those of one run's metrics into its own.
+    """
     runs = batch.runs
     lanes = runs + (runs[-1],) * max(0, batch.lanes - len(runs))
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
+        with recorded(reraise=False) as shared:
             robot = _robot(batch.scenario)
             arrays = per_run_arrays(study, lanes, batch.scenario, robot)
             experiment = build(
@@ -123,19 +129,18 @@ def execute_batch(study: Study, batch: Batch) -> list[dict[str, Any]]:
     rows = []
     for b, run in enumerate(runs):
         try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
+            with recorded(reraise=False) as own:
                 metrics = to_result(experiment, trajectory, run=b).metrics
-            rows.append(
-                metric_row(
-                    study,
-                    run.id,
-                    run.values,
-                    metrics,
-                    float(trajectory.diverged_at[b]),
-                    trajectory.diverged_reason[b],
-                )
+            row = metric_row(
+                study,
+                run.id,
+                run.values,
+                metrics,
+                float(trajectory.diverged_at[b]),
+                trajectory.diverged_reason[b],
             )
+            row["warnings"] = WARNING_SEPARATOR.join(dict.fromkeys([*shared, *own]))
+            rows.append(row)
         except Exception as exc:
             rows.extend(_error(study, (run,), exc))
     return rows

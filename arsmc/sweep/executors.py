@@ -94,8 +94,58 @@ def _context():
     return multiprocessing.get_context("spawn")
 
 
+def _gone(pid: int) -> bool:
+    """Whether process ``pid`` has ended (a zombie, not yet reaped, has ended too)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:
+        return False
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as handle:
+            return handle.read().rsplit(b")", 1)[1].split()[0] in (b"Z", b"X")
+    except (OSError, IndexError):
+        return False
+
+
+def _worker_start(parent: int, interval: float = 0.1) -> None:
+    """In each worker: leave Ctrl-C to the sweep (which stops the workers itself), and
+    exit as soon as the sweep's process is gone, even killed with SIGKILL, so that no
+    worker outlives it (nor, through it, the forkserver and the resource tracker)."""
+    import signal
+    import threading
+    import time
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    started_by = os.getppid()  # the forkserver, which ends when the sweep does
+
+    def watch() -> None:
+        while os.getppid() == started_by and not _gone(parent):
+            time.sleep(interval)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="arsmc-parent-watch").start()
+
+
+def _stop_forkserver() -> None:
+    """End multiprocessing's forkserver now (it forks no more workers for this sweep)."""
+    import contextlib
+    from multiprocessing import forkserver
+
+    stop = getattr(forkserver._forkserver, "_stop", None)
+    if stop is not None:
+        with contextlib.suppress(Exception):
+            stop()
+
+
 class LocalExecutor(Executor):
     """Worker processes on this machine.
+
+    A worker that dies (killed, out of memory) breaks the whole process pool, and the
+    pool fails every task it had in flight. Those tasks are not all guilty: they are
+    run again, one at a time, in a new pool; a task that breaks a pool while it runs
+    alone is the one that killed its worker, and only it is yielded as failed.
 
     Args:
         workers: Number of processes; all cores by default.
@@ -107,6 +157,7 @@ class LocalExecutor(Executor):
         check_executor(self.name, workers=workers)
         self._workers = int(workers) if workers is not None else (os.cpu_count() or 1)
         self._executor: ProcessPoolExecutor | None = None
+        self._abandoned = False
 
     @property
     def workers(self) -> int:
@@ -118,44 +169,80 @@ class LocalExecutor(Executor):
 
     def _pool(self) -> ProcessPoolExecutor:
         if self._executor is None:
-            self._executor = ProcessPoolExecutor(max_workers=self.workers, mp_context=_context())
+            self._executor = ProcessPoolExecutor(
+                max_workers=self.workers,
+                mp_context=_context(),
+                initializer=_worker_start,
+                initargs=(os.getpid(),),
+            )
         return self._executor
+
+    def _kill(self) -> None:
+        """Stop the workers now (their batches are lost: the sweep stores them later)."""
+        pool = self._executor
+        processes = list((getattr(pool, "_processes", None) or {}).values())
+        for process in processes:
+            process.terminate()
+        for process in processes:
+            process.join(1.0)
+            if process.is_alive():
+                process.kill()
+                process.join(1.0)
 
     def close(self) -> None:
         if self._executor is not None:
-            self._executor.shutdown(wait=True, cancel_futures=True)
+            if self._abandoned:  # stopped early: the batches in flight are not waited for
+                self._kill()  # the pool sees its workers die, fails what it had, and ends
+                self._executor.shutdown(wait=True)
+                _stop_forkserver()  # else it waits for this process to exit
+            else:
+                self._executor.shutdown(wait=True, cancel_futures=True)
             self._executor = None
 
     def run(self, fn, tasks) -> Iterator[Outcome]:
         waiting = deque(enumerate(tasks))
-        running: dict[Any, int] = {}
+        suspects: deque[tuple[int, tuple]] = deque()  # in flight when a worker died
+        running: dict[Any, tuple[int, tuple]] = {}
+        self._abandoned = False
+        finished = False
         try:
-            while waiting or running:
+            while waiting or suspects or running:
                 pool = self._pool()
-                while waiting and len(running) < 2 * self.workers:
-                    index, args = waiting.popleft()
-                    running[pool.submit(fn, *args)] = index
+                if suspects:  # one at a time, until each is cleared or found guilty
+                    if not running:
+                        index, args = suspects.popleft()
+                        running[pool.submit(fn, *args)] = (index, args)
+                else:
+                    while waiting and len(running) < 2 * self.workers:
+                        index, args = waiting.popleft()
+                        running[pool.submit(fn, *args)] = (index, args)
                 done, _ = wait(running, return_when=FIRST_COMPLETED)
-                broken = False
+                alone = len(running) == 1
+                broken = []
                 for future in done:
-                    index = running.pop(future)
+                    index, args = running.pop(future)
                     try:
-                        yield index, future.result(), None
+                        result = future.result()
                     except BrokenProcessPool as exc:
-                        broken = True
-                        yield index, None, exc
+                        broken.append((index, args, exc))
                     except Exception as exc:
                         yield index, None, exc
-                if broken:  # a worker died: what the pool had in flight is lost; start afresh
-                    for index in running.values():
-                        yield index, None, BrokenProcessPool("a worker process died")
+                    else:
+                        yield index, result, None
+                if broken:  # a worker died: the pool is gone with what it had in flight
+                    lost = broken + [(i, a, None) for i, a in running.values()]
                     running.clear()
                     pool.shutdown(wait=False, cancel_futures=True)
                     self._executor = None
+                    if alone:
+                        index, _, exc = broken[0]
+                        yield index, None, exc or BrokenProcessPool("its worker process died")
+                    else:
+                        suspects.extend((i, a) for i, a, _ in sorted(lost, key=lambda x: x[0]))
+            finished = True
         finally:
-            if running and self._executor is not None:  # interrupted: drop what is queued
-                for future in running:
-                    future.cancel()
+            if not finished:  # interrupted (Ctrl-C, SIGTERM, an error in the caller)
+                self._abandoned = True  # close() stops the workers without waiting
 
 
 class DaskExecutor(Executor):
@@ -256,8 +343,29 @@ def check_executor(name: str, scheduler: str | None = None, workers: int | None 
         raise SweepError(f"unknown executor '{name}'; expected one of {', '.join(EXECUTORS)}")
     if scheduler and name != "dask":
         raise SweepError(f"--scheduler is for the dask executor, not '{name}'")
+    if scheduler:
+        _check_address(scheduler)
     if workers is not None and int(workers) < 1:
         raise SweepError(f"--workers must be at least 1 (or left out: all cores), got {workers}")
+
+
+def _check_address(address: str) -> None:
+    """Refuse a scheduler address that Dask cannot parse, before anything is made."""
+    try:
+        from distributed.comm import parse_address, parse_host_port
+    except ImportError:
+        raise SweepError(
+            "the dask executor needs dask.distributed: pip install 'arsmc[dask]'"
+        ) from None
+    try:
+        scheme, location = parse_address(address)
+        if scheme in ("tcp", "tls", "ws", "wss"):
+            parse_host_port(location)
+    except (ValueError, TypeError) as exc:
+        raise SweepError(
+            f"--scheduler: '{address}' is not a scheduler address ({exc}); "
+            "expected e.g. tcp://127.0.0.1:8786"
+        ) from None
 
 
 def make_executor(name: str, workers: int | None = None, scheduler: str | None = None) -> Executor:

@@ -1,16 +1,21 @@
 """One session at a time in a sweep folder.
 
 Two sessions writing one folder would both run every pending run and number their
-chunks alike. ``DIR/.lock`` is created exclusively (``O_CREAT | O_EXCL``) for the
-length of a session and holds who took it. A lock left by a session that died on
-this machine (its process is gone) is taken over; one held by a live process, or
-taken on another host (which this machine cannot check), is an error that says who
-holds it and how to clear it.
+chunks alike. A session holds ``DIR/.lock`` for its whole length: an exclusive
+``flock`` on the open file (released by the system when the process ends, however it
+ends, SIGKILL included) and, inside it, who holds it (pid, host, since when).
+
+A ``.lock`` that no process has locked is a leftover: taken over, with a warning,
+when it names a process of this machine that is gone, or names nobody (an empty or
+unreadable file). One that names a live process here, or a process on another host
+(which this machine cannot check), is an error that says who holds it and how to
+clear it. The file is removed when the session ends (an exception, Ctrl-C, SIGTERM).
 """
 
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import json
 import os
 import socket
@@ -36,11 +41,34 @@ def _alive(pid: int) -> bool:
     return True
 
 
-def _holder(path: Path) -> dict:
+def _record(fd: int) -> tuple[dict, bool]:
+    """The holder written in the lock file, and whether the file was empty."""
+    os.lseek(fd, 0, os.SEEK_SET)
+    data = b""
+    while chunk := os.read(fd, 65536):
+        data += chunk
+    if not data.strip():
+        return {}, True
     try:
-        return json.loads(path.read_text())
-    except (OSError, ValueError):
-        return {}
+        record = json.loads(data.decode("utf-8"))
+    except ValueError:
+        return {}, False
+    return (record if isinstance(record, dict) else {}), False
+
+
+def _when(since) -> str:
+    if not isinstance(since, (int, float)):
+        return "?"
+    return time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(since))
+
+
+def _refuse(folder: Path, path: Path, holder: dict) -> SweepError:
+    pid, host = holder.get("pid", "?"), holder.get("host", "?")
+    return SweepError(
+        f"another sweep session holds this folder (pid {pid} on {host}, since "
+        f"{_when(holder.get('since'))}); wait for it to end, or remove {path} if it is gone",
+        str(folder),
+    )
 
 
 @contextlib.contextmanager
@@ -55,36 +83,52 @@ def session_lock(folder: str | Path) -> Iterator[Path]:
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / _NAME
     me = {"pid": os.getpid(), "host": socket.gethostname(), "since": time.time()}
-    for _ in range(2):
+    for _ in range(20):
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
         try:
-            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-        except FileExistsError:
-            holder = _holder(path)
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder, _ = _record(fd)
+            os.close(fd)
+            if not holder:  # it has just taken the lock and not yet written its name
+                raise SweepError(
+                    "another sweep session is starting in this folder; wait for it to end",
+                    str(folder),
+                ) from None
+            raise _refuse(folder, path, holder) from None
+        try:  # the file we locked must still be the one at the path (not one just removed)
+            same = os.stat(path).st_ino == os.fstat(fd).st_ino
+        except FileNotFoundError:
+            same = False
+        if not same:
+            os.close(fd)
+            continue
+        holder, empty = _record(fd)
+        if holder:
             pid, host = holder.get("pid"), holder.get("host")
-            since = holder.get("since")
-            when = time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(since)) if since else "?"
-            if host == me["host"] and isinstance(pid, int) and not _alive(pid):
-                warnings.warn(
-                    f"{folder}: taking over the lock of session pid {pid} (since {when}), "
-                    "which is no longer running",
-                    stacklevel=3,
-                )
-                with contextlib.suppress(FileNotFoundError):
-                    path.unlink()
-                continue
-            raise SweepError(
-                f"another sweep session holds this folder (pid {pid} on {host}, since "
-                f"{when}); wait for it to end, or remove {path} if it is gone",
-                str(folder),
-            ) from None
-        with os.fdopen(fd, "w") as handle:
-            json.dump(me, handle)
+            if host != me["host"] or not isinstance(pid, int) or _alive(pid):
+                os.close(fd)  # another host's session, or a live one that holds no flock
+                raise _refuse(folder, path, holder)
+            warnings.warn(
+                f"{folder}: taking over the lock of session pid {pid} (since "
+                f"{_when(holder.get('since'))}), which is no longer running",
+                stacklevel=3,
+            )
+        elif not empty:
+            warnings.warn(
+                f"{folder}: taking over {path}, which names no session (not a lock record)",
+                stacklevel=3,
+            )
+        os.ftruncate(fd, 0)
+        os.lseek(fd, 0, os.SEEK_SET)
+        os.write(fd, (json.dumps(me) + "\n").encode())
+        os.fsync(fd)
         break
-    else:  # pragma: no cover - a third session took the stale lock between our tries
-        raise SweepError(f"could not take {path}: another session took it first", str(folder))
+    else:  # pragma: no cover - the file kept being replaced under us
+        raise SweepError(f"could not take {path}: other sessions keep replacing it", str(folder))
     try:
         yield path
     finally:
-        if _holder(path).get("pid") == me["pid"]:
-            with contextlib.suppress(FileNotFoundError):
-                path.unlink()
+        with contextlib.suppress(FileNotFoundError):
+            path.unlink()  # while still locked: the next session finds no file, or its own
+        os.close(fd)

@@ -5,7 +5,8 @@ Columns, in order: ``run`` (the run id), one column per axis (its label), ``stat
 per joint ``max_abs_error_tail.<joint>`` and ``rms_error_tail.<joint>`` [rad] over the
 tail window (``metrics.tail`` of the scenario, by default the second half),
 ``peak_torque.<joint>`` [N m] and ``time_over_limit.<joint>`` [s] (time with |τ|
-over the URDF effort limit).
+over the URDF effort limit), and last ``warnings``: the warnings raised while the run's
+batch was built and run, each once, separated by " | " (empty when there were none).
 
 Status:
 
@@ -36,7 +37,7 @@ def columns(study: Study) -> list[str]:
     out = ["run", *study.labels, "status", "reason", "diverged_at", "max_abs_error_tail"]
     for metric in _PER_JOINT:
         out += [f"{metric}.{joint}" for joint in study.joint_names]
-    return out
+    return [*out, "warnings"]
 
 
 def classify(
@@ -91,5 +92,5 @@ def error_row(study: Study, run_id: int, values: dict[str, Any], message: str) -
     """The row of a run that could not be simulated."""
     row: dict[str, Any] = {"run": run_id, **values, "status": "error", "reason": message}
     for column in columns(study):
-        row.setdefault(column, math.nan)
+        row.setdefault(column, "" if column == "warnings" else math.nan)
     return row

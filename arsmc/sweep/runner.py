@@ -8,14 +8,17 @@ chunks and runs.csv of :mod:`arsmc.sweep.storage`, ``summary.json``, ``basin.png
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .execute import execute_batch
+from ..errors import ConfigError
+from .execute import WARNING_SEPARATOR, execute_batch
 from .executors import Executor, check_executor, make_executor
 from .lock import session_lock
 from .rows import STATUSES, error_row
@@ -96,70 +99,110 @@ def run_sweep(
             writing to it (:func:`~arsmc.sweep.lock.session_lock`); the executor
             cannot start.
     """
-    if limit is not None and limit < 0:
-        raise ValueError(f"limit must not be negative, got {limit}")
+    if limit is not None and (isinstance(limit, bool) or int(limit) != limit or limit < 0):
+        raise ConfigError("--limit", f"must be zero or a positive integer, got {limit!r}")
+    if batch is not None and (isinstance(batch, bool) or int(batch) != batch or batch < 1):
+        raise ConfigError("--batch", f"must be a positive integer, got {batch!r}")
     if not isinstance(executor, Executor):
         check_executor(executor, scheduler, workers)  # before the folder is made
-    store = SweepStore(folder, study)
-    with session_lock(store.folder):
-        runs = expand(study, limit)
-        stored = store.finished(retry_errors)
-        pending = [run for run in runs if run.id not in stored]
-        session = store.new_session()
-        done = 0
-        start = time.perf_counter()
-        label = executor.description if isinstance(executor, Executor) else executor
-        batches: list = []
-        if pending:
-            owned = not isinstance(executor, Executor)
-            runner = (
-                executor
-                if isinstance(executor, Executor)
-                else make_executor(executor, workers, scheduler)
-            )
+    store = SweepStore(folder, study)  # reads only: refuses another study's folder
+    fresh = not store.folder.is_dir() or not any(store.folder.iterdir())
+    try:
+        with session_lock(store.folder):
+            new = store.open()  # under the lock: temporaries removed, damaged chunks set aside
             try:
-                batches = make_batches(study, pending, batch or study.batch, runner.workers)
-                label = runner.description
-                tasks = [(study, b) for b in batches]
-                for index, rows, exc in runner.run(execute_batch, tasks):
-                    chosen = batches[index]
-                    if exc is not None:
-                        message = f"executor: {type(exc).__name__}: {exc}".replace("\n", " ")
-                        rows = [error_row(study, r.id, r.values, message) for r in chosen.runs]
-                    store.write_chunk(session, chosen.id, rows)
-                    done += len(rows)
-                    if progress is not None:
-                        counts = {s: sum(row["status"] == s for row in rows) for s in STATUSES}
-                        progress(done, len(pending), chosen.id, counts)
-            finally:
-                if owned:
-                    runner.close()
-        elapsed = time.perf_counter() - start
-        files = {"runs.csv": store.assemble()}
-        if (store.folder / "runs.parquet").is_file():
-            files["runs.parquet"] = store.folder / "runs.parquet"
-        table = read_table(files["runs.csv"])
-        summary = summarize(study, table)
-        files["summary.json"] = store.write_json("summary.json", summary)
-        if plots and table and _has_matplotlib():
-            from .plots import plot_basin, plot_histograms
+                return _session(
+                    study,
+                    store,
+                    executor,
+                    workers,
+                    scheduler,
+                    batch,
+                    limit,
+                    retry_errors,
+                    plots,
+                    progress,
+                )
+            except BaseException:
+                if new:
+                    store.discard()  # a new folder that stored nothing: no study.json left
+                raise
+    except BaseException:
+        if fresh:
+            with contextlib.suppress(OSError):
+                store.folder.rmdir()  # only if empty: nothing of this session remains
+        raise
 
-            basin = plot_basin(study, table, store.folder / "basin.png")
-            if basin is not None:
-                files["basin.png"] = basin
-            files["histograms.png"] = plot_histograms(study, table, store.folder / "histograms.png")
-        return SweepReport(
-            folder=store.folder,
-            runs_in_study=study.size,
-            requested=len(runs),
-            skipped=len(runs) - len(pending),
-            ran=done,
-            batches=len(batches),
-            elapsed=elapsed,
-            executor=label,
-            summary=summary,
-            files=files,
+
+def _session(
+    study, store, executor, workers, scheduler, batch, limit, retry_errors, plots, progress
+) -> SweepReport:
+    runs = expand(study, limit)
+    stored = store.finished(retry_errors)
+    pending = [run for run in runs if run.id not in stored]
+    session = store.new_session()
+    done = 0
+    start = time.perf_counter()
+    label = executor.description if isinstance(executor, Executor) else executor
+    batches: list = []
+    warned: dict[str, int] = {}
+    if pending:
+        owned = not isinstance(executor, Executor)
+        runner = (
+            executor
+            if isinstance(executor, Executor)
+            else make_executor(executor, workers, scheduler)
         )
+        try:
+            batches = make_batches(study, pending, batch or study.batch, runner.workers)
+            label = runner.description
+            tasks = [(study, b) for b in batches]
+            for index, rows, exc in runner.run(execute_batch, tasks):
+                chosen = batches[index]
+                if exc is not None:
+                    message = f"executor: {type(exc).__name__}: {exc}".replace("\n", " ")
+                    rows = [error_row(study, r.id, r.values, message) for r in chosen.runs]
+                store.write_chunk(session, chosen.id, rows)
+                done += len(rows)
+                for row in rows:
+                    for text in filter(
+                        None, str(row.get("warnings") or "").split(WARNING_SEPARATOR)
+                    ):
+                        warned[text] = warned.get(text, 0) + 1
+                if progress is not None:
+                    counts = {s: sum(row["status"] == s for row in rows) for s in STATUSES}
+                    progress(done, len(pending), chosen.id, counts)
+        finally:
+            if owned:
+                runner.close()
+    for text, count in warned.items():  # each once, with how many runs (runs.csv has each)
+        warnings.warn(f"{count} of {done} runs: {text}", UserWarning, stacklevel=3)
+    elapsed = time.perf_counter() - start
+    files = {"runs.csv": store.assemble()}
+    if (store.folder / "runs.parquet").is_file():
+        files["runs.parquet"] = store.folder / "runs.parquet"
+    table = read_table(files["runs.csv"])
+    summary = summarize(study, table)
+    files["summary.json"] = store.write_json("summary.json", summary)
+    if plots and table and _has_matplotlib():
+        from .plots import plot_basin, plot_histograms
+
+        basin = plot_basin(study, table, store.folder / "basin.png")
+        if basin is not None:
+            files["basin.png"] = basin
+        files["histograms.png"] = plot_histograms(study, table, store.folder / "histograms.png")
+    return SweepReport(
+        folder=store.folder,
+        runs_in_study=study.size,
+        requested=len(runs),
+        skipped=len(runs) - len(pending),
+        ran=done,
+        batches=len(batches),
+        elapsed=elapsed,
+        executor=label,
+        summary=summary,
+        files=files,
+    )
 
 
 def _has_matplotlib() -> bool:

@@ -17,17 +17,20 @@ non-error row wins over an error row, then the later session wins.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
 import math
+import os
 import re
+import warnings
 from pathlib import Path
 from typing import Any
 
 from ..atomic import atomic_path, write_text
 from ..errors import SweepError
-from .rows import columns
+from .rows import STATUSES, columns
 from .study import Study
 
 __all__ = ["SweepStore", "format_cell", "parse_cell", "read_table"]
@@ -97,16 +100,20 @@ def read_table(path: str | Path) -> list[dict[str, Any]]:
         return [{k: parse_cell(v) for k, v in row.items()} for row in csv.DictReader(handle)]
 
 
-def _read_raw(path: Path) -> list[dict[str, str]]:
-    with open(path, newline="") as handle:
-        return list(csv.DictReader(handle))
+class DamagedChunkError(ValueError):
+    """A chunk file that is not whole (cut mid-row, garbage, rows of another batch)."""
 
 
 class SweepStore:
     """The folder of one study's sweep.
 
+    Making a store only reads: it refuses a folder of another study, or one that is
+    not a sweep folder. :meth:`open`, called by the session that holds the folder's
+    lock, writes ``study.json`` (in a new folder), removes the temporaries of a killed
+    session and sets aside damaged chunks; only then are chunks read or written.
+
     Args:
-        folder: The sweep folder; made if absent.
+        folder: The sweep folder; made by :meth:`open` if absent.
         study: The study it belongs to.
 
     Raises:
@@ -118,12 +125,24 @@ class SweepStore:
         self.study = study
         self.columns = columns(study)
         self.chunks = self.folder / "chunks"
-        manifest = self.folder / "study.json"
-        if manifest.is_file():
+        self.manifest = self.folder / "study.json"
+        if self.folder.exists() and not self.folder.is_dir():
+            raise SweepError("exists and is not a folder; choose another --out", str(self.folder))
+        if self.manifest.is_file():
             try:
-                stored = json.loads(manifest.read_text())
-            except ValueError as exc:
-                raise SweepError(f"study.json is not readable ({exc})", str(self.folder)) from None
+                stored = json.loads(self.manifest.read_text(encoding="utf-8"))
+            except (ValueError, OSError) as exc:
+                raise SweepError(
+                    f"study.json is not readable ({' '.join(str(exc).split())}); delete the "
+                    "folder to start over, or choose another --out",
+                    str(self.folder),
+                ) from None
+            if not isinstance(stored, dict):
+                raise SweepError(
+                    f"study.json holds a JSON {type(stored).__name__}, not a study record; "
+                    "delete the folder to start over, or choose another --out",
+                    str(self.folder),
+                )
             if stored.get("hash") != study.hash:
                 raise SweepError(
                     f"made by another study ('{stored.get('name')}', hash "
@@ -132,28 +151,117 @@ class SweepStore:
                     "threshold: choose another --out, or delete the folder to start over",
                     str(self.folder),
                 )
-        elif self.folder.exists() and any(self.folder.iterdir()):
+        elif self.folder.is_dir() and any(entry.name != ".lock" for entry in self.folder.iterdir()):
             raise SweepError(
                 "exists and is not a sweep folder (no study.json); choose another --out",
                 str(self.folder),
             )
-        else:
+
+    def open(self) -> bool:
+        """Make the folder ready for a session (hold its lock first); True if it is new.
+
+        Warns:
+            UserWarning: For each damaged chunk set aside (its runs are run again).
+        """
+        new = not self.manifest.is_file()
+        if new:
             record = {
-                "name": study.name,
-                "hash": study.hash,
-                "source": study.source,
-                "description": study.description,
+                "name": self.study.name,
+                "hash": self.study.hash,
+                "source": self.study.source,
+                "description": self.study.description,
                 "columns": self.columns,
-                "definition": study.definition(),
+                "definition": self.study.definition(),
             }
             text = json.dumps(record, indent=2, default=str) + "\n"
-            write_text(manifest, text)
+            write_text(self.manifest, text)
         self.chunks.mkdir(parents=True, exist_ok=True)
         for leftover in self.chunks.glob(".*"):  # temporaries of a killed session
             leftover.unlink(missing_ok=True)
+        for _, path in self._chunk_files():
+            try:
+                self._read_chunk(path)
+            except DamagedChunkError as exc:
+                damaged = self.folder / "damaged"
+                damaged.mkdir(exist_ok=True)
+                os.replace(path, damaged / path.name)
+                warnings.warn(
+                    f"{path}: damaged chunk ({exc}); its runs are run again "
+                    f"(the file is kept in {damaged})",
+                    stacklevel=2,
+                )
+        return new
+
+    def discard(self) -> None:
+        """Remove what :meth:`open` made in a new folder when its session stored nothing."""
+        if self._chunk_files():
+            return
+        with contextlib.suppress(OSError):
+            self.chunks.rmdir()
+        self.manifest.unlink(missing_ok=True)
+
+    def _read_chunk(self, path: Path) -> list[dict[str, str]]:
+        """The rows of a chunk, checked whole.
+
+        Raises:
+            DamagedChunkError: Not UTF-8, no final line break (cut), a header without run
+                and status, a row with too few or too many cells, a run id that is not
+                an integer of the study or not in the chunk's batch, twice the same run,
+                an unknown status, a metric that is not a number.
+        """
+        try:
+            text = path.read_bytes().decode("utf-8")
+        except UnicodeDecodeError:
+            raise DamagedChunkError("not UTF-8 text") from None
+        if not text.endswith("\n"):
+            raise DamagedChunkError("cut short: its last line is not whole")
+        lines = list(csv.reader(io.StringIO(text)))
+        if not lines:
+            raise DamagedChunkError("empty")
+        header = lines[0]
+        if "run" not in header or "status" not in header:
+            raise DamagedChunkError("no run and status columns")
+        numeric = [i for i, name in enumerate(header) if name in self._numeric]
+        match = _CHUNK.match(path.name)
+        first, _, last = (match.group(2) if match else "").partition("-")
+        span = (int(first), int(last)) if first.isdigit() and last.isdigit() else None
+        rows: list[dict[str, str]] = []
+        seen: set[int] = set()
+        for number, cells in enumerate(lines[1:], start=2):
+            if len(cells) != len(header):
+                raise DamagedChunkError(f"line {number} has {len(cells)} cells, not {len(header)}")
+            row = dict(zip(header, cells, strict=True))
+            try:
+                run = int(row["run"])
+            except ValueError:
+                raise DamagedChunkError(f"line {number}: run '{row['run']}' is not an id") from None
+            if not 0 <= run < self.study.size or (span and not span[0] <= run <= span[1]):
+                raise DamagedChunkError(f"line {number}: run {run} is not one of this chunk's")
+            if run in seen:
+                raise DamagedChunkError(f"line {number}: run {run} twice")
+            seen.add(run)
+            if row["status"] not in STATUSES:
+                raise DamagedChunkError(f"line {number}: unknown status '{row['status']}'")
+            for i in numeric:
+                if cells[i] != "":
+                    try:
+                        float(cells[i])
+                    except ValueError:
+                        raise DamagedChunkError(
+                            f"line {number}: {header[i]} '{cells[i]}' is not a number"
+                        ) from None
+            rows.append(row)
+        return rows
+
+    @property
+    def _numeric(self) -> set[str]:
+        metrics = self.columns[self.columns.index("diverged_at") :]
+        return set(metrics) - {"warnings"}
 
     def _chunk_files(self) -> list[tuple[int, Path]]:
-        found = []
+        found: list[tuple[int, Path]] = []
+        if not self.chunks.is_dir():
+            return found
         for path in self.chunks.iterdir():
             match = _CHUNK.match(path.name)
             if match:
@@ -174,7 +282,11 @@ class SweepStore:
     def _merged(self) -> dict[int, dict[str, str]]:
         best: dict[int, dict[str, str]] = {}
         for _, path in self._chunk_files():  # sessions in order: later ones replace
-            for row in _read_raw(path):
+            try:
+                chunk = self._read_chunk(path)
+            except DamagedChunkError as exc:
+                raise SweepError(f"{path}: damaged chunk ({exc})", str(self.folder)) from None
+            for row in chunk:
                 run = int(row["run"])
                 old = best.get(run)
                 if old is None or row["status"] != "error" or old["status"] == "error":

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..errors import ConfigError, StudyError
+from ..errors import ConfigError, InputFileError, StudyError, read_text
 from ..scenario import apply_overrides, parse_override, resolve
 from .axes import AXIS_KEYS, Axis, check_keys, number, parse_axis
 
@@ -46,6 +46,9 @@ STUDY_KEYS: dict[str, tuple[tuple[type, ...], str]] = {
 PLOT_KEYS: dict[str, tuple[tuple[type, ...], str]] = {
     "basin": ((list,), "the two axis labels of the basin heatmap (x, y)"),
 }
+
+MAX_RUNS = 1_000_000
+"""Runs a study may have: its runs are listed in memory, its table is one CSV file."""
 
 DEFAULT_CONVERGED_BELOW = 0.1
 DEFAULT_BATCH = 64
@@ -131,10 +134,9 @@ def load_study(path: str | Path, overrides: list[str] | None = None) -> Study:
         ConfigError: A base scenario that is not valid.
     """
     path = Path(path)
-    if not path.is_file():
-        raise StudyError("study", f"no such file: {path}")
+    text = read_text(path, "study")  # missing, a folder, unreadable, not UTF-8
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise StudyError("study", f"malformed TOML: {exc}", str(path)) from None
     return parse_study(
@@ -201,6 +203,12 @@ def parse_study(
     if batch < 1:
         raise StudyError("study.batch", f"must be at least 1, got {batch}", source)
 
+    seed = table.get("seed", 0)
+    if seed < 0:
+        raise StudyError("study.seed", f"must be zero or positive, got {seed}", source)
+    study_name = str(table.get("name", name))
+    _check_name(study_name, source)
+
     basin = plots.get("basin")
     if basin is not None:
         grid = [a.label for a in axes if not a.random]
@@ -213,14 +221,14 @@ def parse_study(
         positions = [a.label for a in axes if a.vary == "q0" and not a.random]
         basin = (positions[0], positions[1]) if len(positions) >= 2 else None
 
-    return Study(
-        name=str(table.get("name", name)),
+    study = Study(
+        name=study_name,
         description=str(table.get("description", "")),
         source=source,
         scenario=scenario,
         axes=axes,
         samples=int(samples) if random and samples is not None else 1,
-        seed=int(table.get("seed", 0)),
+        seed=int(seed),
         converged_below=converged,
         batch=int(batch),
         basin=basin,
@@ -228,6 +236,31 @@ def parse_study(
         parameter_names=parameter_names,
         reference_start=start,
     )
+    if study.size > MAX_RUNS:
+        key = "study.samples" if random else "axis"
+        raise StudyError(
+            key,
+            f"the study has {study.size:,} runs, more than the {MAX_RUNS:,} a sweep holds; "
+            "use fewer samples or grid points (or several studies)",
+            source,
+        )
+    return study
+
+
+def _check_name(name: str, source: str | None) -> None:
+    """A study's name names its default folder out/<name>: one plain folder name."""
+    bad = (
+        not name.strip()
+        or name in (".", "..")
+        or any(c in name for c in "/\\\0")
+        or name != name.strip()
+    )
+    if bad:
+        raise StudyError(
+            "study.name",
+            f"must be a plain folder name (no '/', '\\', '..', blanks at the ends), got {name!r}",
+            source,
+        )
 
 
 def _table(data: dict[str, Any], name: str, source: str | None) -> dict[str, Any]:
@@ -265,12 +298,14 @@ def _base_scenario(base, inline, overrides, base_dir, source) -> dict[str, Any]:
     data: dict[str, Any] = {}
     if base is not None:
         path = Path(base_dir) / base
-        if not path.is_file():
-            raise StudyError("study.base", f"no such file: {path}", source)
         try:
-            data = tomllib.loads(path.read_text())
+            text = read_text(path, "study.base")
+        except InputFileError as exc:  # the key is in the study file, the reason names the base
+            raise StudyError("study.base", f"{exc.source}: {exc.reason}", source) from None
+        try:
+            data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
-            raise StudyError("study.base", f"malformed TOML in {path}: {exc}", source) from None
+            raise StudyError("scenario", f"malformed TOML: {exc}", str(path)) from None
         resolve(data, str(path))  # checks the base on its own, naming its file
     try:
         resolve(inline)

@@ -1,0 +1,362 @@
+"""The error policy of docs/errors.md, command by command, on the bad inputs of issue 11.
+
+Every case runs ``arsmc`` in this process and asserts the policy: exit status 2, one
+line on stderr of the form ``arsmc CMD: error: FILE: KEY: reason`` naming the file and
+the key, never the catch-all "internal error" (which would mean a check is missing),
+and nothing written beside the inputs.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import warnings
+
+import pytest
+
+from arsmc.cli import main
+from arsmc.errors import ConfigError, located, origin, read_text
+
+SHORT = ["--set", "simulator.duration=0.02", "--no-plots", "--quiet"]
+STUDY = (
+    '[study]\nname = "s"\n[scenario.simulator]\nduration = 0.02\n'
+    '[[axis]]\nvary = "q0"\njoint = "shoulder"\nvalues = [0.0, 0.5]\n'
+)
+
+
+# name -> (input files, arguments, text the one error line must contain)
+CASES: dict[str, tuple[dict[str, bytes | str], list[str], str]] = {
+    "scenario not UTF-8": (
+        {"bad.toml": b'[robot]\nsource = "\xff\xfe"\n'},
+        ["simulate", "bad.toml", *SHORT],
+        "bad.toml: scenario: is not UTF-8 text (byte 0xff on line 2)",
+    ),
+    "scenario is a folder": (
+        {"folder.toml/x": ""},
+        ["simulate", "folder.toml", *SHORT],
+        "folder.toml: scenario: is a folder",
+    ),
+    "study not UTF-8": (
+        {"bad.toml": b'[study]\nname = "\xff"\n'},
+        ["sweep", "bad.toml", "--quiet"],
+        "bad.toml: study: is not UTF-8 text",
+    ),
+    "waypoints CSV not UTF-8": (
+        {
+            "wp.csv": b"t,q1,q2\n0,0,0\n1,\xff,0\n",
+            "wp.toml": '[reference]\nkind = "waypoints"\nfile = "wp.csv"\n',
+        },
+        ["simulate", "wp.toml", *SHORT],
+        "wp.csv: reference.file: is not UTF-8 text (byte 0xff on line 3)",
+    ),
+    "NaN in a waypoints CSV": (
+        {
+            "wp.csv": "t,q1,q2\n0,0,0\n1,nan,0\n",
+            "wp.toml": '[reference]\nkind = "waypoints"\nfile = "wp.csv"\n',
+        },
+        ["simulate", "wp.toml", *SHORT],
+        "wp.csv: reference.file: line 3: values must be finite",
+    ),
+    "strings in plant.q0": (
+        {"s.toml": '[plant]\nq0 = ["a", "b"]\n'},
+        ["simulate", "s.toml", *SHORT],
+        "s.toml: plant.q0: expected numbers, got str 'a' in ['a', 'b']",
+    ),
+    "numeric strings in plant.q0": (
+        {"s.toml": '[plant]\nq0 = ["1", "2"]\n'},
+        ["simulate", "s.toml", *SHORT],
+        "s.toml: plant.q0: expected numbers, got str '1' in ['1', '2']",
+    ),
+    "booleans in a vector": (
+        {},
+        ["simulate", "--set", "plant.q0=[true, false]", *SHORT],
+        "--set: plant.q0: expected numbers, got a boolean in [True, False]",
+    ),
+    "ragged plant.q0": (
+        {"s.toml": "[plant]\nq0 = [[1, 2], 3]\n"},
+        ["simulate", "s.toml", *SHORT],
+        "s.toml: plant.q0: rows of different lengths",
+    ),
+    "nested too deep": (
+        {},
+        ["simulate", "--set", "controller.Kp=[[1, 2], [3, 4]]", *SHORT],
+        "--set: controller.Kp: expected 2 values (one per joint), got 4",
+    ),
+    "omega list with the paper's reference": (
+        {"s.toml": '[reference]\nkind = "paper"\nomega = [1.0, 2.0]\n'},
+        ["simulate", "s.toml", *SHORT],
+        "s.toml: reference.omega: the paper's reference (20) takes one ω",
+    ),
+    "metrics.tail above 1": (
+        {"s.toml": "[metrics]\ntail = 1.5\n"},
+        ["simulate", "s.toml", *SHORT],
+        "s.toml: metrics.tail: must be at most 1, got 1.5",
+    ),
+    "metrics.tail zero": (
+        {},
+        ["simulate", "--set", "metrics.tail=0", *SHORT],
+        "--set: metrics.tail: values must be positive, got [0.0]",
+    ),
+    "metrics.tail negative": (
+        {},
+        ["simulate", "--set", "metrics.tail=-0.5", *SHORT],
+        "--set: metrics.tail: values must be positive, got [-0.5]",
+    ),
+    "duration not a multiple of dt": (
+        {"s.toml": "[simulator]\nduration = 1.0005\n"},
+        ["simulate", "s.toml", "--no-plots", "--quiet"],
+        "s.toml: simulator.duration: must be a whole number of steps dt = 0.001 s",
+    ),
+    "duration of 1e12 s": (
+        {},
+        ["simulate", "--set", "simulator.duration=1e12", "--quiet"],
+        "--set: simulator.duration: 1e+12 s at dt = 0.001 s records",
+    ),
+    "negative Coulomb friction": (
+        {"s.toml": "[plant]\ncoulomb = [-50.0, 30.0]\n"},
+        ["simulate", "s.toml", *SHORT],
+        "s.toml: plant.coulomb: values must be non-negative, got [-50.0, 30.0]",
+    ),
+    "disturbance module:function": (
+        {"s.toml": '[plant]\ndisturbance = "function"\ndisturbance_function = "math:cos"\n'},
+        ["simulate", "s.toml", *SHORT],
+        "s.toml: plant.disturbance_function: math:cos(t) must return 2 torques",
+    ),
+    "disturbance file with a syntax error": (
+        {
+            "d.py": "def f(t:\n",
+            "s.toml": '[plant]\ndisturbance = "function"\ndisturbance_function = "d.py:f"\n',
+        },
+        ["simulate", "s.toml", *SHORT],
+        "s.toml: plant.disturbance_function: d.py, line 1: syntax error",
+    ),
+    "disturbance function that raises": (
+        {
+            "d.py": "def f(t):\n    raise RuntimeError('boom')\n",
+            "s.toml": '[plant]\ndisturbance = "function"\ndisturbance_function = "d.py:f"\n',
+        },
+        ["simulate", "s.toml", *SHORT],
+        "s.toml: plant.disturbance_function: d.py:f(t) raised at t = 0 s: RuntimeError: boom",
+    ),
+    "disturbance module that raises on import": (
+        {
+            "d.py": "raise ValueError('no')\n",
+            "s.toml": '[plant]\ndisturbance = "function"\ndisturbance_function = "d.py:f"\n',
+        },
+        ["simulate", "s.toml", *SHORT],
+        "plant.disturbance_function: importing 'd.py' raised ValueError: no",
+    ),
+    "truncated result": (
+        {"r.npz": b"PK\x03\x04\x14\x00\x00\x00"},
+        ["show", "r.npz", "--no-plots"],
+        "r.npz: result: is not an arsmc result",
+    ),
+    "text file as a result": (
+        {"r.npz": "hello\n"},
+        ["show", "r.npz", "--no-plots"],
+        "r.npz: result: is not an arsmc result (not an .npz archive",
+    ),
+    "truncated result for view": (
+        {"r.npz": b"PK\x03\x04garbage"},
+        ["view", "r.npz", "--no-serve"],
+        "r.npz: result: is not an arsmc result",
+    ),
+    "--html at a folder": (
+        {"page/x": ""},
+        ["simulate", *SHORT, "--html", "page"],
+        "page: --html: is a folder",
+    ),
+    "--html under a file": (
+        {"afile": ""},
+        ["simulate", *SHORT, "--html", "afile/x.html"],
+        "afile/x.html: --html: cannot be created",
+    ),
+    "--out empty": ({}, ["simulate", *SHORT, "--out", ""], "--out: expected a path"),
+    "--port out of range": ({}, ["view", "r.npz", "--port", "70000"], "--port: expected a port"),
+    "--fps zero": ({}, ["view", "r.npz", "--fps", "0"], "--fps: must be positive"),
+    "unknown option": ({}, ["simulate", "--bogus"], "unrecognized arguments: --bogus"),
+    "sweep seed -1": (
+        {"st.toml": STUDY},
+        ["sweep", "st.toml", "--set", "study.seed=-1", "--quiet"],
+        "st.toml: study.seed: must be zero or positive",
+    ),
+    "sweep --batch -3": ({"st.toml": STUDY}, ["sweep", "st.toml", "--batch", "-3"], "--batch"),
+    "sweep --batch 0": ({"st.toml": STUDY}, ["sweep", "st.toml", "--batch", "0"], "--batch"),
+    "sweep --limit -1": ({"st.toml": STUDY}, ["sweep", "st.toml", "--limit", "-1"], "--limit"),
+    "sweep --workers 0": ({"st.toml": STUDY}, ["sweep", "st.toml", "--workers", "0"], "--workers"),
+    "sweep scheduler address": (
+        {"st.toml": STUDY},
+        ["sweep", "st.toml", "--executor", "dask", "--scheduler", "not an address"],
+        "--scheduler: 'not an address' is not a scheduler address",
+    ),
+    "sweep sample count that exhausts memory": (
+        {
+            "st.toml": '[study]\nsamples = 10000000000\n[[axis]]\nvary = "disturbance_scale"\n'
+            'distribution = "uniform"\nlow = 0\nhigh = 1\n'
+        },
+        ["sweep", "st.toml", "--quiet"],
+        "st.toml: study.samples: the study has 10,000,000,000 runs",
+    ),
+    "sweep grid too large": (
+        {"st.toml": '[[axis]]\nvary = "q0"\njoint = 1\nstart = 0\nstop = 1\nnum = 100000000000\n'},
+        ["sweep", "st.toml", "--quiet"],
+        "st.toml: axis.1.num: at most 1,000,000",
+    ),
+    "study name with ../": (
+        {"st.toml": STUDY.replace('name = "s"', 'name = "../escape"')},
+        ["sweep", "st.toml", "--quiet"],
+        "st.toml: study.name: must be a plain folder name",
+    ),
+    "study.json that is not an object": (
+        {"st.toml": STUDY, "sw/study.json": "[1, 2]\n"},
+        ["sweep", "st.toml", "--out", "sw", "--quiet"],
+        "sw: study.json holds a JSON list",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES), ids=list(CASES))
+def test_every_bad_input_is_one_line_exit_2_naming_file_and_key(
+    tmp_path, monkeypatch, capsys, case
+):
+    files, arguments, expected = CASES[case]
+    for name, content in files.items():
+        path = tmp_path / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        data = content.encode() if isinstance(content, str) else content
+        path.write_bytes(data)
+    before = sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*"))
+    monkeypatch.chdir(tmp_path)
+    assert main(arguments) == 2
+    captured = capsys.readouterr()
+    lines = captured.err.strip().splitlines()
+    command = arguments[0]
+    assert len(lines) == 1, lines
+    assert lines[0].startswith(f"arsmc {command}: error: "), lines
+    assert "internal error" not in lines[0] and "Traceback" not in captured.err
+    assert expected in lines[0], lines[0]
+    after = sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*"))
+    assert after == before  # validated before any work: nothing written, no temporaries
+
+
+def test_debug_shows_the_traceback_and_a_bug_is_still_one_line(tmp_path, capsys, monkeypatch):
+    from arsmc.cli import simulate as command
+
+    def broken(args):
+        raise ZeroDivisionError("a bug")
+
+    monkeypatch.setattr(command, "run", broken)  # register() reads it when main() parses
+    assert main(["simulate"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [
+        "arsmc simulate: error: internal error, ZeroDivisionError: a bug (a bug in arsmc; "
+        "--debug shows where, please report it)"
+    ]
+    assert main(["simulate", "--debug"]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" in err and "ZeroDivisionError: a bug" in err
+    monkeypatch.setenv("ARSMC_DEBUG", "1")
+    assert main(["simulate"]) == 2
+    assert "Traceback" in capsys.readouterr().err
+
+
+def test_origin_names_the_override_or_the_file():
+    assert origin("plant.q0", "s.toml", ["plant.q0=[1, 2]"]) == "--set"
+    assert origin("plant.payload.mass", "s.toml", ["plant.payload=1"]) == "--set"
+    assert origin("plant.q0", "s.toml", ["plant.dq0=[1, 2]"]) == "s.toml"
+    with pytest.raises(ConfigError) as caught, located("s.toml"):
+        raise ConfigError("plant.q0", "bad")
+    assert str(caught.value) == "s.toml: plant.q0: bad"
+
+
+def test_read_text_names_the_file_and_the_key(tmp_path):
+    with pytest.raises(ConfigError, match=r"nothing.toml: scenario: no such file"):
+        read_text(tmp_path / "nothing.toml", "scenario")
+    if os.geteuid() != 0:  # root reads anything
+        locked = tmp_path / "locked.toml"
+        locked.write_text("")
+        locked.chmod(0)
+        with pytest.raises(ConfigError, match="cannot be read"):
+            read_text(locked, "scenario")
+
+
+def test_an_unreadable_file_is_one_line(tmp_path, capsys, monkeypatch):
+    """Permission denied (as root, simulated: root reads every file)."""
+    import builtins
+
+    real = builtins.open
+    target = str(tmp_path / "s.toml")
+    (tmp_path / "s.toml").write_text("")
+
+    def refusing(file, *args, **kwargs):
+        if str(file) == target:
+            raise PermissionError(13, "Permission denied", target)
+        return real(file, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "open", refusing)
+    assert main(["simulate", target, *SHORT]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"arsmc simulate: error: {target}: scenario: cannot be read (Permission denied)"]
+
+
+def test_warnings_are_one_line_quiet_silences_them_and_the_run_keeps_them(
+    tmp_path, capsys, monkeypatch
+):
+    """A warning raised during a run: one 'arsmc: warning:' line, none with --quiet, and
+    saved in metrics.json either way."""
+    import arsmc.experiment as experiment
+
+    real = experiment.build
+
+    def build(*args, **kwargs):
+        warnings.warn("something to know\nabout this run", UserWarning, stacklevel=1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(experiment, "build", build)
+    out = tmp_path / "run"
+    base = ["simulate", "--set", "simulator.duration=0.02", "--no-plots", "--out", str(out)]
+    assert main(base) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["arsmc: warning: something to know; about this run"]
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["warnings"] == ["something to know about this run"]
+    assert main([*base, "--quiet"]) == 0
+    assert capsys.readouterr().err == ""
+    assert json.loads((out / "metrics.json").read_text())["warnings"] == metrics["warnings"]
+
+
+def test_a_second_run_replaces_the_output_folder_whole(tmp_path, capsys):
+    out = tmp_path / "run"
+    args = ["simulate", "--set", "simulator.duration=0.05", "--out", str(out), "--quiet"]
+    assert main(args) == 0
+    assert any(p.suffix == ".png" for p in out.iterdir())
+    assert main([*args, "--no-plots"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "result.npz"]
+    assert [p.name for p in tmp_path.iterdir()] == ["run"]  # no temporary left
+
+
+def test_a_folder_with_foreign_files_is_not_replaced(tmp_path, capsys):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "thesis.tex").write_text("years of work")
+    assert main(["simulate", *SHORT, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert f"{out}: --out: holds files that arsmc did not write (thesis.tex)" in err
+    assert (out / "thesis.tex").read_text() == "years of work"
+
+
+def test_a_failed_run_leaves_the_previous_output_as_it_was(tmp_path, capsys, monkeypatch):
+    out = tmp_path / "run"
+    args = ["simulate", "--set", "simulator.duration=0.02", "--out", str(out), "--quiet"]
+    assert main([*args, "--no-plots"]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    import arsmc.cli.simulate as command
+
+    def failing(*a, **k):
+        raise OSError(28, "No space left on device", "metrics.json")
+
+    monkeypatch.setattr(command, "write_json", failing)
+    assert main(args) == 2
+    assert "metrics.json: No space left on device" in capsys.readouterr().err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert [p.name for p in tmp_path.iterdir()] == ["run"]
