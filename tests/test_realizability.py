@@ -8,6 +8,8 @@ run stable and 8 diverges; the paper's K_p with K_D = 0 diverges at 1 kHz and ru
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -150,3 +152,31 @@ def test_gains_command_prints_each_law_with_its_margin(capsys):
     assert "nearest gains that pass with 2x in hand: Kp = [40, 20]" in arsmc_part
     assert "passes" in rest.split("none:")[0]
     assert "nothing to realize" in rest
+
+
+def test_the_digital_reproduction_uses_the_proposed_gains():
+    """scenarios/paper_digital.toml carries the gains `arsmc gains` proposes for its
+    loop (nearest the paper's, a factor 2 in hand), cut to three digits."""
+    from arsmc.realizability import assess
+    from arsmc.scenario import load_scenario
+    from arsmc.simulator import _round_down
+
+    scenario = load_scenario(Path(__file__).parents[1] / "scenarios" / "paper_digital.toml")
+    shipped = dict(scenario["controller"])
+    proposal = assess(build(scenario)).nearest  # judged at the shipped gains...
+    assert proposal is None or all(
+        np.all(v <= np.asarray(shipped[k]) * 1.001) for k, v in proposal.items()
+    )
+    paper = load_scenario(
+        None,
+        [
+            "controller.estimator=observer",
+            "simulator.mode=sampled",
+            "sensors.counts_per_revolution=131072",
+            "sensors.velocity=difference",
+            "actuators.delay=1",
+        ],
+    )
+    nearest = assess(build(paper)).nearest  # ...and from the paper's gains
+    for key in ("Kp", "KD"):
+        assert [_round_down(x) for x in nearest[key]] == shipped[key], key

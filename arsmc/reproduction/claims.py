@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from .beyond import tradeoff_claims
+from .digital_rows import digital_claims
 from .verdicts import (
     NOT_REPRODUCED,
     Verdict,
@@ -207,6 +208,7 @@ CLAIMS: tuple[Claim, ...] = (
         ("initial_positions",),
         _bound,
     ),
+    *digital_claims(Claim, PAPER_BOUND, _BOUND_TEXT),
 )
 """Every claim the reproduction checks, in report order."""
 

@@ -9,6 +9,7 @@ from ..plots import paper_figures as pf
 from ..plots._figure import DPI, save_figure
 from .beyond import figure_lambda_sweep, figure_long_run
 from .claims import PAPER_BOUND
+from .digital_rows import digital_figure
 from .study import Study
 
 __all__ = ["FIGURES", "ReportFigure", "write_figures"]
@@ -131,6 +132,16 @@ FIGURES: tuple[ReportFigure, ...] = (
         "arsmc simulate scenarios/paper_case_a.toml --set simulator.duration=80 "
         "[--set controller.physical=true] (parameters.png)",
     ),
+    ReportFigure(
+        "extra_digital.png",
+        "On a digital controller",
+        "Not in the paper: the tracking error and the torque of case (a) and of panda on a "
+        "digital controller at 1 kHz (observer, 2^17-count encoders, finite-difference "
+        "velocity, one period of delay, the realizable gains; docs/decisions.md §14)",
+        ("digital_paper", "digital_panda"),
+        "arsmc simulate scenarios/paper_digital.toml; arsmc simulate "
+        "scenarios/panda_digital.toml (tracking_errors.png, torques.png)",
+    ),
 )
 """The report's figures, in order."""
 
@@ -160,6 +171,9 @@ def write_figures(study: Study, folder: str | Path, dpi: int = DPI) -> list[Path
             figure_lambda_sweep(study.lambda_sweep, PAPER_BOUND) if study.lambda_sweep else None
         ),
         "extra_long_run.png": lambda: figure_long_run(r["long"], r.get("long_physical")),
+        "extra_digital.png": lambda: digital_figure(
+            r["digital_paper"], r["digital_panda"], PAPER_BOUND
+        ),
     }
     written = []
     for figure in FIGURES:

@@ -18,6 +18,7 @@ import numpy as np
 from ..experiment import simulate
 from ..result import SimulationResult
 from .beyond import BEYOND_RUNS, run_lambda_sweep, torque_windows
+from .digital_rows import DIGITAL_RUNS
 from .study_run import QUICK_DURATION, StudyRun
 
 __all__ = ["QUICK_DURATION", "RUNS", "Study", "StudyRun", "extra_metrics", "run_study"]
@@ -62,6 +63,7 @@ RUNS: tuple[StudyRun, ...] = (
         ("controller.estimator='observer'", "controller.observer_gain=100.0"),
     ),
     *BEYOND_RUNS,
+    *DIGITAL_RUNS,
 )
 """The runs of the reproduction, in report order: the paper's, then those beyond it."""
 

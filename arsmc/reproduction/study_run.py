@@ -20,7 +20,8 @@ class StudyRun:
     Attributes:
         name: Key of the run (claims and figures refer to it).
         title: What it is, for the report.
-        case: The paper's case it starts from: ``a``, ``b`` or ``c``.
+        case: The paper's case it starts from: ``a``, ``b`` or ``c`` (empty: another
+            arm, everything in ``file_overrides``).
         file: The shipped scenario file (under ``scenarios/``) holding ``case`` plus
             ``file_overrides``.
         file_overrides: What that file changes from the case.
@@ -39,7 +40,8 @@ class StudyRun:
         overrides = list(self.file_overrides + self.extra_overrides)
         if quick:
             overrides.append(f"simulator.duration={QUICK_DURATION}")
-        return resolve(apply_overrides(paper_scenario(self.case), overrides))
+        base = paper_scenario(self.case) if self.case else {}
+        return resolve(apply_overrides(base, overrides))
 
     @property
     def command(self) -> str:
