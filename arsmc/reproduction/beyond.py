@@ -445,8 +445,9 @@ def figure_long_run(plain: SimulationResult, physical: SimulationResult | None):
         numbers_ = long_run_numbers(result)
         times, lowest = numbers_["eigenvalue"]
         grid[1, 0].plot(times, lowest, ls=styles[label], label=label)
-        starts = [w[0] for w in numbers_["windows"]]
+        starts = [w[0] for w in numbers_["windows"]] + [float(result.t[-1])]
         worst = [max(w[1]) for w in numbers_["windows"]]
+        worst.append(worst[-1])
         grid[2, 0].step(starts, worst, where="post", ls=styles[label], label=label)
     grid[0, 0].axhline(1.0, color="k", lw=0.6)
     grid[0, 0].set_ylabel("θ̂ / θ")
