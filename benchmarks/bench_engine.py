@@ -6,18 +6,23 @@
    - the Pinocchio calls alone that continuous RK4 needs (per stage: the three
      regressor calls of the split paper basis and one ABA): the ceiling, and
    - a straightforward numpy loop of the same law (the obvious implementation).
-2. ``arsmc`` on panda (7 joints), sampled at 1 kHz (controller every 1 ms, RK4 plant).
+2. ``arsmc`` on panda (7 joints) with its momentum observer, sampled at 1 kHz (the
+   digital controller every 1 ms, RK4 plant).
 3. Computed torque on panda, continuous RK4 at 1 ms, against a plain loop of
    Pinocchio calls written the obvious way (rnea for the law, aba for the plant).
 
-The real-time factor is simulated time over wall time. Best of ``--repeat`` runs.
+Runs 1 and 3 are timed twice: through the compiled run loop (:mod:`arsmc.compiled`,
+where it is built) and through the Python path (``ARSMC_COMPILED=0``), in the same
+process. The real-time factor is simulated time over wall time. Best of ``--repeat``.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import cProfile
 import io
+import os
 import pstats
 import time
 
@@ -27,6 +32,28 @@ import pinocchio as pin
 from arsmc import load_robot, paper
 from arsmc.experiment import simulate
 from arsmc.scenario import paper_scenario
+
+
+@contextlib.contextmanager
+def python_path():
+    """Runs inside take the Python path of the integrators, not the compiled loop."""
+    saved = os.environ.get("ARSMC_COMPILED")
+    os.environ["ARSMC_COMPILED"] = "0"
+    try:
+        yield
+    finally:
+        if saved is None:
+            del os.environ["ARSMC_COMPILED"]
+        else:
+            os.environ["ARSMC_COMPILED"] = saved
+
+
+def slow(function):
+    def run():
+        with python_path():
+            function()
+
+    return run
 
 
 def best(function, repeat: int) -> float:
@@ -164,13 +191,20 @@ def main() -> None:
     r = args.repeat
     simulate({"simulator": {"duration": 0.05}})  # compile the kernels once
     simulate({"robot": {"source": "panda"}, "simulator": {"duration": 0.05}})
+    with python_path():
+        simulate({"simulator": {"duration": 0.05}})
 
     print("1. paper case (a): continuous RK4, dt = 1 ms, 20 s")
     paper_run = best(lambda: simulate(paper_scenario("a")), r)
+    paper_python = best(slow(lambda: simulate(paper_scenario("a"))), r)
     ceiling = best(lambda: pinocchio_ceiling(20000), r)
     naive = best(lambda: numpy_paper_law(2.0), 1) * 10
     rtf = 20 / paper_run
     print(f"   arsmc                       {paper_run:6.2f} s   real-time factor {rtf:5.1f}")
+    print(
+        f"   arsmc, Python path          {paper_python:6.2f} s   real-time factor "
+        f"{20 / paper_python:5.1f}   (compiled loop: {paper_python / paper_run:.2f}x)"
+    )
     print(f"   Pinocchio calls alone       {ceiling:6.2f} s   ceiling {20 / ceiling:5.1f}")
     print(f"   numpy loop of the same law  {naive:6.2f} s   real-time factor {20 / naive:5.1f}")
     print(
@@ -178,9 +212,10 @@ def main() -> None:
         "of the Pinocchio-only ceiling"
     )
 
-    print("2. arsmc on panda, sampled at 1 kHz (RK4 plant at 1 ms), 10 s")
+    print("2. arsmc with its observer on panda, sampled at 1 kHz (RK4 plant at 1 ms), 10 s")
     sampled = {
         "robot": {"source": "panda"},
+        "controller": {"estimator": "observer"},
         "simulator": {"mode": "sampled", "control_dt": 1e-3, "duration": 10.0},
     }
     panda_sampled = best(lambda: simulate(sampled), r)
@@ -196,9 +231,14 @@ def main() -> None:
         "simulator": {"duration": 10.0},
     }
     panda_ct = best(lambda: simulate(ct), r)
+    panda_ct_python = best(slow(lambda: simulate(ct)), r)
     plain = best(lambda: plain_computed_torque(10.0), r)
     print(
         f"   arsmc computed-torque       {panda_ct:6.2f} s   real-time factor {10 / panda_ct:5.1f}"
+    )
+    print(
+        f"   arsmc, Python path          {panda_ct_python:6.2f} s   real-time factor "
+        f"{10 / panda_ct_python:5.1f}"
     )
     print(f"   plain Pinocchio loop        {plain:6.2f} s   real-time factor {10 / plain:5.1f}")
     print(f"   arsmc is {plain / panda_ct:.2f}x the plain loop")

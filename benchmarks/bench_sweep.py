@@ -112,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
     warm = _study(16, 0.05)
     print(
         f"paper arm, case (a), {args.duration:g} s per run, dt = "
-        f"{study.scenario['simulator']['dt']:g} s; {os.cpu_count()} cores; "
+        f"{study.scenario['simulator'].get('dt', 1e-3):g} s; {os.cpu_count()} cores; "
         f"load average {os.getloadavg()[0]:.2f} at start"
     )
     results: dict[str, float] = {}
