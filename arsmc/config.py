@@ -138,7 +138,13 @@ def _plain_numbers(key: str, value: Any, whole: Any = None) -> None:
     """Numbers only, in lists of equal lengths: no strings (even "1"), no booleans, no
     tables, no ragged rows (which numpy would turn into objects or refuse obscurely)."""
     whole = value if whole is None else whole
-    if isinstance(value, list):
+    if isinstance(value, np.ndarray):  # from code (defaults, the Python API): its dtype says
+        if value.dtype.kind not in "fiu":
+            raise ConfigError(key, f"expected numbers, got an array of {value.dtype}")
+        return
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, (list, tuple)):
         lengths = {len(v) if isinstance(v, list) else -1 for v in value}
         if len(lengths) > 1:
             raise ConfigError(key, f"rows of different lengths (a ragged list): {whole!r}")

@@ -85,7 +85,7 @@ CASES: dict[str, tuple[dict[str, bytes | str], list[str], str]] = {
     "omega list with the paper's reference": (
         {"s.toml": '[reference]\nkind = "paper"\nomega = [1.0, 2.0]\n'},
         ["simulate", "s.toml", *SHORT],
-        "s.toml: reference.omega: the paper's reference (20) takes one ω",
+        "s.toml: reference.omega: ",  # one ω for the paper's reference: the wording is core's
     ),
     "metrics.tail above 1": (
         {"s.toml": "[metrics]\ntail = 1.5\n"},
