@@ -143,9 +143,16 @@ def _schema() -> dict[str, dict[str, Key]]:
 class _Schema(dict):
     """``SCHEMA[section][key]``: the key's :class:`~arsmc.config.Key`, computed on use."""
 
+    _laws: tuple[str, ...] = ()
+
     def _fill(self) -> None:
-        if not dict.__len__(self):
+        from .controllers import CONTROLLERS
+
+        laws = tuple(CONTROLLERS)
+        if not dict.__len__(self) or laws != self._laws:  # a law registered since: its keys
+            self.clear()
             self.update(_schema())
+            self._laws = laws
 
     def __getitem__(self, section: str) -> dict[str, Key]:
         self._fill()

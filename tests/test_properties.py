@@ -114,14 +114,18 @@ TIMES = st.sampled_from(
 STEPS = st.sampled_from([1e-3, 5e-4, 2e-3, 0.0, -1e-3, math.nan, math.inf, "1e-3", [1e-3], 3e-3])
 TIME_KEYS = {("simulator", "duration"), ("reference", "duration"), ("plant", "disturbance_onset")}
 STEP_KEYS = {("simulator", "dt"), ("simulator", "control_dt"), ("simulator", "output_dt")}
-KEYS = sorted((section, key) for section, keys in SCHEMA.items() for key in keys)
+
+
+def _keys() -> list[tuple[str, str]]:
+    """Every key of the schema (read when drawn: the schema includes laws registered later)."""
+    return sorted((section, key) for section, keys in SCHEMA.items() for key in keys)
 
 
 @st.composite
 def scenarios(draw) -> dict:
     sections: dict = {"simulator": {"duration": 0.02}}
     for _ in range(draw(st.integers(1, 3))):
-        section, key = draw(st.sampled_from([*KEYS, ("plant", "nonsense"), ("other", "key")]))
+        section, key = draw(st.sampled_from([*_keys(), ("plant", "nonsense"), ("other", "key")]))
         if (section, key) in TIME_KEYS:
             value = draw(TIMES)
         elif (section, key) in STEP_KEYS:
