@@ -9,13 +9,16 @@ The Python API in a few names:
 - :func:`digital_controller` gives a law as a robot's loop runs it: ``tau =
   step(t, q, dq)`` once per period (the code ``simulator.mode = "sampled"`` runs).
 - :func:`build` gives the objects of a run (robot, plant, controller, reference) for
-  scripts that drive them directly; ``CONTROLLERS`` lists the laws by name.
+  scripts that drive them directly; ``CONTROLLERS`` lists the laws by name, and
+  :func:`check_controller` runs the controller contract on a law of your own
+  (docs/controllers.md).
 
 Plots live in :mod:`arsmc.plots`, the browser viewer in :mod:`arsmc.viz`, studies in
 :mod:`arsmc.sweep` (imported on demand).
 """
 
 from .catalog import known_robots
+from .checker import ControllerContractError, check_controller
 from .controllers import CONTROLLERS
 from .digital import DigitalController, digital_controller
 from .errors import ArsmcError
@@ -28,6 +31,7 @@ from .scenario import load_scenario, paper_scenario
 __all__ = [
     "CONTROLLERS",
     "ArsmcError",
+    "ControllerContractError",
     "DigitalController",
     "Experiment",
     "ParameterBasis",
@@ -36,6 +40,7 @@ __all__ = [
     "base_parameters",
     "build",
     "change_basis",
+    "check_controller",
     "digital_controller",
     "known_robots",
     "load_robot",

@@ -34,9 +34,10 @@ from typing import Any
 
 import numpy as np
 
-from .controllers import CONTROLLERS, AdaptiveSliding
+from .controllers import AdaptiveSliding
 from .errors import ConfigError
 from .experiment import Experiment, build, simulate
+from .laws import find_law
 from .matching import MATCHED_KEYS, RULE, matched_gains, reference_inertia
 from .result import SimulationResult
 from .robot import load_robot
@@ -143,10 +144,7 @@ def parse_controllers(text: str | Sequence[str] | None) -> list[str] | None:
     if not names:
         raise ConfigError("--controllers", "expected a comma-separated list of controllers")
     for name in names:
-        if name not in CONTROLLERS:
-            raise ConfigError(
-                "--controllers", f"unknown controller '{name}'; expected {', '.join(CONTROLLERS)}"
-            )
+        find_law(name, "--controllers")  # a registered name, an entry point or file.py:Class
     return names
 
 

@@ -28,6 +28,7 @@ from typing import Any
 
 from .config import Config, Key
 from .errors import ConfigError, read_text
+from .laws import absolute_law_path
 from .paper import paper_scenario
 from .sections import (
     ActuatorsConfig,
@@ -73,20 +74,21 @@ SECTIONS = (
 
 
 def law_class(name: Any, source: str | None = None) -> type:
-    """The controller class that ``controller.name`` names.
+    """The controller class that ``controller.name`` names: a registered name, an
+    installed package's entry point, ``module:Class`` or ``file.py:Class``
+    (:mod:`arsmc.laws`).
 
     Raises:
         ConfigError: Not a string, or no such law (naming the known ones).
     """
-    from .controllers import CONTROLLERS
+    from .laws import find_law
 
-    if not isinstance(name, str):
-        raise ConfigError("controller.name", f"expected a string, got {name!r}", source)
-    if name not in CONTROLLERS:
-        raise ConfigError(
-            "controller.name", f"expected one of {', '.join(CONTROLLERS)}, got '{name}'", source
-        )
-    return CONTROLLERS[name]
+    try:
+        return find_law(name)
+    except ConfigError as error:
+        if error.source is None and source is not None:
+            raise ConfigError(error.key, error.reason, source) from None
+        raise
 
 
 def _default_law() -> str:
@@ -263,6 +265,10 @@ def resolve(
             take, values of the wrong type; naming ``source`` if given.
     """
     data = copy.deepcopy(data or {})
+    if source is not None and Path(source).is_file():  # a law's file is next to this one
+        section = data.get("controller")
+        if isinstance(section, dict) and "name" in section:
+            section["name"] = absolute_law_path(section["name"], Path(source).resolve().parent)
     _check(data, source, laws)
     return data
 
@@ -276,6 +282,7 @@ class Scenario:
             dataclasses.
         law: The controller class ``controller.name`` names.
         controller: The law's configuration (an instance of ``law.Config``).
+        law_name: ``controller.name`` as given (a registry name, ``file.py:Class``, ...).
         source: The file it came from, if any.
     """
 
@@ -284,6 +291,7 @@ class Scenario:
     reference: ReferenceConfig
     law: type
     controller: Config
+    law_name: str
     simulator: Any  # SimulatorSettings (imported late: simulator imports the engine)
     metrics: MetricsConfig
     sensors: SensorsConfig
@@ -299,7 +307,7 @@ class Scenario:
             "robot": self.robot.to_dict(),
             "plant": plant,
             "reference": self.reference.to_dict(),
-            "controller": {"name": self.law.name, **self.controller.to_dict()},
+            "controller": {"name": self.law_name, **self.controller.to_dict()},
             "simulator": self.simulator.to_dict(),
             "metrics": self.metrics.to_dict(),
             **{
@@ -339,7 +347,8 @@ def configure(
     for section in ("plant", "reference", "simulator", "metrics", "sensors", "actuators"):
         built[section] = section_class(section).from_table(data.get(section, {}), robot, source)
     section = data.get("controller", {})
-    law = law_class(section.get("name", _default_law()), source)
+    law_name = section.get("name", _default_law())
+    law = law_class(law_name, source)
     controller = law.Config.from_table(controller_table(section, law.name), robot, source)
     if "perturbation" in data.get("plant", {}) and not controller.uses_perturbation:
         uses = (
@@ -352,7 +361,14 @@ def configure(
             f"chooses what an oracle estimator is handed, and {uses}; remove it",
             source,
         )
-    scenario = Scenario(robot=robot_config, law=law, controller=controller, source=source, **built)
+    scenario = Scenario(
+        robot=robot_config,
+        law=law,
+        controller=controller,
+        law_name=law_name,
+        source=source,
+        **built,
+    )
     return scenario, robot
 
 
@@ -397,10 +413,17 @@ def parse_override(text: str) -> tuple[str, str, Any]:
     return section, key, value
 
 
-def is_key(section: str, key: str) -> bool:
+def is_key(section: str, key: str, scenario: dict[str, Any] | None = None) -> bool:
     """True for a key of the schema, or ``table.sub`` under a table-valued key
-    (``plant.payload.mass``: the sub-table's own keys are checked where it is used)."""
-    table = SCHEMA.get(section, {})
+    (``plant.payload.mass``: the sub-table's own keys are checked where it is used).
+
+    With ``scenario``, a controller key is one of the law that scenario names (which
+    may come from outside the package and so be in no schema).
+    """
+    table = dict(SCHEMA.get(section, {}))
+    if section == "controller" and scenario is not None:
+        name = scenario.get("controller", {}).get("name", _default_law())
+        table.update(law_class(name).Config.options())
     head, dot, _ = key.partition(".")
     if not dot:
         return key in table

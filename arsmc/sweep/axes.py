@@ -144,7 +144,7 @@ def parse_axis(
         label = vary
     else:
         section, dot, key = vary.partition(".")
-        if not dot or section not in SCHEMA or not is_key(section, key):
+        if not dot or section not in SCHEMA or not is_key(section, key, scenario):
             raise StudyError(
                 f"{where}.vary",
                 f"expected {', '.join(PER_RUN)} or a scenario key SECTION.KEY, got '{vary}'",

@@ -306,7 +306,7 @@ def _base_scenario(base, inline, overrides, base_dir, source) -> dict[str, Any]:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise StudyError("scenario", f"malformed TOML: {exc}", str(path)) from None
-        resolve(data, str(path))  # checks the base on its own, naming its file
+        data = resolve(data, str(path))  # checked on its own, naming its file; paths absolute
     try:
         resolve(inline)
     except ConfigError as exc:
