@@ -304,9 +304,11 @@ class ReferenceConfig(Config):
 
 def _omega(key: str, value: Any, context: Context) -> float | np.ndarray:
     """ω: one positive number for the paper's reference, one per joint for a sinusoid."""
-    if context.values.get("kind") in ("paper", "excitation"):
+    kind = context.values.get("kind")
+    if kind in ("paper", "excitation"):
         if isinstance(value, list):
-            raise ConfigError(key, f"this reference takes one ω, got {value!r}")
+            which = "the paper's reference (20)" if kind == "paper" else "the excitation reference"
+            raise ConfigError(key, f"{which} takes one ω, got {value!r}")
         return number("positive")(key, value, context)
     return joints("positive")(key, value, context)
 
