@@ -360,3 +360,44 @@ def test_a_failed_run_leaves_the_previous_output_as_it_was(tmp_path, capsys, mon
     assert "metrics.json: No space left on device" in capsys.readouterr().err
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     assert [p.name for p in tmp_path.iterdir()] == ["run"]
+
+
+def test_a_run_of_very_many_steps_is_announced_and_one_too_big_refused():
+    """dt = 1e-9 over 20 s: 2e10 steps, a warning with an estimate (before it starts);
+    a record that cannot fit in memory: refused before it is allocated."""
+    from arsmc.simulator import SimulatorSettings
+    from arsmc.validation import check_run
+
+    with pytest.warns(UserWarning, match=r"simulator.dt: 2e\+10 integration steps .* h at"):
+        check_run(SimulatorSettings(dt=1e-9, duration=20.0), nv=2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_run(SimulatorSettings(dt=1e-3, duration=20.0), nv=7, batch=64)  # silent
+    with pytest.raises(ConfigError, match="more than this machine's memory"):
+        check_run(SimulatorSettings(dt=1e-3, duration=1e9), nv=2)
+
+
+def test_a_sweep_keeps_each_runs_warnings_and_prints_each_once(tmp_path, monkeypatch):
+    """Warnings of a batch go into every row's 'warnings' cell (runs.csv), and the sweep
+    raises each once with the number of runs it concerns; nothing is swallowed."""
+    import arsmc.sweep.execute as execute
+    from arsmc.sweep import parse_study, read_table, run_sweep
+
+    real = execute.build
+
+    def build(*args, **kwargs):
+        warnings.warn("the model is odd", UserWarning, stacklevel=1)
+        return real(*args, **kwargs)
+
+    study = parse_study(
+        {
+            "study": {"name": "w", "batch": 2},
+            "scenario": {"simulator": {"duration": 0.02}},
+            "axis": [{"vary": "q0", "joint": "shoulder", "values": [0.0, 0.1, 0.2]}],
+        }
+    )
+    monkeypatch.setattr(execute, "build", build)
+    with pytest.warns(UserWarning, match=r"^3 of 3 runs: the model is odd$"):
+        run_sweep(study, tmp_path / "sweep", executor="inline", plots=False)
+    rows = read_table(tmp_path / "sweep" / "runs.csv")
+    assert [row["warnings"] for row in rows] == ["the model is odd"] * 3
