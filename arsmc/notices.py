@@ -3,8 +3,9 @@
 :func:`recorded` collects the warnings raised in its block (each message once) into a
 list of strings for the caller, and passes each on, as it is raised, to the handlers
 and filters in force outside the block: the command line prints them as ``arsmc:
-warning: ...`` lines (or, with ``--quiet``, not at all), and the run saves them (``metrics.json``'s ``warnings``, a
-sweep's ``warnings`` column), so a warning is never lost by being silenced.
+warning: ...`` lines (or, with ``--quiet``, not at all), and the run saves them
+(``metrics.json``'s ``warnings``, a sweep's ``warnings`` column), so a warning is never
+lost by being silenced.
 """
 
 from __future__ import annotations
