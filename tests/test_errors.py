@@ -178,7 +178,7 @@ CASES: dict[str, tuple[dict[str, bytes | str], list[str], str]] = {
     "sweep seed -1": (
         {"st.toml": STUDY},
         ["sweep", "st.toml", "--set", "study.seed=-1", "--quiet"],
-        "st.toml: study.seed: must be zero or positive",
+        "--set: study.seed: must be zero or positive",
     ),
     "sweep --batch -3": ({"st.toml": STUDY}, ["sweep", "st.toml", "--batch", "-3"], "--batch"),
     "sweep --batch 0": ({"st.toml": STUDY}, ["sweep", "st.toml", "--batch", "0"], "--batch"),

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..errors import ConfigError, InputFileError, StudyError, read_text
+from ..errors import ConfigError, InputFileError, StudyError, origin, read_text
 from ..scenario import apply_overrides, parse_override, resolve
 from .axes import AXIS_KEYS, Axis, check_keys, number, parse_axis
 
@@ -156,6 +156,20 @@ def parse_study(
 
     ``name`` is the study's name when its ``[study]`` table gives none.
     """
+    try:
+        return _parse_study(data, source, base_dir, overrides, name)
+    except StudyError as exc:  # a value that --set gave: the error names --set, not the file
+        given = [
+            t
+            for t in overrides or ()
+            if t.partition("=")[0].strip().startswith(("study.", "axis."))
+        ]
+        if exc.source == source and origin(exc.key, source, given) == "--set":
+            exc.source = "--set"
+        raise
+
+
+def _parse_study(data, source, base_dir, overrides, name) -> Study:
     if not isinstance(data, dict):
         raise StudyError("study", "expected a table", source)
     data = copy.deepcopy(data)
