@@ -113,7 +113,7 @@ def _same(law, check: str, first, second, what: str) -> None:
 
 
 def check_controller(
-    law: type,
+    law: type[Controller],
     robot: Any,
     config: LawConfig | None = None,
     *,
@@ -153,9 +153,10 @@ def check_controller(
             config = law.Config.for_robot(robot)
         except Exception as exc:
             _fail(law, "Config", f"its defaults(robot) do not build: {type(exc).__name__}: {exc}")
+    make: Any = law  # a law's constructor: (robot, config, *, batch)
     # 2. the instance
     try:
-        controller = law(robot, config, batch=batch)
+        controller = make(robot, config, batch=batch)
     except Exception as exc:
         _fail(law, "constructor", f"law(robot, config, batch=B) raised {type(exc).__name__}: {exc}")
     nq, nv = robot.nq, robot.nv
@@ -199,7 +200,7 @@ def check_controller(
     _outputs(law, controller, 0.7, q2, x2, dq2, z2, reference, perturbation)
     again = _outputs(law, controller, 0.3, q, x, dq, z, reference, perturbation)
     _same(law, "no hidden state", first, again, "the same inputs after other inputs")
-    twin = law(robot, config, batch=batch)
+    twin = make(robot, config, batch=batch)
     _same(
         law,
         "no hidden state",
@@ -209,7 +210,7 @@ def check_controller(
     )
     # 6. the batch
     for b in range(batch):
-        alone = law(robot, config, batch=1)
+        alone = make(robot, config, batch=1)
         row = slice(b, b + 1)
         single = _outputs(
             law,
@@ -232,7 +233,7 @@ def check_controller(
         loop_rng = np.random.default_rng(seed + 1)
         start_q, _, start_dq = _states(robot, batch, loop_rng)
         plant = Plant(robot, batch=batch)
-        controller = law(robot, config, batch=batch)
+        controller = make(robot, config, batch=batch)
         hold = Hold(np.array([robot.coordinates(row) for row in start_q])[0])
         try:
             runs.append(

@@ -319,12 +319,12 @@ def plan(f: ClosedLoop, settings: SimulatorSettings) -> tuple | None:
         arms = triples.handles
         keep.append(triples)
     elif type(controller) in (ComputedTorque, PdGravity):
-        model_arm = native.NativeDynamics.create(controller.nominal)
+        model_arm = native.NativeDynamics.create(controller.nominal)  # type: ignore[attr-defined]  # a model-based law here
         if model_arm is None:
             return None
         keep.append(model_arm)
         kind = _COMPUTED_TORQUE if type(controller) is ComputedTorque else _PD_GRAVITY
-        nominal, pd_gains, arms = model_arm.handle, controller._gains, no_int
+        nominal, pd_gains, arms = model_arm.handle, controller._gains, no_int  # type: ignore[attr-defined]
     elif type(controller) is PassiveController:
         kind, arms = _PASSIVE, no_int
     else:

@@ -342,7 +342,7 @@ def digital_controller(
     from .scenario import apply_overrides, load_scenario, resolve
 
     if scenario is None or isinstance(scenario, str) or hasattr(scenario, "__fspath__"):
-        resolved = load_scenario(scenario, list(overrides))
+        resolved = load_scenario(scenario, list(overrides))  # type: ignore[arg-type]  # a path or None in this branch
     else:
         resolved = resolve(apply_overrides(dict(scenario), list(overrides)))
     simulator = resolved.setdefault("simulator", {})

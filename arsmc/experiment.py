@@ -12,11 +12,12 @@ import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
 from . import disturbances as dist
+from . import paper
 from . import references as refs
 from .controllers.base import Controller
 from .errors import ConfigError, OracleUnavailableError, SimulationDivergedError
@@ -126,11 +127,7 @@ def make_disturbance(config: PlantConfig, nv: int) -> dist.Disturbance:
     if kind == "none":
         return dist.NoDisturbance(nv)
     if kind == "paper":
-        if nv != 2:
-            raise ConfigError(
-                "plant.disturbance", f"'paper' is eq. (21) for 2 joints, the robot has {nv}"
-            )
-        return dist.paper_disturbance()
+        return paper.disturbance(nv)
     if kind == "step":
         amplitude = np.asarray(config.disturbance_amplitude)
         if amplitude.shape != (nv, 1):
@@ -142,8 +139,8 @@ def make_disturbance(config: PlantConfig, nv: int) -> dist.Disturbance:
     if kind == "sines":
         amplitude = np.asarray(config.disturbance_amplitude)
         try:
-            omega = np.broadcast_to(config.disturbance_omega, amplitude.shape)
-            phase = np.broadcast_to(config.disturbance_phase, amplitude.shape)
+            omega = np.broadcast_to(np.asarray(config.disturbance_omega), amplitude.shape)
+            phase = np.broadcast_to(np.asarray(config.disturbance_phase), amplitude.shape)
         except ValueError:
             raise ConfigError(
                 "plant.disturbance_omega",
@@ -161,11 +158,7 @@ def make_reference(
     nv = robot.nv
     kind = config.kind
     if kind == "paper":
-        if nv != 2:
-            raise ConfigError(
-                "reference.kind", f"'paper' is eq. (20) for 2 joints, the robot has {nv}"
-            )
-        return refs.paper_reference(float(config.omega))
+        return paper.reference(nv, float(cast(float, config.omega)))
     if kind == "sinusoid":
         amplitude = np.asarray(config.amplitude)
         offset = config.offset
@@ -210,9 +203,9 @@ def _excitation(robot: Robot, config: ReferenceConfig) -> refs.Reference:
         offset=np.broadcast_to(np.asarray(offset, dtype=float), (nv,)),
         amplitude=amplitude,
         base_frequency=float(omega.flat[0]),
-        harmonics=int(config.harmonics),
-        candidates=int(config.candidates),
-        seed=int(config.seed),
+        harmonics=int(cast(int, config.harmonics)),
+        candidates=int(cast(int, config.candidates)),
+        seed=int(cast(int, config.seed)),
     )
     return reference
 
@@ -306,7 +299,7 @@ def build(
             truth, residual = true_base_parameters(robot, basis, true_model)
             info.update(theta_true=truth.tolist(), theta_true_residual=residual)
     if getattr(controller, "projection", None) is not None:
-        info["theta0_physical_distance"] = controller.theta0_distance.tolist()
+        info["theta0_physical_distance"] = cast(Any, controller).theta0_distance.tolist()
     if hasattr(config.controller, "model_error"):
         info["model_error"] = config.controller.model_error
     info.update(

@@ -311,4 +311,4 @@ def excitation(
         cond = float(np.linalg.cond(W / np.where(norms > 0, norms, 1.0)))
         if cond < best_cond:
             best, best_cond = reference, cond
-    return best, best_cond
+    return best, best_cond  # type: ignore[return-value]  # candidates >= 1: best is set

@@ -22,16 +22,19 @@ import importlib.metadata
 import importlib.util
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .errors import ConfigError
+
+if TYPE_CHECKING:
+    from .controllers.base import Controller
 
 __all__ = ["ENTRY_POINT_GROUP", "absolute_law_path", "find_law", "known_laws"]
 
 ENTRY_POINT_GROUP = "arsmc.controllers"
 """The entry-point group in which installed packages declare their laws."""
 
-_LOADED: dict[str, type] = {}
+_LOADED: dict[str, type[Controller]] = {}
 
 
 def known_laws() -> list[str]:
@@ -78,14 +81,15 @@ def _from_module(module_name: str, attribute: str, key: str) -> Any:
     return getattr(module, attribute)
 
 
-def find_law(name: str, key: str = "controller.name") -> type:
+def find_law(name: Any, key: str = "controller.name") -> type[Controller]:
     """The controller class that ``name`` names (see the module docstring).
 
     Raises:
         ConfigError: No such law, a file or module that cannot be loaded, or something
             that is not a Controller class (naming ``key``).
     """
-    from .controllers import CONTROLLERS, Controller
+    from .controllers import CONTROLLERS
+    from .controllers.base import Controller
 
     if not isinstance(name, str) or not name:
         raise ConfigError(key, f"expected a law's name, got {name!r}")
@@ -117,7 +121,7 @@ def find_law(name: str, key: str = "controller.name") -> type:
     if not (isinstance(law, type) and issubclass(law, Controller)):
         raise ConfigError(key, f"'{name}' is not a Controller class (got {law!r})")
     _LOADED[name] = law
-    return law
+    return law  # type: ignore[no-any-return]
 
 
 def absolute_law_path(name: Any, folder: Path) -> Any:

@@ -72,7 +72,7 @@ def _declared_packages(base: str, depth: int = 2) -> dict[str, list[Path]]:
     found: dict[str, list[Path]] = {}
     level = [Path(base)]
     for _ in range(depth + 1):
-        deeper = []
+        deeper: list[Path] = []
         for folder in level:
             manifest = folder / "package.xml"
             if manifest.is_file():

@@ -103,7 +103,7 @@ def _load() -> ctypes.CDLL | None:
             lib.arsmc_arm_sizes.argtypes = [_P, _INT]
             lib.arsmc_regressor_triples.restype = None
             lib.arsmc_regressor_triples.argtypes = [_P, _P, _P, ctypes.c_int, *[_P] * 5]
-            lib.dynamics = version() >= _DYNAMICS_ABI
+            lib.dynamics = version() >= _DYNAMICS_ABI  # type: ignore[attr-defined]  # our flag on the loaded library
             if lib.dynamics:
                 lib.arsmc_arm_set_dynamics.argtypes = [_P, _P, _P]
                 for name in ("arsmc_aba", "arsmc_rnea"):
@@ -250,7 +250,7 @@ class NativeTriples:
 def dynamics_available() -> bool:
     """True if the extension is built with the entry points of the compiled run loop."""
     lib = _library()
-    return lib is not None and lib.dynamics
+    return lib is not None and lib.dynamics  # type: ignore[return-value]  # the flag set at load
 
 
 def addresses() -> dict[str, int]:
@@ -260,7 +260,7 @@ def addresses() -> dict[str, int]:
     if lib is None or not lib.dynamics:
         raise RuntimeError("the compiled run loop's entry points are not built")
     return {
-        name: ctypes.cast(getattr(lib, f"arsmc_{name}"), ctypes.c_void_p).value
+        name: ctypes.cast(getattr(lib, f"arsmc_{name}"), ctypes.c_void_p).value  # type: ignore[misc]  # exported symbols are never NULL
         for name in ("aba", "rnea", "triple")
     }
 
@@ -277,7 +277,7 @@ class NativeDynamics:
         )
         armature = np.ascontiguousarray(model.armature, dtype=float)
         lib.arsmc_arm_set_dynamics(self._arm.handle, parameters.ctypes.data, armature.ctypes.data)
-        self.handle: int = self._arm.handle
+        self.handle: int = self._arm.handle  # type: ignore[assignment]  # a live handle
 
     @classmethod
     def create(cls, model: pin.Model) -> NativeDynamics | None:

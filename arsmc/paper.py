@@ -36,9 +36,11 @@ __all__ = [
     "closed_form_gravity",
     "closed_form_mass",
     "closed_form_regressor",
+    "disturbance",
     "is_paper_arm",
     "paper_basis",
     "paper_scenario",
+    "reference",
 ]
 
 PARAMETER_NAMES = ("theta1", "theta2", "theta3", "b1", "b2", "theta4", "theta5")
@@ -89,6 +91,36 @@ SIMULATOR: dict[str, Any] = {
     "duration": 20.0,
 }
 """Fixed-step RK4 at 1 ms for the 20 s of the paper's figures (decisions §12)."""
+
+
+def disturbance(nv: int) -> Any:
+    """The disturbance of eq. (21) (``plant.disturbance = "paper"``).
+
+    Raises:
+        ConfigError: The robot does not have the paper's two joints.
+    """
+    from .disturbances import paper_disturbance
+    from .errors import ConfigError
+
+    if nv != 2:
+        raise ConfigError(
+            "plant.disturbance", f"'paper' is eq. (21) for 2 joints, the robot has {nv}"
+        )
+    return paper_disturbance()
+
+
+def reference(nv: int, omega: float) -> Any:
+    """The reference of eq. (20) with ω [rad/s] (``reference.kind = "paper"``, decisions §1).
+
+    Raises:
+        ConfigError: The robot does not have the paper's two joints.
+    """
+    from .errors import ConfigError
+    from .references import paper_reference
+
+    if nv != 2:
+        raise ConfigError("reference.kind", f"'paper' is eq. (20) for 2 joints, the robot has {nv}")
+    return paper_reference(omega)
 
 
 def is_paper_arm(robot: Any) -> bool:

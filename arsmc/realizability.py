@@ -143,7 +143,7 @@ class LawJacobians:
         )
 
     def minus(self, other: LawJacobians) -> LawJacobians:
-        return LawJacobians(
+        return LawJacobians(  # type: ignore[call-arg]  # seven fields, unpacked
             *(getattr(self, f) - getattr(other, f) for f in ("w_x", "w_v", "w_z")),
             self.z_x,
             self.z_v,
@@ -246,9 +246,9 @@ def _jacobians(robot, controller: Controller, t, ref, x, dq, z, u) -> LawJacobia
         out["x"][0], out["v"][0], out["z"][0], out["x"][1], out["v"][1], out["z"][1], out["u"][1]
     )
     for part in getattr(controller, "switching_parts", ()):
-        rows = controller.layout.slices[part]
+        rows = controller.layout.slices[part]  # type: ignore[assignment]
         for block in (law.z_x, law.z_v, law.z_z, law.z_u):
-            block[rows] = 0.0
+            block[rows] = 0.0  # type: ignore[call-overload]
     return law
 
 

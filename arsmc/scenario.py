@@ -24,9 +24,9 @@ import copy
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from .config import Config, Key
+from .config import Config, Key, LawConfig
 from .errors import ConfigError, read_text
 from .laws import absolute_law_path
 from .paper import paper_scenario
@@ -38,6 +38,9 @@ from .sections import (
     RobotConfig,
     SensorsConfig,
 )
+
+if TYPE_CHECKING:
+    from .controllers.base import Controller
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -73,7 +76,7 @@ SECTIONS = (
 """The sections of a scenario, in the order they are built."""
 
 
-def law_class(name: Any, source: str | None = None) -> type:
+def law_class(name: Any, source: str | None = None) -> type[Controller]:
     """The controller class that ``controller.name`` names: a registered name, an
     installed package's entry point, ``module:Class`` or ``file.py:Class``
     (:mod:`arsmc.laws`).
@@ -289,13 +292,13 @@ class Scenario:
     robot: RobotConfig
     plant: PlantConfig
     reference: ReferenceConfig
-    law: type
-    controller: Config
+    law: type[Controller]
+    controller: LawConfig
     law_name: str
     simulator: Any  # SimulatorSettings (imported late: simulator imports the engine)
     metrics: MetricsConfig
-    sensors: SensorsConfig
-    actuators: ActuatorsConfig
+    sensors: Config  # SensorsConfig
+    actuators: Config  # ActuatorsConfig
     source: str | None = None
 
     def to_dict(self) -> dict[str, Any]:

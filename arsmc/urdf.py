@@ -489,7 +489,7 @@ class _Checker:
                 xyz = None
             if xyz is not None:
                 if not all(math.isfinite(v) for v in xyz):
-                    self.refuse(element, f"<axis xyz> is not finite: {axis.get('xyz')}")
+                    self.refuse(element, f"<axis xyz> is not finite: {axis.get('xyz')}")  # type: ignore[union-attr]  # the axis element exists here
                 elif math.hypot(*xyz) == 0.0:
                     self.refuse(element, "<axis xyz> is zero: the joint has no direction")
             self._limit(element, kind, joint)

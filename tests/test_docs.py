@@ -257,3 +257,9 @@ def test_committed_reproduction_is_a_full_generated_report():
         assert_figure(path)
         total += path.stat().st_size
     assert 0 < total < 2_000_000  # small enough to commit
+
+
+def test_ci_runs_the_static_checks_before_the_tests():
+    lines = [line.strip() for line in (ROOT / ".ci" / "run").read_text().splitlines()]
+    steps = [line for line in lines if line.split(" ")[0] in ("ruff", "mypy", "pytest")]
+    assert steps == ["ruff check .", "ruff format --check .", "mypy arsmc", "pytest -q"]

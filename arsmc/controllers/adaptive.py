@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -15,6 +15,9 @@ from ..parameters import ParameterBasis, base_parameters
 from .base import ControlIO, Controller, StateLayout
 from .gains import sliding_gains
 from .sliding import SlidingSurface
+
+if TYPE_CHECKING:
+    from ..projection import PhysicalProjection
 
 __all__ = ["AdaptiveSliding", "SlidingConfig", "parameter_basis"]
 
@@ -148,7 +151,8 @@ class AdaptiveSliding(Controller):
         basis: ParameterBasis | None = None,
     ) -> None:
         super().__init__(robot.nq, robot.nv, batch)
-        config = self.Config.for_robot(robot) if config is None else config
+        if config is None:
+            config = cast(SlidingConfig, self.Config.for_robot(robot))
         self.config = config
         basis = parameter_basis(robot, config.basis) if basis is None else basis
         self.basis = basis
@@ -173,7 +177,7 @@ class AdaptiveSliding(Controller):
         self.theta0 = np.broadcast_to(theta0, (self.batch, basis.size)).copy()
         self._integral = slice(0, robot.nv)  # every layout starts with ∫e
         self._robot = robot  # for keep_physical (kinematics and the URDF's start only)
-        self.projection = None  # a PhysicalProjection once keep_physical() is called
+        self.projection: PhysicalProjection | None = None  # set by keep_physical()
 
     def _set_layout(self, *extra: tuple[str, int]) -> None:
         """State ∫e, θ̂, then ``extra`` parts; ``_offsets``: where each part starts (the
@@ -207,6 +211,8 @@ class AdaptiveSliding(Controller):
         """``law`` followed by the projection of its θ̂ derivative (keep_physical)."""
         theta = self.layout.slices["theta_hat"]
         witness = self.layout.slices["physical_witness"]
+        if self.projection is None:
+            raise RuntimeError("_projected needs keep_physical() first")
         derivative = self.projection.derivative
         z, dz = io.z, io.dz
         raw = np.zeros((self.batch, self.basis.size))

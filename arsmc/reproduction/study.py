@@ -148,7 +148,8 @@ def run_study(
         runtimes[run.name] = time.perf_counter() - begin
         results[run.name].metrics.update(extra_metrics(results[run.name]))
     by_name = {run.name: run for run in runs}
-    sweep, sweep_time = {}, 0.0
+    sweep: dict[float, Any] = {}
+    sweep_time = 0.0
     if lambda_sweep:
         sweep, sweep_time = run_lambda_sweep(by_name, results, quick, extra_metrics, progress)
     return Study(by_name, results, runtimes, quick, time.perf_counter() - start, sweep, sweep_time)

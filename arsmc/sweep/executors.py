@@ -235,7 +235,7 @@ class LocalExecutor(Executor):
                     pool.shutdown(wait=False, cancel_futures=True)
                     self._executor = None
                     if alone:
-                        index, _, exc = broken[0]
+                        index, _, exc = broken[0]  # type: ignore[misc]
                         yield index, None, exc or BrokenProcessPool("its worker process died")
                     else:
                         suspects.extend((i, a) for i, a, _ in sorted(lost, key=lambda x: x[0]))

@@ -101,7 +101,7 @@ class _LocalBridge(ZMQWebSocketBridge):
         if command == "delete":
             self.forward_to_websockets((command, path, data))
             if not names:
-                self.tree = type(self.tree)()
+                self.tree = type(self.tree)()  # type: ignore[has-type]
                 return
             parent = find_node(self.tree, names[:-1])
             if names[-1] in parent:

@@ -391,7 +391,7 @@ class LiveStream:
         return ("actual", "desired") if self._ghost else ("actual",)
 
     def _joint_nodes(self, role: str) -> list[tuple[int, str]]:
-        joints = sorted({obj.joint for obj in self._scene.scene(role) if obj.joint > 0})
+        joints = sorted({obj.joint for obj in self._scene.scene(role) if obj.joint > 0})  # type: ignore[arg-type]
         names = self._model.names
         return [(j, f"/arsmc/{role}/{node_name(names[j])}") for j in joints]
 
@@ -419,7 +419,7 @@ class LiveStream:
             return []
         self._trace_next_t = t[picked[-1]] + 1.0 / TRACE_RATE
         sources = {"actual": q, "desired": q_d}
-        commands = []
+        commands: list[Any] = []
         for which, points in self._trace.items():
             for i in picked:
                 row = sources[which][i]
@@ -672,7 +672,7 @@ class RunMonitor:
             )
             self._copied = stop
             if paced:
-                self.stream.pacer.wait(float(recorder.t[stop - 1]))
+                self.stream.pacer.wait(float(recorder.t[stop - 1]))  # type: ignore[union-attr]  # paced runs have a pacer
 
 
 def default_error_bound(robot: Robot) -> tuple[np.ndarray | None, str]:
