@@ -258,6 +258,47 @@ def _run(
     return n1 + 1
 
 
+def _dependencies_changed() -> None:
+    """Empty the on-disk cache of this module's kernels when a module whose kernels they
+    inline has changed: numba checks only the file of the function it caches, and a
+    stale loop would run a law's old kernel."""
+    import hashlib
+    import sys
+    from pathlib import Path
+
+    names = (
+        "arsmc.plant",
+        "arsmc.polarization",
+        "arsmc.recording",
+        "arsmc.integrators",
+        "arsmc.controllers.sliding",
+        "arsmc.controllers.arsmc_law",
+        "arsmc.controllers.compared",
+        "arsmc.controllers.slotine_li",
+        "arsmc.controllers.model_based",
+    )
+    stamp = hashlib.sha256()
+    for name in names:
+        path = Path(sys.modules[name].__file__)
+        stamp.update(path.read_bytes())
+    marker = Path(_run._cache._cache_path) / "compiled.dependencies"
+    digest = stamp.hexdigest()
+    try:
+        if marker.read_text() == digest:
+            return
+    except OSError:
+        pass
+    for kernel in (_law, _stage, _run):
+        kernel._cache.flush()
+    try:
+        marker.write_text(digest)
+    except OSError:
+        pass  # a read-only install: its cache was built with it
+
+
+_dependencies_changed()
+
+
 def enabled() -> bool:
     """The compiled loop is built and not turned off (``ARSMC_COMPILED=0``)."""
     return os.environ.get("ARSMC_COMPILED", "1") != "0" and native.dynamics_available()
