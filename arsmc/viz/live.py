@@ -39,9 +39,17 @@ from scipy.ndimage import maximum_filter1d
 
 from ..errors import ConfigError, ViewerError
 from ..robot import Robot
-from .animation import ACTUAL_COLOR, DESIRED_COLOR, Animation
+from .animation import ACTUAL_COLOR, DESIRED_COLOR, ROOT, Animation
 from .camera import CameraView, frame_points
-from .commands import Command, delete, float_array, set_object, set_property, set_transform
+from .commands import (
+    Command,
+    delete,
+    float_array,
+    set_animation,
+    set_object,
+    set_property,
+    set_transform,
+)
 from .page import READOUT_PATH, READOUT_PROPERTY
 from .scene import line_object, node_name
 
@@ -65,7 +73,8 @@ READOUT_RATE = 5.0  # readout and path updates per second of wall time
 TRACE_RATE = 30.0  # points of the paths per second of simulated time
 PEAK_WINDOW = 1.0  # the readout's peaks are over the last second of simulated time [s]
 _SEGMENT = 400  # points per path segment; a full one is left alone, a new one started
-_BEHIND = 0.25  # a lag under this [s] counts as keeping up (a pause of the GC, a page load)
+_BEHIND = 0.25  # the page says "behind" once a sample comes this late [s]
+_SLACK = 0.05  # a paced run that reaches 95 % of its speed kept up
 
 
 class Pacer:
@@ -85,6 +94,7 @@ class Pacer:
         self._start: float | None = None
         self._t0 = 0.0
         self._t = 0.0
+        self._wall = 0.0  # when the last sample was let through
         self.lag = 0.0  # how far the last sample came after its time [s]
         self.worst_lag = 0.0
 
@@ -98,22 +108,28 @@ class Pacer:
         if due > now:
             time.sleep(due - now)
             self.lag = 0.0
+            self._wall = due
         else:
             self.lag = now - due
             self.worst_lag = max(self.worst_lag, self.lag)
+            self._wall = now
 
     @property
     def achieved(self) -> float:
-        """Simulated seconds per wall second so far (the speed reached)."""
+        """Simulated seconds per wall second, from the first sample to the last."""
         if self._start is None:
             return self.speed
-        wall = time.perf_counter() - self._start
+        wall = self._wall - self._start
         return (self._t - self._t0) / wall if wall > 0 else self.speed
 
     @property
     def kept_up(self) -> bool:
-        """Whether the loop never fell more than 0.25 s behind the requested pace."""
-        return self.worst_lag <= _BEHIND
+        """Whether the loop reached at least 95 % of the requested speed overall.
+
+        A pause that the loop makes up for (a page load, the garbage collector) does not
+        count; a loop that is slower than asked, or ends late, does.
+        """
+        return self.achieved >= (1.0 - _SLACK) * self.speed
 
     def summary(self) -> str:
         """One line: the pace asked for, and whether and by how much it was missed."""
@@ -127,7 +143,7 @@ class Pacer:
 
 
 def _times(factor: float) -> str:
-    return f"{factor:.3g}x"
+    return f"{factor:.0f}x" if factor >= 100 else f"{factor:.3g}x"
 
 
 class _Samples:
@@ -247,7 +263,7 @@ class LiveStream:
         self._frame_id = self._model.getFrameId(self.trace_frame)
         self._nodes = {role: self._joint_nodes(role) for role in self._roles()}
         self._trace: dict[str, list[np.ndarray]] = {which: [] for which in self._which()}
-        self._trace_segment = 0
+        self._segment = dict.fromkeys(self._trace, 0)  # the growing segment of each path
         self._traced = 0  # samples looked at for the paths
         self._trace_next_t = -math.inf
         self._shown = -1  # index of the sample last drawn
@@ -256,7 +272,13 @@ class LiveStream:
     # -- the loop's side ----------------------------------------------------------------
     def start(self) -> LiveStream:
         """Draw the scene and start the publisher thread (done by ``viewer.stream``)."""
-        commands = self._scene.commands(play=False, view=self.view)
+        # Whatever an earlier stream or replay left goes first: another robot's joints, a
+        # looping animation (an empty one stops it).
+        commands = [
+            set_animation([], play=False),
+            delete(ROOT),
+            *self._scene.commands(play=False, view=self.view),
+        ]
         commands.append(self._readout_command(self._readout(None)))
         self.viewer.send(commands)
         self._thread = threading.Thread(target=self._run, name="arsmc-live", daemon=True)
@@ -429,16 +451,16 @@ class LiveStream:
             if len(points) > _SEGMENT:  # this segment is full: start the next one with its end
                 self._send_segment(commands, which, points[: _SEGMENT + 1])
                 del points[:_SEGMENT]
-                self._trace_segment += 1
+                self._segment[which] += 1
             if len(points) > 1:
                 self._send_segment(commands, which, points)
         return commands
 
     def _send_segment(self, commands: list[Command], which: str, points) -> None:
         color = ACTUAL_COLOR if which == "actual" else DESIRED_COLOR
-        key = f"live:{which}:{self._trace_segment}"
-        line = line_object(np.array(points), color, key=key)
-        commands.append(set_object(f"/arsmc/traces/{which}/{self._trace_segment}", line))
+        segment = self._segment[which]
+        line = line_object(np.array(points), color, key=f"live:{which}:{segment}")
+        commands.append(set_object(f"/arsmc/traces/{which}/{segment}", line))
 
     # -- the readout --------------------------------------------------------------------
     def _readout(self, sample) -> dict[str, Any]:
