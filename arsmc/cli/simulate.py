@@ -4,12 +4,10 @@ from __future__ import annotations
 
 import argparse
 import atexit
-import contextlib
 import gc
 import math
 import signal
 import sys
-import threading
 from pathlib import Path
 
 from ..errors import ConfigError
@@ -104,40 +102,16 @@ def run(args: argparse.Namespace) -> int:
         # Ending a watched run waits for the command to exit: skip the final collection of
         # every object (about a second after a run), which changes nothing at exit.
         atexit.register(gc.freeze)
-    with _terminate_as_interrupt(args.live):
-        viewer = None
-        try:
-            if args.live:
-                from ..viz import start_viewer
+    viewer = None
+    try:  # Ctrl-C and SIGTERM unwind through here (the command line's signal policy)
+        if args.live:
+            from ..viz import start_viewer
 
-                viewer = start_viewer(port=args.port)
-            return _run(args, scenario, out, viewer, speed, bound)
-        finally:
-            if viewer is not None:
-                viewer.close()
-
-
-@contextlib.contextmanager
-def _terminate_as_interrupt(active: bool):
-    """While a viewer runs, SIGTERM ends the command like Ctrl-C, so the server is stopped.
-
-    Only where nothing else handles SIGTERM already (and only in the main thread).
-    """
-    if not active or threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    if signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
-        yield
-        return
-
-    def interrupt(signum, frame):
-        raise KeyboardInterrupt
-
-    signal.signal(signal.SIGTERM, interrupt)
-    try:
-        yield
+            viewer = start_viewer(port=args.port)
+        return _run(args, scenario, out, viewer, speed, bound)
     finally:
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        if viewer is not None:
+            viewer.close()
 
 
 def _run(args, scenario, out: Path, viewer, speed, bound) -> int:
@@ -204,7 +178,9 @@ def _replay(viewer, status: int) -> int:
     try:
         print(f"replaying the whole run at {viewer.url}; Ctrl-C to stop", flush=True)
         code = viewer.wait()
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:  # Ctrl-C ends the replay: the normal end of --live
+        if getattr(exc, "signum", signal.SIGINT) != signal.SIGINT:
+            raise  # SIGTERM: the command was stopped
         return status
     print(f"arsmc simulate: the viewer stopped on its own (status {code})", file=sys.stderr)
     return status or 1

@@ -98,6 +98,11 @@ class Pacer:
         self.lag = 0.0  # how far the last sample came after its time [s]
         self.worst_lag = 0.0
 
+    def start(self, t0: float) -> None:
+        """Simulated time ``t0`` [s] is now (otherwise: the first :meth:`wait`)."""
+        self._start, self._t0, self._t = time.perf_counter(), t0, t0
+        self._wall = self._start
+
     def wait(self, t: float) -> None:
         """Sleep until the wall-clock time of simulated time ``t`` [s]."""
         now = time.perf_counter()
@@ -280,7 +285,7 @@ class LiveStream:
             *self._scene.commands(play=False, view=self.view),
         ]
         commands.append(self._readout_command(self._readout(None)))
-        self.viewer.send(commands)
+        self.viewer.send_batch(commands)
         self._thread = threading.Thread(target=self._run, name="arsmc-live", daemon=True)
         self._thread.start()
         return self
@@ -350,7 +355,7 @@ class LiveStream:
         commands.append(self._readout_command(self._timeline(t, q, q_d, tau, keep)))
         try:
             with self._lock:
-                self.viewer.send(commands)
+                self.viewer.send_batch(commands)
         except ViewerError as exc:
             self.error = exc
 
@@ -646,17 +651,21 @@ class RunMonitor:
     Args:
         stream: The live stream.
         dt: Integration step [s].
+        steps: Steps of the run.
         progress: The caller's ``progress(step, steps)``, if any.
     """
 
-    def __init__(self, stream: LiveStream, dt: float, progress=None) -> None:
+    def __init__(self, stream: LiveStream, dt: float, steps: int, progress=None) -> None:
         self.stream = stream
         self.progress = progress
-        # Paced: a call at least every 1/60 s of wall time; else about every 10 ms of
-        # simulated time, which is finer than frames for any run up to 3x real time
-        # and costs nothing measurable (one small copy).
-        speed = stream.pacer.speed if stream.pacer is not None else 1.0
-        self.every = max(1, round(speed / 60.0 / dt)) if stream.pacer else max(1, round(0.01 / dt))
+        if stream.pacer is not None:
+            # Paced: a chunk per 1/60 s of wall time, so the sleeps are short and even.
+            self.every = max(1, round(stream.pacer.speed / 60.0 / dt))
+        else:
+            # As fast as it goes: chunks of at most 0.1 s simulated (frames of a run up to
+            # ~3x faster than real time see every new sample) and at least a hundredth of
+            # the run (the chunks' own cost stays out of sight on fast runs).
+            self.every = max(1, min(steps // 100, round(0.1 / dt)))
         self._recorder: Recorder | None = None
         self._copied = 0
         self._tau = 1
@@ -671,6 +680,8 @@ class RunMonitor:
         self._recorder = recorder
         self._copied = 0
         self._tau = recorder.SIGNALS.index("tau")
+        if self.stream.pacer is not None:
+            self.stream.pacer.start(0.0)  # the run's t = 0 is now
 
     def __call__(self, step: int, steps: int) -> None:
         if self.progress is not None:
@@ -739,7 +750,7 @@ def watch_run(
         speed=speed,
         **options,
     )
-    monitor = RunMonitor(stream, experiment.settings.dt, progress)
+    monitor = RunMonitor(stream, experiment.settings.dt, experiment.settings.steps, progress)
     try:
         yield monitor
     finally:
