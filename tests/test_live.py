@@ -184,14 +184,14 @@ def test_simulate_live_streams_the_run_and_leaves_a_replay(viewer):
     plain = arsmc.simulate(scenario)
     listener = Listener(viewer.port)
     try:
-        watched = arsmc.simulate(scenario, live=viewer)
+        watched = arsmc.simulate(scenario, live=viewer, speed=4.0)  # 0.5 s: some frames
         time.sleep(0.3)
     finally:
         listener.close()
     # Watching does not change the run.
     np.testing.assert_array_equal(watched.q, plain.q)
     np.testing.assert_array_equal(watched.tau, plain.tau)
-    assert viewer.live.frames >= 1 and viewer.live.error is None
+    assert viewer.live.frames >= 5 and viewer.live.error is None
     # The end: the live paths go, the whole run loops as an animation, and the readout
     # holds the run's timeline.
     assert listener.of("delete", "/arsmc/traces")
