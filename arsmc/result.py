@@ -109,6 +109,50 @@ class SimulationResult:
         robot = RobotConfig.from_table(self.scenario.get("robot", {}), None)
         return load_robot(robot.source, robot.lock_joints)
 
+    def plot(self, folder: str | Path) -> list[Path]:
+        """Write the standard plots into ``folder`` (:func:`arsmc.plots.plot_result`)."""
+        from .plots import plot_result
+
+        return plot_result(self, folder)
+
+    def to_dataframe(self) -> Any:
+        """The time series as a pandas DataFrame, one row per sample, indexed by t [s].
+
+        Columns ``q.JOINT``, ``dq.JOINT``, ``tau.JOINT``, ``q_d.JOINT``, ``e.JOINT`` and
+        ``S.JOINT`` (joint coordinates for q and e), then ``theta_hat.i`` and ``F_est.JOINT``
+        for an adaptive law.
+
+        Raises:
+            ImportError: pandas is not installed (``pip install pandas``).
+        """
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ImportError(
+                "SimulationResult.to_dataframe needs pandas, which is not installed: "
+                "pip install pandas"
+            ) from None
+        names = self.joint_names
+        columns: dict[str, np.ndarray] = {}
+        series = {
+            "q": self.q_coordinates,
+            "dq": self.dq,
+            "tau": self.tau,
+            "q_d": self.q_d,
+            "e": self.error,
+            "S": self.S,
+            "F_est": self.F_est,
+        }
+        for label, values in series.items():
+            values = np.asarray(values)
+            if values.ndim == 2 and values.shape[1] == len(names):
+                for j, name in enumerate(names):
+                    columns[f"{label}.{name}"] = values[:, j]
+        theta = np.asarray(self.theta_hat)
+        for i in range(theta.shape[1] if theta.ndim == 2 else 0):
+            columns[f"theta_hat.{i}"] = theta[:, i]
+        return pd.DataFrame(columns, index=pd.Index(np.asarray(self.t), name="t"))
+
     def save(self, path: str | Path) -> Path:
         """Write the result to ``path`` (``.npz``), atomically: a temporary name, then rename."""
         path = Path(path)
