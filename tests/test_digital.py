@@ -3,6 +3,8 @@ simulations run this very code."""
 
 from __future__ import annotations
 
+import csv
+
 import numpy as np
 import pytest
 
@@ -183,3 +185,31 @@ def test_a_realizability_refusal_names_gains_that_pass():
     assert 1e-3 < factor < 0.05
     passing = _scenario(Kp=[400.0 * factor, 200.0 * factor], KD=[150.0 * factor, 70.0 * factor])
     arsmc.digital_controller(passing)  # no refusal
+
+
+def test_a_sweep_varies_sensor_and_actuator_keys(tmp_path):
+    """Every [sensors] / [actuators] key is a sweep axis; runs differ by what they vary
+    and repeat bit for bit."""
+    from arsmc.sweep import parse_study, run_sweep
+
+    base = _scenario({"position_noise": 1e-4}, duration=0.2)
+    study = parse_study(
+        {
+            "scenario": base,
+            "axis": [
+                {"vary": "sensors.seed", "values": [1, 2]},
+                {"vary": "actuators.delay", "values": [0, 1]},
+                {"vary": "sensors.velocity", "values": ["measured", "difference"]},
+            ],
+        }
+    )
+    run_sweep(study, tmp_path / "a", executor="inline", plots=False)
+    run_sweep(study, tmp_path / "b", executor="inline", plots=False)
+    table = (tmp_path / "a" / "runs.csv").read_text()
+    assert table == (tmp_path / "b" / "runs.csv").read_text()
+    rows = list(csv.DictReader(table.splitlines()))
+    assert len(rows) == 8
+    assert {(r["sensors.seed"], r["actuators.delay"], r["sensors.velocity"]) for r in rows} == {
+        (s, d, v) for s in ("1", "2") for d in ("0", "1") for v in ("measured", "difference")
+    }
+    assert len({r["max_abs_error_tail"] for r in rows}) == 8  # every key changes the run
