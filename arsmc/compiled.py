@@ -35,6 +35,7 @@ the reference and disturbance tables of the next chunk, marks diverged runs and 
 
 from __future__ import annotations
 
+import contextlib
 import os
 from typing import TYPE_CHECKING
 
@@ -290,10 +291,8 @@ def _dependencies_changed() -> None:
         pass
     for kernel in (_law, _stage, _run):
         kernel._cache.flush()
-    try:
+    with contextlib.suppress(OSError):  # a read-only install: its cache came with it
         marker.write_text(digest)
-    except OSError:
-        pass  # a read-only install: its cache was built with it
 
 
 _dependencies_changed()
