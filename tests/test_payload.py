@@ -152,3 +152,49 @@ def test_payload_keys_are_settable_and_sweepable(robots):
     assert axis.label == "plant.payload.mass" and not axis.per_run
     with pytest.raises(ConfigError, match=r"plant\.payload\.mass"):
         build(resolve({"robot": {"source": "panda"}, "plant": {"payload": {"mass": "heavy"}}}))
+
+
+def test_a_sweep_varies_the_payload_and_the_seeded_plant(tmp_path):
+    """``arsmc sweep`` over plant.payload.mass and plant.seed: four plants, four rows."""
+    import csv
+
+    from arsmc.cli import main
+
+    study = tmp_path / "study.toml"
+    study.write_text(
+        """[study]
+name = "payload"
+batch = 4
+
+[scenario.plant]
+parameter_spread = 0.1
+
+[scenario.plant.payload]
+mass = 0.0
+com = [0.0, 0.0, -0.1]
+
+[scenario.simulator]
+duration = 0.1
+
+[[axis]]
+vary = "plant.payload.mass"
+values = [0.0, 3.0]
+
+[[axis]]
+vary = "plant.seed"
+values = [1, 2]
+"""
+    )
+    out = tmp_path / "out"
+    assert main(["sweep", str(study), "--out", str(out), "--workers", "1", "--quiet"]) == 0
+    with (out / "runs.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    assert [(float(r["plant.payload.mass"]), int(r["plant.seed"])) for r in rows] == [
+        (0.0, 1),
+        (0.0, 2),
+        (3.0, 1),
+        (3.0, 2),
+    ]
+    peaks = [float(r["peak_torque.shoulder"]) for r in rows]
+    assert len(set(peaks)) == 4  # every plant differs
+    assert peaks[2] > peaks[0] and peaks[3] > peaks[1]  # 3 kg more on the elbow link
