@@ -122,12 +122,18 @@ def test_signals_stop_view_its_bridge_and_free_the_port(saved_result):
                 process.kill()
 
 
+SLOW = "import time\n\ndef torque(t):\n    time.sleep(0.0003)\n    return [0.0, 0.0]\n"
+"""A disturbance that takes its time: a run lasts seconds however fast the engine is."""
+
 STUDY = """
 [study]
 name = "slow"
 batch = 1
+[scenario.plant]
+disturbance = "function"
+disturbance_function = "SLOW:torque"
 [scenario.simulator]
-duration = 3.0
+duration = 1.0
 [[axis]]
 vary = "q0"
 joint = "shoulder"
@@ -144,8 +150,10 @@ def test_signals_stop_sweeps_their_workers_and_helpers(tmp_path):
     forkserver and the resource tracker follow, within the same 2 s; the next session
     takes over the lock and stores every run exactly once.
     """
+    (tmp_path / "slow.py").write_text(SLOW)
+    text = STUDY.replace("SLOW", str(tmp_path / "slow.py"))
     study = tmp_path / "slow.toml"
-    study.write_text(STUDY)
+    study.write_text(text)
     signals = {"int": signal.SIGINT, "term": signal.SIGTERM, "kill": signal.SIGKILL}
     started = {}
     for name in signals:
@@ -157,12 +165,17 @@ def test_signals_stop_sweeps_their_workers_and_helpers(tmp_path):
         )
         started[name] = (process, out, 3 + int(workers) - 1)
     try:
-        for process, _, count in started.values():  # working: workers, forkserver, tracker
-            _wait_for(lambda p=process, n=count: len(_descendants(p.pid)) >= n, 90, "workers")
+        for process, out, count in started.values():  # working: workers, forkserver, tracker
+            _wait_for(
+                lambda p=process, o=out, n=count: (
+                    (o / ".lock").exists() and len(_descendants(p.pid)) >= n
+                ),
+                120,
+                "the sweep's lock and workers",
+            )
         time.sleep(0.3)
         children = {name: _descendants(p.pid) for name, (p, _, _) in started.items()}
-        for name, (process, out, _) in started.items():
-            assert (out / ".lock").exists()
+        for name, (process, _, _) in started.items():
             process.send_signal(signals[name])
         sent = time.monotonic()
         for name in started:
@@ -186,7 +199,7 @@ def test_signals_stop_sweeps_their_workers_and_helpers(tmp_path):
         for process, _, _ in started.values():
             if process.poll() is None:
                 process.kill()
-    resumed = parse_study(tomllib.loads(STUDY), name="slow")  # the same hash: resumed
+    resumed = parse_study(tomllib.loads(text), name="slow")  # the same hash: resumed
     with pytest.warns(UserWarning, match="no longer running"):
         report = run_sweep(resumed, tmp_path / "kill", executor="inline", plots=False)
     rows = read_table(tmp_path / "kill" / "runs.csv")
