@@ -5,15 +5,10 @@ make, checking every one of them before anything runs (a bad key fails at once, 
 after minutes of simulation). :func:`run_comparison` runs them; a run that diverges is
 kept, marked, not raised.
 
-Step size per controller. The compared method with the paper's Γ is stiff: fixed-step
-RK4 diverges at dt = 1e-3 s and needs 1e-4 s (decisions §12). So does any sliding law whose
-gain K_p on S is large against the inertia it acts on without the K_D armature (the
-Slotine-Li law with the paper's K_p diverges at 1e-3 s on the paper's arm). Unless the
-user set ``simulator.dt`` (in the file or with ``--set``), each run's dt is the smallest
-of the scenario's, :data:`STIFF_STEPS` for its controller, and 1.4 / λ with λ from
-:func:`velocity_rate`, rounded down to 1, 2 or 5 times a power of ten; samples are
-recorded at the scenario's spacing, so every run shares one time grid. Each run's
-:attr:`PlannedRun.note` says what was chosen and why.
+Step size per controller: :func:`arsmc.step_size.choose_step`, as ``arsmc simulate``
+does. Unless the user set ``simulator.dt``, each run's dt is made small enough for its
+law and its arm; samples are recorded at the scenario's spacing, so every run shares
+one time grid. Each run's :attr:`PlannedRun.note` says what was chosen and why.
 
 Gains. By default (``gains = "matched"``) every law's feedback gains that the scenario
 file and the overrides do not set are matched to the same closed-loop error dynamics
@@ -34,7 +29,6 @@ from typing import Any
 
 import numpy as np
 
-from .controllers import AdaptiveSliding
 from .errors import ConfigError
 from .experiment import Experiment, build, simulate
 from .laws import find_law
@@ -51,6 +45,7 @@ from .scenario import (
 )
 from .sections import RobotConfig
 from .simulator import SimulatorSettings
+from .step_size import STIFF_STEPS, choose_step, velocity_rate
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -73,13 +68,7 @@ __all__ = [
 GAIN_MODES = ("matched", "defaults")
 """How :func:`plan_comparison` sets the gains a scenario leaves open."""
 
-STIFF_STEPS: dict[str, float] = {"compared": 1e-4}
-"""Integration step [s] of the controllers that need a smaller one than the scenario's."""
-
 _SETTINGS = {f.name for f in fields(SimulatorSettings)}
-
-_RK4_MARGIN = 1.4
-"""dt <= this / λ: half of RK4's real-axis stability limit 2.79 / λ."""
 
 
 @dataclass(frozen=True)
@@ -210,74 +199,8 @@ def _with_law(
     return scenario, dropped, robot
 
 
-def velocity_rate(experiment: Experiment, samples: int = 16) -> float | None:
-    """Fastest rate of a sliding law's velocity feedback, max |eig((M + K_a)⁻¹ K)| [1/s].
-
-    K is the gain on S (``Kp``), K_a the acceleration feedback (K_D of the proposed law,
-    zero otherwise), M the true inertia at q(0) and along the reference. Fixed-step RK4
-    is stable on a real eigenvalue -λ only for dt < 2.79/λ. None for laws without S.
-    """
-    controller = experiment.controller
-    if not isinstance(controller, AdaptiveSliding):
-        return None
-    gain = getattr(controller, "Kp", getattr(controller, "K", None))
-    if gain is None:
-        return None
-    robot = experiment.robot
-    duration = experiment.settings.duration
-    postures = [experiment.q0[0]] + [
-        robot.configuration(experiment.reference.sample(t)[0])
-        for t in np.linspace(0.0, duration, samples)
-    ]
-    armature = np.diag(np.asarray(controller.acceleration_gain, dtype=float))
-    rate = 0.0
-    for q in postures:
-        M = robot.mass_matrix(q) + armature
-        eig = np.linalg.eigvals(np.linalg.solve(M, np.diag(gain)))
-        rate = max(rate, float(np.abs(eig).max()))
-    return rate
-
-
-def _ladder(bound: float, output: float) -> float:
-    """The largest 1-2-5 step not above ``bound`` that divides ``output`` [s]."""
-    exponent = int(np.floor(np.log10(bound)))
-    for power in range(exponent, exponent - 6, -1):
-        for mantissa in (5.0, 2.0, 1.0):
-            dt = mantissa * 10.0**power
-            ratio = output / dt
-            if dt <= bound * (1 + 1e-9) and abs(ratio - round(ratio)) < 1e-6:
-                return dt
-    return bound
-
-
 def _step(experiment: Experiment, raw: dict[str, Any]) -> tuple[dict, str]:
-    controller = experiment.controller.name
-    simulator = dict(experiment.scenario["simulator"])
-    if "dt" in raw.get("simulator", {}):
-        return simulator, ""
-    base = float(simulator.get("dt", 1e-3))
-    output = float(simulator.get("output_dt") or base)
-    reasons, bound = [], base
-    if controller in STIFF_STEPS and STIFF_STEPS[controller] < bound:
-        bound = STIFF_STEPS[controller]
-        reasons.append("stiff with its Γ, docs/decisions.md §12")
-    rate = velocity_rate(experiment)
-    if rate and _RK4_MARGIN / rate < bound:
-        bound = _RK4_MARGIN / rate
-        reasons.append(
-            f"max |eig((M + K_D)⁻¹ K_p)| = {rate:.0f} 1/s, RK4 needs dt below {_RK4_MARGIN:g}/that"
-        )
-    if bound >= base:
-        return simulator, ""
-    dt = _ladder(bound, output)
-    simulator["dt"] = dt
-    if "output_dt" not in raw.get("simulator", {}):
-        simulator["output_dt"] = output
-    note = (
-        f"{controller}: dt = {dt:g} s instead of {base:g} s ({'; '.join(reasons)}; "
-        f"set simulator.dt to choose), samples every {simulator['output_dt']:g} s"
-    )
-    return simulator, note
+    return choose_step(experiment, "dt" in raw.get("simulator", {}))
 
 
 def plan_comparison(

@@ -9,6 +9,7 @@ baseline's model, and it hands each object only what it is allowed to know.
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,6 +22,7 @@ from . import paper
 from . import references as refs
 from .controllers.base import Controller
 from .errors import ConfigError, OracleUnavailableError, SimulationDivergedError
+from .joint_ranges import fit_sinusoid, leaves_limits
 from .metrics import compute_metrics
 from .notices import recorded
 from .parameters import ParameterBasis, base_parameters
@@ -32,6 +34,7 @@ from .scenario import Scenario, apply_overrides, configure, load_scenario, resol
 from .sections import PlantConfig, ReferenceConfig
 from .sensors import Actuators, Sensors, actuators_from, sensors_from
 from .simulator import SimulatorSettings, Trajectory, run_batch
+from .step_size import choose_step
 from .validation import check_run
 
 if TYPE_CHECKING:
@@ -152,21 +155,26 @@ def make_disturbance(config: PlantConfig, nv: int) -> dist.Disturbance:
 
 
 def make_reference(
-    robot: Robot, config: ReferenceConfig, q0: np.ndarray | None, duration: float
+    robot: Robot,
+    config: ReferenceConfig,
+    q0: np.ndarray | None,
+    duration: float,
+    notes: list[str] | None = None,
 ) -> refs.Reference:
-    """The reference q_d(t) that ``[reference]`` describes; q0 fills start and position."""
+    """The reference q_d(t) that ``[reference]`` describes; q0 fills start and position.
+
+    A sinusoid's (or an excitation's) amplitude and offset that are not given are fitted
+    inside each joint's range (:func:`arsmc.joint_ranges.fit_sinusoid`); what was fitted
+    is appended to ``notes``.
+    """
+    notes = [] if notes is None else notes
     nv = robot.nv
     kind = config.kind
     if kind == "paper":
         return paper.reference(nv, float(cast(float, config.omega)))
     if kind == "sinusoid":
-        amplitude = np.asarray(config.amplitude)
-        offset = config.offset
-        if offset is None:
-            # about the neutral posture, pulled inside the limits by the amplitude plus 0.1 rad
-            low = robot.position_lower + amplitude + 0.1
-            high = robot.position_upper - amplitude - 0.1
-            offset = np.clip(np.zeros(nv), low, np.maximum(low, high))
+        amplitude, offset, fitted = fit_sinusoid(robot, config.amplitude, config.offset)
+        notes.extend(fitted)
         return refs.Sinusoid(
             offset=np.asarray(offset, dtype=float),
             amplitude=amplitude,
@@ -190,12 +198,7 @@ def _excitation(robot: Robot, config: ReferenceConfig) -> refs.Reference:
     from .identification import excitation
 
     nv = robot.nv
-    amplitude = np.broadcast_to(np.asarray(config.amplitude, dtype=float), (nv,))
-    offset = config.offset
-    if offset is None:
-        low = robot.position_lower + amplitude + 0.1
-        high = robot.position_upper - amplitude - 0.1
-        offset = np.clip(np.zeros(nv), low, np.maximum(low, high))
+    amplitude, offset, _ = fit_sinusoid(robot, config.amplitude, config.offset)
     omega = np.asarray(config.omega, dtype=float)
     reference, _ = excitation(
         robot,
@@ -229,6 +232,19 @@ def make_controller(
     if getattr(scenario.controller, "physical", False):
         controller.keep_physical()  # adds the witness φ to the state before z(0) is made
     return controller
+
+
+def _gains_used(controller, law_config) -> dict[str, Any]:
+    """The law's gains as plain lists, for the settings line, metrics.json and result.npz."""
+    keys = ("Lambda", "beta", "Kp", "KD", "Kd", "Gamma", "K", "gamma", "lambda_min")
+    gains = {}
+    for key in keys:
+        value = getattr(law_config, key, None)
+        if value is None:
+            value = getattr(controller, key, None)
+        if value is not None and not isinstance(value, str):
+            gains[key] = np.asarray(value, dtype=float).tolist()
+    return gains
 
 
 def build(
@@ -280,7 +296,12 @@ def build(
     )
     plant.supplies_perturbation = plant_config.report_perturbation
 
-    reference = make_reference(robot, config.reference, plant_config.q0, settings.duration)
+    reference_notes: list[str] = []
+    reference = make_reference(
+        robot, config.reference, plant_config.q0, settings.duration, reference_notes
+    )
+    for line in leaves_limits(robot, reference, settings.duration):
+        warnings.warn(line, stacklevel=2)
     q0_coords = reference.sample(0.0)[0] if plant_config.q0 is None else plant_config.q0
     coords = np.broadcast_to(q0_coords if q0 is None else np.asarray(q0, float), (batch, nv))
     q0_config = np.array([robot.configuration(row) for row in coords])
@@ -289,7 +310,16 @@ def build(
     controller = make_controller(config, robot, batch, theta0)
     _check_oracle(controller, plant_config)
 
-    info: dict[str, Any] = {"controller": controller.name, "joint_names": list(robot.joint_names)}
+    info: dict[str, Any] = {
+        "controller": controller.name,
+        "joint_names": list(robot.joint_names),
+        "joint_units": list(robot.units),
+        "robot_path": str(robot.path),
+        "robot_hash": robot.content_hash,
+        "gains": _gains_used(controller, config.controller),
+    }
+    if reference_notes:
+        info["reference_notes"] = reference_notes
     basis = getattr(controller, "basis", None)
     if basis is not None:
         info.update(
@@ -397,7 +427,45 @@ def to_result(experiment: Experiment, trajectory: Trajectory, run: int = 0) -> S
         theta_true=info.get("theta_true"),
     )
     result.metrics["status"] = result.status
+    result.metrics["joint_units"] = info.get("joint_units", [])
+    result.metrics["gains"] = info.get("gains", {})
     return result
+
+
+def _realizable_defaults(experiment: Experiment, given: dict, source: str | None) -> Experiment:
+    """In sampled mode, default feedback gains that the sampled loop cannot run are scaled
+    down together to 0.9 times the largest factor that passes, with a note. Gains someone
+    chose (the user, or the paper on its arm) are refused instead, as before."""
+    from . import paper
+    from .errors import RealizabilityError
+    from .realizability import FEEDBACK_GAINS
+
+    if experiment.settings.mode != "sampled" or paper.is_paper_arm(experiment.robot):
+        return experiment
+    user = given.get("controller", {})
+    tables = [user] + [v for v in user.values() if isinstance(v, dict)]
+    if any(k in table for table in tables for k in FEEDBACK_GAINS):
+        return experiment
+    try:
+        experiment.sampled_controller()
+    except RealizabilityError as exc:
+        factor = 0.9 * float(getattr(exc, "scale", 0.0))
+        if not factor > 0:
+            raise
+        law = experiment.config.controller
+        scaled = {
+            k: (np.asarray(getattr(law, k), dtype=float) * factor).tolist()
+            for k in FEEDBACK_GAINS
+            if k in law.options() and getattr(law, k) is not None
+        }
+        given = {**given, "controller": {**user, **scaled}}
+        experiment = build(given, source=source)
+        experiment.info["gain_note"] = (
+            f"sampled every {experiment.settings.control_dt or experiment.settings.dt:g} s: the "
+            f"default feedback gains ({', '.join(scaled)}) scaled by {factor:.3g}, 0.9 times "
+            "the largest factor the sampled loop passes with; set them to choose"
+        )
+    return experiment
 
 
 def simulate(
@@ -425,6 +493,11 @@ def simulate(
             fast as it goes. Only with ``live``.
         live_options: More options of the live stream
             (:class:`arsmc.viz.live.LiveStream`: ``error_bound``, ``fps``, ...).
+
+    Unless the scenario sets ``simulator.dt``, the step is made smaller when the arm or
+    the law needs it (:func:`arsmc.step_size.choose_step`; ``result.info["step_note"]``
+    says so); in sampled mode, default gains the loop cannot run are scaled down
+    (``result.info["gain_note"]``).
     """
     if live is None and (speed is not None or live_options):
         raise ConfigError(
@@ -438,6 +511,13 @@ def simulate(
         given = resolve(apply_overrides(scenario, overrides or []))
     with recorded() as messages:  # kept with the run, and raised again for the caller
         experiment = build(given, source=source)
+        simulator, note = choose_step(experiment, "dt" in given.get("simulator", {}))
+        if note:  # rebuilt with the smaller step: the gains and the reference are the same
+            chosen = {"dt": simulator["dt"], "output_dt": simulator["output_dt"]}
+            given = {**given, "simulator": {**given.get("simulator", {}), **chosen}}
+            experiment = build(given, source=source)
+            experiment.info["step_note"] = note
+        experiment = _realizable_defaults(experiment, given, source)
         if live is None:
             trajectory = experiment.run(progress)
         else:

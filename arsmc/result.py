@@ -101,6 +101,16 @@ class SimulationResult:
             self.info.get("joint_names", [f"joint{i + 1}" for i in range(self.dq.shape[1])])
         )
 
+    @property
+    def joint_units(self) -> list[str]:
+        """Unit of each joint coordinate: ``"m"`` on prismatic joints, else ``"rad"``."""
+        return list(self.info.get("joint_units") or ["rad"] * self.dq.shape[1])
+
+    @property
+    def effort_units(self) -> list[str]:
+        """Unit of each joint's torque or force: ``"N"`` on prismatic joints, else ``"N m"``."""
+        return ["N" if unit == "m" else "N m" for unit in self.joint_units]
+
     def load_robot(self):
         """The robot of the run's scenario, loaded afresh."""
         from .robot import load_robot

@@ -199,7 +199,8 @@ class ReferenceConfig(Config):
         kind: paper | sinusoid | quintic | waypoints | hold | excitation.
         omega: paper: ω of eq. (20) [rad/s] (decisions §1); sinusoid: per joint [rad/s].
         offset: sinusoid: offset per joint [rad]; None: neutral, inside the limits.
-        amplitude: sinusoid: amplitude per joint [rad].
+        amplitude: sinusoid: amplitude per joint [rad or m]; None: 0.3 rad (0.02 m on a
+            prismatic joint), fitted to the range (:mod:`arsmc.joint_ranges`).
         phase: sinusoid: phase per joint [rad].
         start: quintic: start [rad]; None: q0.
         goal: quintic: goal [rad].
@@ -231,10 +232,11 @@ class ReferenceConfig(Config):
         derived="neutral, inside the limits",
     )
     amplitude: np.ndarray | None = option(
-        "sinusoid: amplitude; excitation: largest excursion, per joint [rad]",
+        "sinusoid: amplitude; excitation: largest excursion, per joint [rad or m]",
         JOINTS,
         joints(),
         only={"kind": ("sinusoid", "excitation")},
+        derived="0.3 rad or 0.02 m, fitted to each joint's range",
     )
     phase: np.ndarray | None = option(
         "sinusoid: phase per joint [rad]", JOINTS, joints(), only={"kind": ("sinusoid",)}
@@ -278,10 +280,9 @@ class ReferenceConfig(Config):
 
     @classmethod
     def defaults(cls, robot: Any) -> dict[str, Any]:
-        generic = {
+        generic = {  # amplitude and offset: fitted to each joint's range (joint_ranges)
             "kind": "sinusoid",
             "omega": 1.0,
-            "amplitude": 0.3,
             "phase": 0.0,
             "harmonics": 5,
             "candidates": 16,

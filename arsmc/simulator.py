@@ -229,6 +229,7 @@ def sampled_controller(
             f"delay {actuators.delay}, every gain) has spectral radius {verdict.radius:.4g} > 1 "
             f"(margin {verdict.margin:.3g}) at the posture of {where}"
         )
+        factor = 0.0
         if rescale is not None:
             scaled_loop = loop({k: rescale({k: 0.5}) for k, v in gains.items() if np.any(v)})
             factor = _round_down(scaled_loop.gain_margin(high=1.0))
@@ -243,7 +244,9 @@ def sampled_controller(
         message += "; or use mode = 'continuous', or a shorter control_dt"
         key = "controller.KD" if np.any(controller.acceleration_gain) else "controller.Kp"
         if settings.realizability == "error":
-            raise RealizabilityError(key, message, verdict.radius)
+            error = RealizabilityError(key, message, verdict.radius)
+            error.scale = factor  # the common factor on the feedback gains that passes
+            raise error
         warnings.warn(message, stacklevel=3)
     return sampled
 

@@ -289,6 +289,8 @@ def test_cli_diverged_run_exits_1_and_saves_the_partial_result(tmp_path, capsys)
             "controller.name=compared",
             "--set",
             "simulator.duration=3",
+            "--set",
+            "simulator.dt=1e-3",  # set, so kept: simulate would choose 1e-4 for this law
             "--out",
             str(out),
             "--quiet",
@@ -300,17 +302,23 @@ def test_cli_diverged_run_exits_1_and_saves_the_partial_result(tmp_path, capsys)
     assert "diverged" in capsys.readouterr().err
 
 
-def test_stiff_urdf_damping_is_warned_about():
-    """xarm7's 10 N m s damping on light links decays at ~1.5e4 1/s: RK4 at 1 ms cannot."""
+def test_stiff_urdf_damping_gets_a_smaller_step_or_a_warning():
+    """xarm7's URDF damping on light links decays at ~1.5e4 1/s: RK4 at 1 ms cannot."""
+    result = simulate({"robot": {"source": "xarm7"}, "simulator": {"duration": 0.05}})
+    assert result.scenario["simulator"]["dt"] == 1e-4  # 2 / 1.46e4 = 1.37e-4, rounded down
+    assert "dt = 0.0001 s instead of 0.001 s" in result.info["step_note"]
+    assert "RK4 needs a smaller step; set simulator.dt to choose" in result.info["step_note"]
+    assert result.status == "ok"
+    np.testing.assert_allclose(np.diff(result.t), 1e-3)  # samples where they would be
+    # A step the user sets is kept, and warned about.
     with pytest.warns(UserWarning, match="beyond the RK4 stability limit") as record:
         result = simulate(
-            {"robot": {"source": "xarm7"}, "simulator": {"duration": 0.3}},
+            {"robot": {"source": "xarm7"}, "simulator": {"duration": 0.3, "dt": 1e-3}},
             raise_on_divergence=False,
         )
     message = str(record[0].message)
     assert "decays at 1.46e+04 1/s and needs dt < 0.00019 s" in message
     assert result.status == "diverged"  # as warned
-
 
 def test_cli_simulate_html_writes_a_standalone_animation(tmp_path, capsys):
     out, page = tmp_path / "run", tmp_path / "run.html"

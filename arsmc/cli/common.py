@@ -25,6 +25,7 @@ __all__ = [
     "add_common_options",
     "at_least",
     "describe",
+    "format_gains",
     "format_metrics",
     "output_file",
     "output_folder",
@@ -298,6 +299,27 @@ def describe(result: SimulationResult) -> str:
         parts.append(f"lambda_min = {info['lambda_min']:g}")
     sim = scenario["simulator"]  # complete: the defaults are in it
     parts.append(f"{sim['mode']} {sim['integrator']}, dt = {sim['dt']:g} s, {sim['duration']:g} s")
+    lines = [", ".join(parts)]
+    if info.get("gains"):
+        lines.append("gains: " + format_gains(info["gains"]))
+    for key in ("step_note", "gain_note"):
+        if info.get(key):
+            lines.append(info[key])
+    lines += [f"reference: {note}" for note in info.get("reference_notes", [])]
+    return "\n".join(lines)
+
+
+def format_gains(gains: dict[str, Any]) -> str:
+    """The gains of a run on one line: a scalar where every joint has the same value."""
+    parts = []
+    for key, value in gains.items():
+        values = [float(v) for v in (value if isinstance(value, list) else [value])]
+        if len(set(values)) == 1:
+            parts.append(f"{key} = {values[0]:.4g}")
+        elif key == "gamma":
+            parts.append(f"gamma = {len(values)} values in [{min(values):.3g}, {max(values):.3g}]")
+        else:
+            parts.append(f"{key} = [{', '.join(f'{v:.3g}' for v in values)}]")
     return ", ".join(parts)
 
 
@@ -326,19 +348,26 @@ def format_metrics(result: SimulationResult) -> str:
     """A short per-joint table of the main metrics."""
     m = result.metrics
     names = result.joint_names
+    units = result.joint_units
     header = (
         f"{'joint':<14}{'max|e| tail':>13}{'rms e tail':>12}{'peak |tau|':>12}"
-        f"{'limit':>8}{'t over':>9}"
+        f"{'limit':>8}{'t over':>9}  units"
     )
+    mixed = "m" in units
     lines = [
         f"tail: the last {100 * m.get('tail', 0.5):.0f}% of the run (from t = "
-        f"{_number(m.get('tail_start'))} s); errors in rad, torques in N m, times in s",
+        f"{_number(m.get('tail_start'))} s); errors in rad"
+        + (" (m on prismatic joints)" if mixed else "")
+        + ", torques in N m"
+        + (" (N)" if mixed else "")
+        + ", times in s",
         header,
     ]
     for j, name in enumerate(names):
+        unit = "m, N" if units[j] == "m" else "rad, N m"
         lines.append(
             f"{name:<14}{_number(m['max_abs_error_tail'][j]):>13}{_number(m['rms_error_tail'][j]):>12}"
             f"{_number(m['peak_torque'][j]):>12}{_number(m['torque_limit'][j]):>8}"
-            f"{_number(m['time_over_limit'][j]):>9}"
+            f"{_number(m['time_over_limit'][j]):>9}  {unit}"
         )
     return "\n".join(lines)

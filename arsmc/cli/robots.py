@@ -4,18 +4,50 @@ from __future__ import annotations
 
 import argparse
 import warnings
+from pathlib import Path
 
 from ..catalog import known_robots
-from ..errors import ArsmcError
+from ..errors import ArsmcError, UnknownRobotError
 from ..robot import load_robot
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    parser = sub.add_parser("robots", help="list the shipped and example-robot-data arms")
+    parser = sub.add_parser(
+        "robots",
+        help="list the arms that load by name",
+        description=(
+            "List the arms that load by name (shipped, example-robot-data, and pybullet's "
+            "and airo-models' when installed). With --table, run the vendor corpus (5 s "
+            "of every law's defaults on every arm) and write its Markdown table."
+        ),
+    )
+    parser.add_argument(
+        "--table",
+        type=Path,
+        metavar="FILE",
+        help="run the corpus and write its table to FILE (docs/robots.md)",
+    )
+    parser.add_argument(
+        "--only", metavar="NAMES", help="with --table: a comma-separated subset of arms"
+    )
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.table is not None:
+        from ..corpus import robots_table
+        from .common import write_text
+
+        known = known_robots()
+        names = None
+        if args.only:
+            names = [n.strip() for n in args.only.split(",") if n.strip()]
+            for name in names:
+                if name not in known:
+                    raise UnknownRobotError(name, known)
+        write_text(args.table, robots_table(names))
+        print(f"wrote {args.table}")
+        return 0
     rows = []
     for name, entry in known_robots().items():
         with warnings.catch_warnings():

@@ -100,6 +100,16 @@ def parameter_basis(robot, name: str) -> ParameterBasis:
     raise ConfigError("controller.basis", f"expected one of {', '.join(BASES)}, got '{name}'")
 
 
+def nominal_factors(basis: ParameterBasis, scale: float) -> np.ndarray:
+    """Factors of the nominal θ̂(0): ``scale`` on inertial coordinates, and on friction
+    coordinates never above 1 (:func:`~arsmc.controllers.gains.estimate_factors`)."""
+    from .gains import estimate_factors
+
+    inertial, friction = estimate_factors(scale)
+    is_friction = np.array([n.endswith((".viscous", ".coulomb")) for n in basis.names], bool)
+    return np.where(is_friction, friction, inertial)
+
+
 def identified_theta0(path: str, basis: ParameterBasis) -> np.ndarray:
     """θ̂(0) from the ``identification.json`` of ``arsmc identify``, in the same basis."""
     import json
@@ -162,7 +172,7 @@ class AdaptiveSliding(Controller):
             if isinstance(config.theta0, str) and config.theta0.endswith(".json"):
                 theta0 = identified_theta0(config.theta0, basis)
             elif isinstance(config.theta0, str):  # "nominal": the URDF's values, scaled
-                theta0 = basis.values * config.theta0_scale
+                theta0 = basis.values * nominal_factors(basis, config.theta0_scale)
             else:
                 theta0 = config.theta0
         theta0 = np.asarray(theta0, dtype=float)

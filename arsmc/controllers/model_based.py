@@ -16,7 +16,7 @@ import pinocchio as pin
 
 from ..config import JOINTS, NUMBER, LawConfig, joints, number, option
 from .base import Controller
-from .gains import computed_torque_gains, pd_gravity_gains
+from .gains import computed_torque_gains, estimate_factors, pd_gravity_gains
 
 __all__ = [
     "ComputedTorque",
@@ -29,15 +29,17 @@ __all__ = [
 ]
 
 
-def scaled_model(model: pin.Model, factor: float) -> pin.Model:
-    """A copy of ``model`` with every mass, first moment, inertia and damping × ``factor``."""
+def scaled_model(model: pin.Model, factor: float, friction: float | None = None) -> pin.Model:
+    """A copy of ``model``: masses, first moments, inertias × ``factor``, damping and
+    friction × ``friction`` (default: ``factor`` too)."""
+    friction = factor if friction is None else friction
     copy = model.copy()
     for i in range(1, copy.njoints):
         copy.inertias[i] = pin.Inertia.FromDynamicParameters(
             factor * copy.inertias[i].toDynamicParameters()
         )
-    copy.damping[:] = factor * np.asarray(copy.damping)
-    copy.friction[:] = factor * np.asarray(copy.friction)
+    copy.damping[:] = friction * np.asarray(copy.damping)
+    copy.friction[:] = friction * np.asarray(copy.friction)
     return copy
 
 
@@ -68,7 +70,8 @@ class ComputedTorqueConfig(LawConfig):
     Attributes:
         Kp: Stiffness of the commanded error dynamics [1/s²].
         Kd: Damping of the commanded error dynamics [1/s].
-        model_error: Factor on every inertia and damping of the controller's model [-].
+        model_error: Factor f on the inertias of the controller's model; its friction is
+            the URDF's × min(f, 1/f), never over-estimated [-].
     """
 
     label: ClassVar[str] = "the computed-torque law"
@@ -89,7 +92,8 @@ class PdGravityConfig(LawConfig):
     Attributes:
         Kp: Proportional gain per joint [N m/rad].
         Kd: Derivative gain per joint [N m s/rad].
-        model_error: Factor on every inertia and damping of the controller's model [-].
+        model_error: Factor f on the inertias of the controller's model; its friction is
+            the URDF's × min(f, 1/f), never over-estimated [-].
     """
 
     label: ClassVar[str] = "the pd-gravity law"
@@ -120,7 +124,8 @@ class _ModelBased(Controller):
         super().__init__(robot.nq, robot.nv, batch)
         config = self.Config.for_robot(robot) if config is None else config
         self.config = config
-        nominal = scaled_model(robot.model, config.model_error)
+        # inertias over-estimated, friction never: decisions in controllers/gains.py
+        nominal = scaled_model(robot.model, *estimate_factors(config.model_error))
         self.nominal = nominal
         self.data = nominal.createData()
         self.damping = np.asarray(nominal.damping, dtype=float).copy()

@@ -57,7 +57,7 @@ def plot_perturbation_estimates(
         ax.plot(result.t, result.perturbation[:, j], color="k", lw=0.9, label="true F̃")
         if result.F_est.shape[1] > j:
             ax.plot(result.t, result.F_est[:, j], color="tab:red", lw=0.9, ls="--", label="F_est")
-        ax.set_ylabel(f"{names[j]} [N m]")
+        ax.set_ylabel(f"{names[j]} [{result.effort_units[j]}]")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="upper right")
     estimator = result.info.get("estimator")

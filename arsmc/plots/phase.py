@@ -45,8 +45,8 @@ def plot_phase_portrait(
         for j, ax in enumerate(axes):
             draw_phase(ax, result, j, color_of(index, colors), label)
     for j, ax in enumerate(axes):
-        ax.set_xlabel(f"e {names[j]} [rad]")
-        ax.set_ylabel(f"de {names[j]} [rad/s]")
+        ax.set_xlabel(f"e {names[j]} [{first.joint_units[j]}]")
+        ax.set_ylabel(f"de {names[j]} [{first.joint_units[j]}/s]")
         ax.grid(alpha=0.3)
         legend(ax, len(runs))
     return finish(fig, title, notes)

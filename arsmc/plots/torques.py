@@ -55,9 +55,9 @@ def plot_torques(
                     color="k",
                     ls="--",
                     lw=0.8,
-                    label=f"limit ±{limit:g} N m" if sign > 0 else None,
+                    label=f"limit ±{limit:g} {first.effort_units[j]}" if sign > 0 else None,
                 )
-        ax.set_ylabel(f"τ {names[j]} [N m]")
+        ax.set_ylabel(f"τ {names[j]} [{first.effort_units[j]}]")
         ax.grid(alpha=0.3)
         legend(ax, len(runs) + 1)
     if window is not None:

@@ -67,7 +67,7 @@ def plot_tracking_errors(
         if zoom and tails:
             extra = [np.array([bounds[j]])] if bounds is not None else []
             ax.set_ylim(*zoom_limits([tail[:, j] for tail in tails] + extra))
-        ax.set_ylabel(f"e {names[j]} [rad]")
+        ax.set_ylabel(f"e {names[j]} [{first.joint_units[j]}]")
         ax.grid(alpha=0.3)
         legend(ax, len(runs) + (bounds is not None))
     return finish(fig, title + (" (zoomed on the ultimate bound)" if zoom else ""), notes)
