@@ -320,6 +320,7 @@ def test_stiff_urdf_damping_gets_a_smaller_step_or_a_warning():
     assert "decays at 1.46e+04 1/s and needs dt < 0.00019 s" in message
     assert result.status == "diverged"  # as warned
 
+
 def test_cli_simulate_html_writes_a_standalone_animation(tmp_path, capsys):
     out, page = tmp_path / "run", tmp_path / "run.html"
     code = main(

@@ -202,11 +202,15 @@ class Animation:
         """The viewer objects of the robot or of its ghost."""
         key = f"scene:{role}"
         if key not in self._cache:
+            collision = self.robot.collision_model  # where a visual mesh cannot be drawn
             if role == "robot":
-                objects = scene_objects(self._geometry_model(self.geometry))
+                objects = scene_objects(self._geometry_model(self.geometry), fallback=collision)
             else:
                 objects = scene_objects(
-                    self._geometry_model(self.ghost_geometry), DESIRED_COLOR, GHOST_OPACITY
+                    self._geometry_model(self.ghost_geometry),
+                    DESIRED_COLOR,
+                    GHOST_OPACITY,
+                    fallback=collision,
                 )
             self._cache[key] = objects
         return self._cache[key]

@@ -76,6 +76,7 @@ def scene_objects(
     geometry_model: pin.GeometryModel,
     color: tuple[float, float, float] | None = None,
     opacity: float = 1.0,
+    fallback: pin.GeometryModel | None = None,
 ) -> list[SceneObject]:
     """Viewer objects for every geometry of ``geometry_model`` that can be drawn.
 
@@ -83,11 +84,15 @@ def scene_objects(
         geometry_model: Visual or collision model, mesh paths resolved.
         color: RGB in [0, 1] for every object, replacing the model's colours.
         opacity: Opacity in (0, 1]; below 1 the objects are drawn translucent.
+        fallback: The collision model: a mesh the browser cannot draw (a format it has
+            no loader for, an OBJ whose faces mix attributes, an unreadable file) is
+            replaced by the collision geometry of its link, or else by a box around
+            its vertices, with a warning naming it.
 
     Geometries of an unsupported kind are skipped with a warning.
     """
     objects = []
-    for geometry in geometry_model.geometryObjects:
+    for geometry in _drawable_geometries(geometry_model, fallback):
         obj = three_object(geometry, color=color, opacity=opacity)
         if obj is None:
             warnings.warn(
@@ -169,6 +174,109 @@ def line_object(points: np.ndarray, color: tuple[float, float, float], key: str)
         "linewidth": 2,
     }
     return _object_json("Line", geometry, material, np.eye(4), key)
+
+
+# -- what the browser can draw --------------------------------------------------------
+def _drawable_geometries(
+    geometry_model: pin.GeometryModel, fallback: pin.GeometryModel | None
+) -> list[pin.GeometryObject]:
+    """The model's geometries, each mesh the browser cannot draw replaced (scene_objects)."""
+    shown = []
+    for geometry in geometry_model.geometryObjects:
+        reason = undrawable(geometry)
+        if not reason:
+            shown.append(geometry)
+            continue
+        same_link = [
+            g
+            for g in (fallback.geometryObjects if fallback is not None else [])
+            if g.parentFrame == geometry.parentFrame
+            and g.parentJoint == geometry.parentJoint
+            and not undrawable(g)
+        ]
+        box = None if same_link else _bounding_box(geometry)
+        instead = (
+            "drawn with its link's collision geometry"
+            if same_link
+            else "drawn as a box around its vertices"
+            if box is not None
+            else "left out of the scene"
+        )
+        warnings.warn(
+            f"mesh {Path(geometry.meshPath).name or geometry.name} of '{geometry.name}' "
+            f"cannot be drawn in the browser ({reason}); {instead}",
+            stacklevel=3,
+        )
+        shown.extend(same_link if same_link else [box] if box is not None else [])
+    return shown
+
+
+def undrawable(geometry: pin.GeometryObject) -> str:
+    """Why the browser's loaders cannot draw a mesh geometry, or "" if they can."""
+    path = geometry.meshPath
+    if not path or not isinstance(geometry.geometry, coal.BVHModelBase):
+        return ""
+    file = Path(path)
+    suffix = file.suffix.lower()
+    if suffix not in _MESH_FORMATS:
+        return f"no loader for {suffix or 'its format'}"
+    if not file.is_file():
+        return "the file is missing"
+    try:
+        if suffix == ".obj":
+            return _obj_problem(file)
+        if suffix == ".stl":
+            return _stl_problem(file)
+        if suffix == ".dae":
+            ET.parse(file)
+    except (OSError, ET.ParseError) as exc:
+        return f"unreadable: {exc}"
+    return ""
+
+
+def _obj_problem(file: Path) -> str:
+    """meshcat's OBJ loader fails on faces that mix v, v/vt, v//vn and v/vt/vn."""
+    kinds = set()
+    for line in file.read_text(errors="replace").splitlines():
+        if line.startswith("f "):
+            for token in line.split()[1:]:
+                parts = token.split("/")
+                kinds.add((len(parts), tuple(bool(p) for p in parts)))
+            if len(kinds) > 1:
+                return "its faces mix vertices with and without texture coordinates or normals"
+    return ""
+
+
+def _stl_problem(file: Path) -> str:
+    size = file.stat().st_size
+    with file.open("rb") as handle:
+        head = handle.read(84)
+    if head.lstrip().startswith(b"solid") and b"\0" not in head:
+        return ""  # ASCII STL
+    if len(head) < 84:
+        return "a truncated STL file"
+    count = int.from_bytes(head[80:84], "little")
+    if size != 84 + 50 * count:
+        return f"a binary STL of {size} bytes cannot hold its {count} triangles"
+    return ""
+
+
+def _bounding_box(geometry: pin.GeometryObject) -> pin.GeometryObject | None:
+    """A box geometry around a loaded mesh's vertices, in the mesh's frame."""
+    shape = geometry.geometry
+    if not isinstance(shape, coal.BVHModelBase) or shape.num_vertices == 0:
+        return None
+    vertices = np.asarray(shape.vertices(), dtype=float).reshape(-1, 3)
+    vertices = vertices * np.asarray(geometry.meshScale, dtype=float)
+    low, high = vertices.min(axis=0), vertices.max(axis=0)
+    size = np.maximum(high - low, 1e-3)
+    placement = geometry.placement * pin.SE3(np.eye(3), (low + high) / 2)
+    box = pin.GeometryObject(
+        f"{geometry.name}_box", geometry.parentJoint, placement, coal.Box(*size)
+    )
+    box.parentFrame = geometry.parentFrame
+    box.meshColor = np.asarray(geometry.meshColor)
+    return box
 
 
 # -- meshes -----------------------------------------------------------------------------
