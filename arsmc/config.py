@@ -445,6 +445,9 @@ class LawConfig(Config):
         return {k: v for k, v in values.items() if k in keys}
 
 
+_FILE_SUFFIXES = (".csv", ".py", ".txt", ".json", ".urdf", ".xml")
+
+
 def resolve_paths(cls: type[Config], table: dict[str, Any], folder: Path) -> dict[str, Any]:
     """``table`` with the relative paths of ``cls``'s ``path`` keys joined to ``folder``.
 
@@ -461,7 +464,7 @@ def resolve_paths(cls: type[Config], table: dict[str, Any], folder: Path) -> dic
             file, rest, sep = value, "", ""
         if file.endswith(".py") or not sep:
             candidate = Path(file)
-            if not sep and not (file.endswith((".csv", ".py", ".txt")) or "/" in file):
+            if not sep and not (file.endswith(_FILE_SUFFIXES) or "/" in file):
                 continue
             if not candidate.is_absolute():
                 file = str(folder / candidate)

@@ -113,11 +113,26 @@ class SimulationResult:
 
     def load_robot(self):
         """The robot of the run's scenario, loaded afresh."""
+        import hashlib
+        import warnings
+
         from .robot import load_robot
         from .sections import RobotConfig
 
         robot = RobotConfig.from_table(self.scenario.get("robot", {}), None)
-        return load_robot(robot.source, robot.lock_joints)
+        path = self.info.get("robot_path")
+        source = path if path and Path(path).is_file() else robot.source
+        if path and Path(path).is_file() and self.info.get("robot_hash"):
+            now = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+            if now != self.info["robot_hash"]:
+                warnings.warn(
+                    f"{path} changed since the run (its content hash differs): the robot "
+                    "drawn and measured now is not the one simulated",
+                    stacklevel=2,
+                )
+        return load_robot(
+            source, robot.lock_joints, strict=robot.strict, package_dirs=robot.package_dirs
+        )
 
     def plot(self, folder: str | Path) -> list[Path]:
         """Write the standard plots into ``folder`` (:func:`arsmc.plots.plot_result`)."""

@@ -345,7 +345,12 @@ def configure(
     data = resolve(data, source)
     robot_config = RobotConfig.from_table(data.get("robot", {}), None, source)
     if robot is None:
-        robot = load_robot(robot_config.source, robot_config.lock_joints)
+        robot = load_robot(
+            robot_config.source,
+            robot_config.lock_joints,
+            strict=robot_config.strict,
+            package_dirs=robot_config.package_dirs,
+        )
     built: dict[str, Any] = {}
     for section in ("plant", "reference", "simulator", "metrics", "sensors", "actuators"):
         built[section] = section_class(section).from_table(data.get(section, {}), robot, source)
@@ -398,8 +403,35 @@ def load_scenario(
         except tomllib.TOMLDecodeError as exc:
             raise ConfigError("scenario", f"malformed TOML: {exc}", where) from None
         _check(data, where, laws)
+        data = relative_to(data, Path(path).resolve().parent)
     data = apply_overrides(data, overrides or [], laws)
     return resolve(data, where, laws)
+
+
+def relative_to(data: dict[str, Any], folder: Path) -> dict[str, Any]:
+    """``data`` with the relative paths of its file keys (``robot.source``,
+    ``reference.file``, ``plant.disturbance_function``, an identification.json as
+    ``controller.theta0``) joined to ``folder``, the scenario file's: a scenario means
+    the same files from whatever folder it is run."""
+    from .config import resolve_paths
+
+    out = dict(data)
+    for section, table in data.items():
+        if not isinstance(table, dict):
+            continue
+        if section == "controller":
+            own, laws = law_tables(table)
+            name = table.get("name")
+            classes = [law_class(n, None).Config for n in ([name] if name else [])]
+            joined = dict(table)
+            for cls in classes:
+                joined.update(resolve_paths(cls, own, folder))
+            for law, keys in laws.items():
+                joined[law] = resolve_paths(law_class(law, None).Config, keys, folder)
+            out[section] = joined
+        elif section in ("robot", "plant", "reference"):
+            out[section] = resolve_paths(section_class(section), table, folder)
+    return out
 
 
 def parse_override(text: str) -> tuple[str, str, Any]:

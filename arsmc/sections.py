@@ -54,18 +54,31 @@ class RobotConfig(Config):
 
     Attributes:
         source: URDF path, shipped robot or example-robot-data name.
-        lock_joints: Joints frozen at their neutral position (None: the catalog's).
+        lock_joints: Joints frozen at their neutral position (None: the gripper's).
+        strict: Refuse what loading would otherwise repair (:mod:`arsmc.urdf`).
+        package_dirs: More folders for ``package://`` meshes (:mod:`arsmc.meshes`).
     """
 
     section: ClassVar[str] = "robot"
     label: ClassVar[str] = "[robot]"
 
-    source: str = option("URDF path, shipped robot or example-robot-data name", TEXT)
+    source: str = option("URDF path, shipped robot or example-robot-data name", TEXT, path=True)
     lock_joints: tuple[str, ...] | None = option(
         "joints frozen at their neutral position",
         LIST,
         lambda key, value, context: tuple(str(v) for v in value),
         derived="the catalog's",
+    )
+    strict: bool = option(
+        "refuse a URDF that loading would repair (inertias, massless links)",
+        (bool,),
+        default=False,
+    )
+    package_dirs: tuple[str, ...] = option(
+        "more folders to resolve package:// meshes against",
+        LIST,
+        lambda key, value, context: tuple(str(v) for v in value),
+        default=(),
     )
 
     @classmethod

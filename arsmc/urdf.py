@@ -175,11 +175,14 @@ def read_urdf(
     if not [n for n in movable if n not in locked]:
         raise UnsupportedRobotError(where, "no movable joint (revolute, continuous, prismatic)")
 
+    _unique_materials(root, checker)
     geometry_root = _copy(root)
     checker.meshes(geometry_root, path.parent, package_dirs)
     for link in root.findall("link"):
         for element in link.findall("visual") + link.findall("collision"):
             link.remove(element)
+    for material in root.findall("material"):  # the dynamics need no colours
+        root.remove(material)
     return UrdfDescription(
         path=path,
         model_xml=ET.tostring(root, encoding="unicode"),
@@ -263,6 +266,17 @@ def _numbers(text: str | None, count: int) -> list[float] | None:
     if len(parts) != count:
         raise ValueError(f"expected {count} numbers, got '{text}'")
     return [float(p) for p in parts]
+
+
+def _unique_materials(root: ET.Element, checker: _Checker) -> None:
+    """A material defined twice at the top level: the first is kept (urdfdom refuses)."""
+    seen: set[str] = set()
+    for material in root.findall("material"):
+        name = material.get("name", "")
+        if name in seen:
+            root.remove(material)
+            checker.note(f"material '{name}'", "is defined twice", "the first one is used")
+        seen.add(name)
 
 
 def _rename_shared(links: dict[str, ET.Element], joints: dict[str, ET.Element]):

@@ -320,11 +320,6 @@ def test_any_mutated_urdf_runs_or_is_one_error_line(tmp_path_factory, text):
     _check(status, err, text)
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="urdfdom prints its own lines (a duplicated <material>): the URDF loader's part "
-    "of issue 11 (item 9), open",
-)
 @settings(SETTINGS, max_examples=EXAMPLES or 20, phases=[Phase.generate])  # no shrinking
 @given(text=urdfs())
 def test_a_mutated_urdf_prints_no_lines_of_the_cpp_parser(tmp_path_factory, text):

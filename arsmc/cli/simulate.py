@@ -88,8 +88,21 @@ OUTPUTS = ("result.npz", "metrics.json", "*.png", "*.html")
 """What ``simulate`` writes into its folder (an older run's folder is replaced whole)."""
 
 
+def default_output(scenario: str | None, overrides: list[str]) -> Path:
+    """out/<scenario name>; without a scenario, out/paper_case_a for the paper's case as
+    it is (no --set), else out/<robot>_<law>: a run never lands in another one's folder."""
+    if scenario:
+        return Path("out") / Path(scenario).stem
+    if not overrides:
+        return Path("out") / "paper_case_a"
+    given = load_scenario(None, overrides)
+    robot = Path(str(given.get("robot", {}).get("source", "kelly_2dof"))).stem
+    law = given.get("controller", {}).get("name", "arsmc")
+    return Path("out") / f"{robot}_{law}"
+
+
 def run(args: argparse.Namespace) -> int:
-    out = args.out or Path("out") / (Path(args.scenario).stem if args.scenario else "paper_case_a")
+    out = args.out or default_output(args.scenario, args.overrides)
     scenario = load_scenario(args.scenario, args.overrides)  # bad input fails before any file
     speed = _speed(args)
     bound = _error_bound(args.error_bound)

@@ -1,0 +1,91 @@
+"""Paths and outputs: a scenario's files relative to it, a result that finds its robot."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from test_robot_loading import J2, TWO_LINKS, urdf
+
+from arsmc import load_robot
+from arsmc.cli import main
+from arsmc.cli.simulate import default_output
+from arsmc.errors import RobotFileError
+from arsmc.experiment import simulate
+from arsmc.result import SimulationResult
+from arsmc.scenario import load_scenario
+
+
+def _arm(folder):
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / "arm.urdf"
+    path.write_text(urdf(*TWO_LINKS, J2))
+    return path
+
+
+def test_relative_paths_in_a_scenario_are_the_files_beside_it(tmp_path, monkeypatch):
+    _arm(tmp_path / "robots")
+    scenario = tmp_path / "scenarios" / "run.toml"
+    scenario.parent.mkdir()
+    scenario.write_text('[robot]\nsource = "../robots/arm.urdf"\n[simulator]\nduration = 0.01\n')
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    given = load_scenario(scenario)
+    assert given["robot"]["source"] == str(tmp_path / "scenarios" / "../robots/arm.urdf")
+    assert simulate(scenario).status == "ok"
+
+
+def test_a_result_finds_its_robot_from_any_folder_and_says_when_it_changed(tmp_path, monkeypatch):
+    path = _arm(tmp_path / "robots")
+    monkeypatch.chdir(tmp_path / "robots")
+    result = simulate({"robot": {"source": "arm.urdf"}, "simulator": {"duration": 0.01}})
+    assert result.info["robot_path"] == str(path.resolve())
+    saved = result.save(tmp_path / "result.npz")
+    monkeypatch.chdir(tmp_path)
+    loaded = SimulationResult.load(saved)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert loaded.load_robot().nv == 2
+    path.write_text(path.read_text().replace('velocity="2"', 'velocity="3"'))
+    with pytest.warns(UserWarning, match="changed since the run"):
+        loaded.load_robot()
+
+
+def test_the_default_output_folder_is_the_scenario_or_the_robot_and_law():
+    assert str(default_output("scenarios/panda_sinusoid.toml", [])) == "out/panda_sinusoid"
+    assert str(default_output(None, [])) == "out/paper_case_a"
+    assert str(default_output(None, ["robot.source=ur5"])) == "out/ur5_arsmc"
+    overrides = ["robot.source=ur5", "controller.name=slotine-li"]
+    assert str(default_output(None, overrides)) == "out/ur5_slotine-li"
+
+
+def test_strict_and_package_dirs_are_scenario_keys(tmp_path):
+    text = urdf(*TWO_LINKS, J2).replace('izz="0.1"/>', 'izz="0.21"/>', 1)  # 0.1 + 0.1 < 0.21
+    path = tmp_path / "arm.urdf"
+    path.write_text(text)
+    with pytest.warns(UserWarning, match="nearest consistent inertia"):
+        assert simulate({"robot": {"source": str(path)}, "simulator": {"duration": 0.01}})
+    with pytest.raises(RobotFileError, match=r"robot\.strict = true refuses"):
+        simulate({"robot": {"source": str(path), "strict": True}, "simulator": {"duration": 0.01}})
+    given = load_scenario(None, [f"robot.source='{path}'", f"robot.package_dirs=['{tmp_path}']"])
+    assert given["robot"]["package_dirs"] == [str(tmp_path)]
+
+
+def test_a_duplicated_material_is_one_note_not_cpp_lines(tmp_path):
+    material = '<material name="grey"><color rgba="0.5 0.5 0.5 1"/></material>'
+    text = urdf(material, material, *TWO_LINKS, J2)
+    path = tmp_path / "materials.urdf"
+    path.write_text(text)
+    with pytest.warns(UserWarning, match="material 'grey': is defined twice"):
+        robot = load_robot(path)
+    assert np.isfinite(robot.mass_matrix(robot.neutral())).all()
+
+
+def test_cli_simulate_with_a_robot_writes_its_own_folder(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["simulate", "--set", "robot.source=ur5", "--set", "simulator.duration=0.01",
+                 "--no-plots", "--quiet"]) == 0  # fmt: skip
+    assert (tmp_path / "out" / "ur5_arsmc" / "result.npz").is_file()
+    assert not (tmp_path / "out" / "paper_case_a").exists()
