@@ -410,9 +410,9 @@ def load_scenario(
 
 def relative_to(data: dict[str, Any], folder: Path) -> dict[str, Any]:
     """``data`` with the relative paths of its file keys (``robot.source``,
-    ``reference.file``, ``plant.disturbance_function``, an identification.json as
-    ``controller.theta0``) joined to ``folder``, the scenario file's: a scenario means
-    the same files from whatever folder it is run."""
+    ``reference.file``, an identification.json as ``controller.theta0``) joined to
+    ``folder``, the scenario file's: a scenario means the same files from whatever folder
+    it is run."""
     from .config import resolve_paths
 
     out = dict(data)
@@ -429,7 +429,7 @@ def relative_to(data: dict[str, Any], folder: Path) -> dict[str, Any]:
             for law, keys in laws.items():
                 joined[law] = resolve_paths(law_class(law, None).Config, keys, folder)
             out[section] = joined
-        elif section in ("robot", "plant", "reference"):
+        elif section in ("robot", "reference"):  # plant's function file: its loader
             out[section] = resolve_paths(section_class(section), table, folder)
     return out
 
