@@ -452,6 +452,8 @@ def _realizable_defaults(experiment: Experiment, given: dict, source: str | None
         factor = 0.9 * float(getattr(exc, "scale", 0.0))
         if not factor > 0:
             raise
+        if experiment.config is None:
+            raise
         law = experiment.config.controller
         scaled = {
             k: (np.asarray(getattr(law, k), dtype=float) * factor).tolist()

@@ -245,7 +245,7 @@ def sampled_controller(
         key = "controller.KD" if np.any(controller.acceleration_gain) else "controller.Kp"
         if settings.realizability == "error":
             error = RealizabilityError(key, message, verdict.radius)
-            error.scale = factor  # the common factor on the feedback gains that passes
+            error.scale = factor  # type: ignore[attr-defined]  # the factor that passes
             raise error
         warnings.warn(message, stacklevel=3)
     return sampled

@@ -172,7 +172,8 @@ class AdaptiveSliding(Controller):
             if isinstance(config.theta0, str) and config.theta0.endswith(".json"):
                 theta0 = identified_theta0(config.theta0, basis)
             elif isinstance(config.theta0, str):  # "nominal": the URDF's values, scaled
-                theta0 = basis.values * nominal_factors(basis, config.theta0_scale)
+                scale = 1.0 if config.theta0_scale is None else config.theta0_scale
+                theta0 = basis.values * nominal_factors(basis, scale)
             else:
                 theta0 = config.theta0
         theta0 = np.asarray(theta0, dtype=float)
