@@ -338,7 +338,7 @@ def digital_controller(
         RealizabilityError: The sampled loop cannot be stable at that period (unless
             ``simulator.realizability = "warn"``).
     """
-    from .experiment import build
+    from .experiment import build, realizable_defaults
     from .scenario import apply_overrides, load_scenario, resolve
 
     if scenario is None or isinstance(scenario, str) or hasattr(scenario, "__fspath__"):
@@ -347,7 +347,7 @@ def digital_controller(
         resolved = resolve(apply_overrides(dict(scenario), list(overrides)))
     simulator = resolved.setdefault("simulator", {})
     simulator.setdefault("mode", "sampled")  # a digital controller is the sampled loop's
-    experiment = build(resolved)
+    experiment = realizable_defaults(build(resolved), resolved)
     sampled = experiment.sampled_controller()
     digital = DigitalController(sampled)
     digital.reset(experiment.q0[0], experiment.dq0[0])

@@ -40,7 +40,7 @@ from .validation import check_run
 if TYPE_CHECKING:
     from .viz.server import LiveViewer
 
-__all__ = ["Experiment", "build", "simulate", "to_result"]
+__all__ = ["Experiment", "build", "realizable_defaults", "simulate", "to_result"]
 
 
 @dataclass
@@ -432,7 +432,9 @@ def to_result(experiment: Experiment, trajectory: Trajectory, run: int = 0) -> S
     return result
 
 
-def _realizable_defaults(experiment: Experiment, given: dict, source: str | None) -> Experiment:
+def realizable_defaults(
+    experiment: Experiment, given: dict, source: str | None = None
+) -> Experiment:
     """In sampled mode, default feedback gains that the sampled loop cannot run are scaled
     down together to 0.9 times the largest factor that passes, with a note. Gains someone
     chose (the user, or the paper on its arm) are refused instead, as before."""
@@ -519,7 +521,7 @@ def simulate(
             given = {**given, "simulator": {**given.get("simulator", {}), **chosen}}
             experiment = build(given, source=source)
             experiment.info["step_note"] = note
-        experiment = _realizable_defaults(experiment, given, source)
+        experiment = realizable_defaults(experiment, given, source)
         if live is None:
             trajectory = experiment.run(progress)
         else:

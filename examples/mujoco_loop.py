@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from arsmc.digital import DigitalController
-from arsmc.experiment import build, to_result
+from arsmc.experiment import build, realizable_defaults, to_result
 from arsmc.recording import Trajectory
 from arsmc.scenario import load_scenario
 
@@ -82,7 +82,7 @@ def run(scenario=None, overrides=(), duration: float | None = None, live=None, s
     import mujoco
 
     resolved = load_scenario(scenario, list(overrides))
-    experiment = build(resolved)
+    experiment = realizable_defaults(build(resolved), resolved)  # as arsmc simulate does
     robot, plant, settings = experiment.robot, experiment.plant, experiment.settings
     if robot.nq != robot.nv:
         raise SystemExit("this example maps joint angles one to one (no continuous joints)")
