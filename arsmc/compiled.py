@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import contextlib
 import os
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, cast
 
 import numba
 import numpy as np
@@ -280,9 +280,9 @@ def _dependencies_changed() -> None:
     )
     stamp = hashlib.sha256()
     for name in names:
-        path = Path(sys.modules[name].__file__)
+        path = Path(str(sys.modules[name].__file__))
         stamp.update(path.read_bytes())
-    marker = Path(_run._cache._cache_path) / "compiled.dependencies"
+    marker = Path(cast(Any, _run)._cache._cache_path) / "compiled.dependencies"
     digest = stamp.hexdigest()
     try:
         if marker.read_text() == digest:
@@ -290,7 +290,7 @@ def _dependencies_changed() -> None:
     except OSError:
         pass
     for kernel in (_law, _stage, _run):
-        kernel._cache.flush()
+        cast(Any, kernel)._cache.flush()
     with contextlib.suppress(OSError):  # a read-only install: its cache came with it
         marker.write_text(digest)
 
