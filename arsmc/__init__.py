@@ -22,11 +22,11 @@ from .checker import ControllerContractError, check_controller
 from .controllers import CONTROLLERS
 from .digital import DigitalController, digital_controller
 from .errors import ArsmcError
-from .experiment import Experiment, build, simulate
 from .parameters import ParameterBasis, base_parameters, change_basis
 from .result import SimulationResult
 from .robot import Robot, load_robot
 from .scenario import load_scenario, paper_scenario
+from .simulation import Experiment, build, simulate
 
 __all__ = [
     "CONTROLLERS",

@@ -10,7 +10,7 @@ inertias.
 ``backend`` says which path the calls take: ``native`` (the compiled loop over
 Pinocchio's regressor, :mod:`arsmc.native`, about 0.3 µs per run and call of the
 algorithm on the paper's arm) or ``python`` (Pinocchio's calls from Python, in chunks
-of composites for a batch of a small arm, :mod:`arsmc.composite`).
+of composites for a batch of a small arm, :mod:`arsmc.side_by_side`).
 """
 
 from __future__ import annotations

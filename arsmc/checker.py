@@ -137,9 +137,9 @@ def check_controller(
     Raises:
         ControllerContractError: The first part of the contract that fails, naming it.
     """
+    from .lockstep import SimulatorSettings, run_batch
     from .plant import Plant
     from .references import Hold
-    from .simulator import SimulatorSettings, run_batch
 
     # 1. the class
     if not (isinstance(law, type) and issubclass(law, Controller)):

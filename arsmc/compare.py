@@ -30,8 +30,8 @@ from typing import Any
 import numpy as np
 
 from .errors import ConfigError
-from .experiment import Experiment, build, simulate
 from .laws import find_law
+from .lockstep import SimulatorSettings
 from .matching import MATCHED_KEYS, RULE, matched_gains, reference_inertia
 from .result import SimulationResult
 from .robot import load_robot
@@ -44,7 +44,7 @@ from .scenario import (
     paper_scenario,
 )
 from .sections import RobotConfig
-from .simulator import SimulatorSettings
+from .simulation import Experiment, build, simulate
 from .step_size import STIFF_STEPS, choose_step, velocity_rate
 
 if sys.version_info >= (3, 11):

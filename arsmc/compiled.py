@@ -57,8 +57,8 @@ from .recording import _record
 
 if TYPE_CHECKING:
     from .closed_loop import ClosedLoop
+    from .lockstep import SimulatorSettings
     from .recording import Recorder
-    from .simulator import SimulatorSettings
 
 __all__ = ["enabled", "integrate_compiled", "plan"]
 

@@ -137,7 +137,7 @@ def _generic_sliding(name: str) -> dict[str, Any]:
 
 def check_arm(name: str, duration: float = DURATION, runs=RUNS) -> ArmCheck:
     """Load the arm ``name`` and make its runs (see the module docstring)."""
-    from .experiment import simulate
+    from .simulation import simulate
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")

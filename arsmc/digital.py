@@ -338,8 +338,8 @@ def digital_controller(
         RealizabilityError: The sampled loop cannot be stable at that period (unless
             ``simulator.realizability = "warn"``).
     """
-    from .experiment import build, realizable_defaults
     from .scenario import apply_overrides, load_scenario, resolve
+    from .simulation import build, realizable_defaults
 
     if scenario is None or isinstance(scenario, str) or hasattr(scenario, "__fspath__"):
         resolved = load_scenario(scenario, list(overrides))  # type: ignore[arg-type]  # a path or None in this branch

@@ -21,7 +21,7 @@ from .recording import Recorder
 
 if TYPE_CHECKING:
     from .digital import SampledController
-    from .simulator import SimulatorSettings
+    from .lockstep import SimulatorSettings
 
 __all__ = ["integrate_continuous", "integrate_sampled", "rk4_step", "semi_implicit_step"]
 

@@ -2,7 +2,7 @@
 
 The controller is built from the URDF; the plant may be a different arm with the same
 kinematics. :func:`plant_model` returns a modified copy of the URDF's Pinocchio model,
-which :func:`arsmc.experiment.build` hands to the :class:`~arsmc.plant.Plant` only: the
+which :func:`arsmc.simulation.build` hands to the :class:`~arsmc.plant.Plant` only: the
 controller never sees it, and the plant never sees θ̂.
 
 Scenario keys (``[plant]``):

@@ -24,7 +24,7 @@ compiled run loop.
 Backends, chosen once per object (``backend``): ``native``, the compiled loop over
 Pinocchio's own regressor (:mod:`arsmc.native`, one call for the whole batch); else
 ``python``: Pinocchio's calls from Python, in chunks of K runs on a composite model of
-K copies of the arm (:mod:`arsmc.composite`; K = 1 on the models themselves).
+K copies of the arm (:mod:`arsmc.side_by_side`; K = 1 on the models themselves).
 """
 
 from __future__ import annotations
@@ -33,8 +33,8 @@ import numba
 import numpy as np
 import pinocchio as pin
 
-from .composite import chunk_size, chunk_starts, composite_model
 from .native import NativeTriples
+from .side_by_side import chunk_size, chunk_starts, side_by_side_model
 
 __all__ = ["COMBINED", "COULOMB", "GRAVITY", "INERTIAL", "VISCOUS", "Polarization", "combine_run"]
 
@@ -152,8 +152,8 @@ class Polarization:
         self.chunk = 1 if self._native is not None else chunk_size(model, self.batch)
         self._starts = chunk_starts(self.batch, self.chunk)
         if self.chunk > 1:
-            with_gravity = composite_model(model, self.chunk)
-            free = composite_model(self.free, self.chunk)
+            with_gravity = side_by_side_model(model, self.chunk)
+            free = side_by_side_model(self.free, self.chunk)
         else:
             with_gravity, free = model, self.free
         self._gravity = (with_gravity, with_gravity.createData())

@@ -485,7 +485,7 @@ def assess(experiment, margin: float = 2.0) -> Assessment:
     """Judge the feedback gains of an experiment's law at its ``control_dt``, with its
     sensors and actuators: radius, gain margin, and the nearest gains that pass with
     ``margin`` in hand (:meth:`Linearization.nearest`)."""
-    from .simulator import feedback_gains
+    from .lockstep import feedback_gains
 
     robot, controller, settings = experiment.robot, experiment.controller, experiment.settings
     period = settings.dt * settings.control_every
@@ -526,8 +526,8 @@ def assess_defaults(
     import warnings
 
     from .controllers import CONTROLLERS
-    from .experiment import build
     from .scenario import apply_overrides, resolve
+    from .simulation import build
 
     results = []
     for law in laws or CONTROLLERS:

@@ -10,7 +10,7 @@ any other arm they are generic.
 What the user wrote stays apart from the defaults until each section's frozen
 dataclass is built (:func:`configure`): ``[controller]`` is the chosen law's own
 ``Config`` (``controller.name`` picks it), ``[simulator]`` is
-:class:`~arsmc.simulator.SimulatorSettings`, the others are in :mod:`arsmc.sections`.
+:class:`~arsmc.lockstep.SimulatorSettings`, the others are in :mod:`arsmc.sections`.
 So a key that the section, the chosen law, kind or mode does not take is an error that
 names the key and its owner (``controller.Lambda: the pd-gravity law does not take
 'Lambda'``), as are values of the wrong type. :func:`load_scenario` checks what it can
@@ -107,7 +107,7 @@ def section_class(
     Raises:
         ConfigError: An unknown section or law.
     """
-    from .simulator import SimulatorSettings
+    from .lockstep import SimulatorSettings
 
     fixed: dict[str, type[Config]] = {
         "robot": RobotConfig,

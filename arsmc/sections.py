@@ -4,7 +4,7 @@ Each is a frozen :class:`~arsmc.config.Config` dataclass, built from the user's 
 and then completed with its ``defaults(robot)`` (the paper's values on the paper's arm,
 :mod:`arsmc.paper`; generic ones elsewhere). The ``[controller]`` section is the chosen
 law's own dataclass (:mod:`arsmc.controllers`), ``[simulator]`` is
-:class:`arsmc.simulator.SimulatorSettings`.
+:class:`arsmc.lockstep.SimulatorSettings`.
 """
 
 from __future__ import annotations

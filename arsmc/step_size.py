@@ -94,7 +94,7 @@ def choose_step(experiment, user_set_dt: bool) -> tuple[dict[str, Any], str]:
     """The simulator section to run with, and a note if its step was made smaller.
 
     Args:
-        experiment: The built run (:func:`arsmc.experiment.build`).
+        experiment: The built run (:func:`arsmc.simulation.build`).
         user_set_dt: The user gave ``simulator.dt``: it is kept as given.
 
     Returns:

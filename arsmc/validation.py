@@ -1,7 +1,7 @@
 """Checks of a run's size against the machine, once its configuration is typed.
 
 The values of each section are checked by its dataclass (:mod:`arsmc.config`,
-:mod:`arsmc.sections`, :class:`~arsmc.simulator.SimulatorSettings`): types, list items,
+:mod:`arsmc.sections`, :class:`~arsmc.lockstep.SimulatorSettings`): types, list items,
 nesting, signs, ranges, keys against each other. What none of them can tell alone is
 whether the whole run fits: the samples it records for B runs of nv joints against the
 machine's memory (an error before anything is allocated), and the steps it takes (a
@@ -37,7 +37,7 @@ def check_run(settings, nv: int, batch: int = 1, source: str | None = None) -> N
     """Refuse a run whose record would not fit in memory; announce a very long one.
 
     Args:
-        settings: The run's :class:`~arsmc.simulator.SimulatorSettings`.
+        settings: The run's :class:`~arsmc.lockstep.SimulatorSettings`.
         nv: Joints of its robot.
         batch: Runs simulated together.
         source: The file the settings came from, if any.

@@ -30,8 +30,8 @@ import numpy as np
 import pinocchio as pin
 
 from arsmc import load_robot, paper
-from arsmc.experiment import simulate
 from arsmc.scenario import paper_scenario
+from arsmc.simulation import simulate
 
 
 @contextlib.contextmanager

@@ -26,8 +26,8 @@ import warnings
 import psutil
 
 import arsmc
-from arsmc.experiment import build, to_result
 from arsmc.scenario import load_scenario
+from arsmc.simulation import build, to_result
 from arsmc.viz import start_viewer
 from arsmc.viz.live import watch_run
 

@@ -188,7 +188,7 @@ def _arsmc_scenario(mode: str, duration: float) -> dict:
 def _time_simulate(scenario: dict, duration: float) -> tuple[float, object]:
     import warnings
 
-    from arsmc.experiment import simulate
+    from arsmc.simulation import simulate
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

@@ -45,7 +45,7 @@ import numpy as np
 
 from arsmc import native
 from arsmc.sweep import InlineExecutor, LocalExecutor, execute_batch, parse_study, run_sweep
-from arsmc.sweep.runs import expand, make_batches
+from arsmc.sweep.plan import expand, make_batches
 
 TARGET = 5.0
 

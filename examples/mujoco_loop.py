@@ -31,9 +31,9 @@ from pathlib import Path
 import numpy as np
 
 from arsmc.digital import DigitalController
-from arsmc.experiment import build, realizable_defaults, to_result
 from arsmc.recording import Trajectory
 from arsmc.scenario import load_scenario
+from arsmc.simulation import build, realizable_defaults, to_result
 
 
 def mujoco_model(robot, damping, dt: float):

@@ -12,8 +12,8 @@ from png_files import assert_figure, leftovers
 from arsmc.cli import main
 from arsmc.compare import parse_controllers, plan_comparison, velocity_rate
 from arsmc.errors import ConfigError
-from arsmc.experiment import build
 from arsmc.result import SimulationResult
+from arsmc.simulation import build
 from arsmc.tables import METRIC_COLUMNS
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"

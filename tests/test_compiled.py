@@ -8,8 +8,8 @@ import pytest
 
 from arsmc import compiled
 from arsmc.closed_loop import ClosedLoop
-from arsmc.experiment import build, simulate
 from arsmc.scenario import paper_scenario, resolve
+from arsmc.simulation import build, simulate
 
 pytestmark = pytest.mark.skipif(
     not compiled.enabled(), reason="the extension is not built with the compiled loop's calls"

@@ -12,10 +12,10 @@ import pytest
 from arsmc import paper
 from arsmc.basis_regressor import BasisRegressor, kinematic_model
 from arsmc.controllers import CONTROLLERS, ArsmcConfig, ArsmcController
-from arsmc.experiment import build, simulate
 from arsmc.parameters import base_parameters
 from arsmc.robot import Robot
 from arsmc.scenario import resolve
+from arsmc.simulation import build, simulate
 
 ROBOTS = ("kelly_2dof", "panda", "ur5")
 

@@ -10,7 +10,7 @@ import pytest
 
 import arsmc
 from arsmc.errors import ConfigError, OracleUnavailableError, RealizabilityError
-from arsmc.experiment import simulate
+from arsmc.simulation import simulate
 
 # The paper's arm at 1 kHz with gains its sampled loop realizes (docs/decisions.md §14).
 REALIZABLE = {"estimator": "observer", "Kp": [40.0, 20.0], "KD": [0.28, 0.13]}

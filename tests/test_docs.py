@@ -157,7 +157,7 @@ def test_method_md_covers_the_modules_of_the_law():
         "controllers/sliding.py",
         "controllers/observer.py",
         "plant.py",
-        "simulator.py",
+        "lockstep.py",
         "parameters.py",
         "paper.py",
     ):

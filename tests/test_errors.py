@@ -304,15 +304,15 @@ def test_warnings_are_one_line_quiet_silences_them_and_the_run_keeps_them(
 ):
     """A warning raised during a run: one 'arsmc: warning:' line, none with --quiet, and
     saved in metrics.json either way."""
-    import arsmc.experiment as experiment
+    import arsmc.simulation as simulation
 
-    real = experiment.build
+    real = simulation.build
 
     def build(*args, **kwargs):
         warnings.warn("something to know\nabout this run", UserWarning, stacklevel=1)
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(experiment, "build", build)
+    monkeypatch.setattr(simulation, "build", build)
     out = tmp_path / "run"
     base = ["simulate", "--set", "simulator.duration=0.02", "--no-plots", "--out", str(out)]
     assert main(base) == 0
@@ -365,7 +365,7 @@ def test_a_failed_run_leaves_the_previous_output_as_it_was(tmp_path, capsys, mon
 def test_a_run_of_very_many_steps_is_announced_and_one_too_big_refused():
     """dt = 1e-9 over 20 s: 2e10 steps, a warning with an estimate (before it starts);
     a record that cannot fit in memory: refused before it is allocated."""
-    from arsmc.simulator import SimulatorSettings
+    from arsmc.lockstep import SimulatorSettings
     from arsmc.validation import check_run
 
     with pytest.warns(UserWarning, match=r"simulator.dt: 2e\+10 integration steps .* h at"):
@@ -380,10 +380,10 @@ def test_a_run_of_very_many_steps_is_announced_and_one_too_big_refused():
 def test_a_sweep_keeps_each_runs_warnings_and_prints_each_once(tmp_path, monkeypatch):
     """Warnings of a batch go into every row's 'warnings' cell (runs.csv), and the sweep
     raises each once with the number of runs it concerns; nothing is swallowed."""
-    import arsmc.sweep.execute as execute
+    import arsmc.sweep.task as task
     from arsmc.sweep import parse_study, read_table, run_sweep
 
-    real = execute.build
+    real = task.build
 
     def build(*args, **kwargs):
         warnings.warn("the model is odd", UserWarning, stacklevel=1)
@@ -396,7 +396,7 @@ def test_a_sweep_keeps_each_runs_warnings_and_prints_each_once(tmp_path, monkeyp
             "axis": [{"vary": "q0", "joint": "shoulder", "values": [0.0, 0.1, 0.2]}],
         }
     )
-    monkeypatch.setattr(execute, "build", build)
+    monkeypatch.setattr(task, "build", build)
     with pytest.warns(UserWarning, match=r"^3 of 3 runs: the model is odd$"):
         run_sweep(study, tmp_path / "sweep", executor="inline", plots=False)
     rows = read_table(tmp_path / "sweep" / "runs.csv")

@@ -12,12 +12,12 @@ import pytest
 from arsmc.cli import main
 from arsmc.controllers.adaptive import parameter_basis as resolve_basis
 from arsmc.errors import ConfigError
-from arsmc.experiment import build, simulate
 from arsmc.identification import excitation, identify, measured_signals, write_identification
 from arsmc.parameters import base_parameters
 from arsmc.payload import parse_plant_difference, plant_model, true_base_parameters
 from arsmc.references import Excitation
 from arsmc.scenario import resolve
+from arsmc.simulation import build, simulate
 
 if sys.version_info >= (3, 11):
     import tomllib

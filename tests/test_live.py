@@ -29,9 +29,9 @@ from tornado.websocket import websocket_connect
 import arsmc
 from arsmc.cli import main
 from arsmc.errors import ConfigError
-from arsmc.experiment import build
 from arsmc.result import SimulationResult
 from arsmc.scenario import load_scenario
+from arsmc.simulation import build
 from arsmc.viz import Animation, start_viewer
 from arsmc.viz.animation import SHIFTED
 from arsmc.viz.html import standalone_html

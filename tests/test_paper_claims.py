@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from arsmc.experiment import simulate
 from arsmc.scenario import paper_scenario
+from arsmc.simulation import simulate
 
 PUBLISHED_BOUND = np.array([0.06, 0.03])
 

@@ -12,9 +12,9 @@ from arsmc import load_robot
 from arsmc.cli import main
 from arsmc.cli.simulate import default_output
 from arsmc.errors import RobotFileError
-from arsmc.experiment import simulate
 from arsmc.result import SimulationResult
 from arsmc.scenario import load_scenario
+from arsmc.simulation import simulate
 
 
 def _arm(folder):

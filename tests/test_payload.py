@@ -9,9 +9,9 @@ import pinocchio as pin
 import pytest
 
 from arsmc.errors import ConfigError
-from arsmc.experiment import build
 from arsmc.payload import last_moving_link, parse_plant_difference, plant_model
 from arsmc.scenario import load_scenario, resolve
+from arsmc.simulation import build
 from arsmc.sweep.axes import parse_axis
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"

@@ -8,9 +8,9 @@ import pytest
 
 from arsmc.controllers import PassiveController
 from arsmc.disturbances import Step, paper_disturbance
+from arsmc.lockstep import SimulatorSettings, run_batch
 from arsmc.plant import DISTURBANCE, FRICTION, PERTURBATION, Plant
 from arsmc.references import Hold
-from arsmc.simulator import SimulatorSettings, run_batch
 
 
 def _passive_energy_drift(robot, q0, dt, duration, integrator="rk4"):

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 from png_files import assert_figure, leftovers
 
-from arsmc.experiment import simulate
 from arsmc.plots import (
     STANDARD_PLOTS,
     end_effector_paths,
@@ -21,6 +20,7 @@ from arsmc.plots import (
 from arsmc.plots.overlay import default_window
 from arsmc.result import SimulationResult
 from arsmc.scenario import paper_scenario
+from arsmc.simulation import simulate
 
 
 @pytest.fixture(scope="module")

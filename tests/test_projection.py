@@ -7,7 +7,6 @@ import pinocchio as pin
 import pytest
 
 from arsmc.errors import ConfigError
-from arsmc.experiment import build, simulate
 from arsmc.paper import GAINS, THETA0, paper_basis
 from arsmc.projection import (
     PhysicalProjection,
@@ -17,6 +16,7 @@ from arsmc.projection import (
     smallest_mass_eigenvalue,
 )
 from arsmc.scenario import apply_overrides, paper_scenario, resolve
+from arsmc.simulation import build, simulate
 
 
 def test_link_map_and_jacobian_are_pinocchios():

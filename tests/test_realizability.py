@@ -13,10 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from arsmc.experiment import build, simulate
 from arsmc.realizability import LawJacobians, linearize, sampled_loop_matrix
 from arsmc.scenario import resolve
 from arsmc.sensors import Sensors
+from arsmc.simulation import build, simulate
 
 PAPER_KD = np.array([150.0, 70.0])
 
@@ -157,9 +157,9 @@ def test_gains_command_prints_each_law_with_its_margin(capsys):
 def test_the_digital_reproduction_uses_the_proposed_gains():
     """scenarios/paper_digital.toml carries the gains `arsmc gains` proposes for its
     loop (nearest the paper's, a factor 2 in hand), cut to three digits."""
+    from arsmc.lockstep import _round_down
     from arsmc.realizability import assess
     from arsmc.scenario import load_scenario
-    from arsmc.simulator import _round_down
 
     scenario = load_scenario(Path(__file__).parents[1] / "scenarios" / "paper_digital.toml")
     shipped = dict(scenario["controller"])

@@ -12,7 +12,6 @@ from png_files import assert_figure, leftovers
 
 import arsmc.cli.reproduce as reproduce_cli
 from arsmc.cli import main
-from arsmc.experiment import build, simulate
 from arsmc.reproduction import (
     CAVEAT,
     CLAIMS,
@@ -22,7 +21,7 @@ from arsmc.reproduction import (
     RUNS,
     evaluate_claims,
 )
-from arsmc.reproduction.study import extra_metrics
+from arsmc.reproduction.runs import extra_metrics
 from arsmc.reproduction.verdicts import (
     higher_torque,
     lower_everywhere,
@@ -31,6 +30,7 @@ from arsmc.reproduction.verdicts import (
 )
 from arsmc.result import SimulationResult
 from arsmc.scenario import configure, load_scenario
+from arsmc.simulation import build, simulate
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 NAN = float("nan")
@@ -212,17 +212,17 @@ def _cells(line: str) -> list[str]:
 def quick(tmp_path_factory):
     out = tmp_path_factory.mktemp("reproduction")
     studies = []
-    original = reproduce_cli.run_study
+    original = reproduce_cli.run_reproduction
 
     def keep(*args, **kwargs):
         studies.append(original(*args, **kwargs))
         return studies[-1]
 
-    reproduce_cli.run_study = keep
+    reproduce_cli.run_reproduction = keep
     try:
         status = main(["reproduce", "--quick", "--out", str(out), "--quiet"])
     finally:
-        reproduce_cli.run_study = original
+        reproduce_cli.run_reproduction = original
     return status, out, studies[0]
 
 

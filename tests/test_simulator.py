@@ -14,11 +14,11 @@ from arsmc.errors import (
     RealizabilityError,
     SimulationDivergedError,
 )
-from arsmc.experiment import build, simulate
+from arsmc.lockstep import SimulatorSettings
 from arsmc.metrics import compute_metrics
 from arsmc.result import SimulationResult
 from arsmc.scenario import load_scenario, paper_scenario, parse_override, resolve
-from arsmc.simulator import SimulatorSettings
+from arsmc.simulation import build, simulate
 
 
 @pytest.mark.parametrize(

@@ -16,7 +16,7 @@ import pytest
 
 from arsmc.cli import main
 from arsmc.errors import StudyError, SweepError
-from arsmc.experiment import build
+from arsmc.simulation import build
 from arsmc.sweep import (
     LocalExecutor,
     columns,
@@ -27,9 +27,9 @@ from arsmc.sweep import (
     read_table,
     run_sweep,
 )
-from arsmc.sweep.execute import per_run_arrays
 from arsmc.sweep.rows import classify
 from arsmc.sweep.storage import format_cell, parse_cell
+from arsmc.sweep.task import per_run_arrays
 
 
 def assert_same_table(got: str, expected: str) -> None:
@@ -509,14 +509,14 @@ def test_a_dead_sessions_lock_is_taken_over(tmp_path):
 
 
 def test_the_lock_is_released_when_a_session_fails(tmp_path, monkeypatch):
-    from arsmc.sweep import runner
+    from arsmc.sweep import session
 
     def broken(*args, **kwargs):
         raise RuntimeError("assembling failed")
 
     study = parse_study(tiny())
     folder = tmp_path / "sweep"
-    monkeypatch.setattr(runner.SweepStore, "assemble", broken)
+    monkeypatch.setattr(session.SweepStore, "assemble", broken)
     with pytest.raises(RuntimeError, match="assembling failed"):
         run_sweep(study, folder, executor="inline", limit=1, plots=False)
     assert not (folder / ".lock").exists()

@@ -157,12 +157,12 @@ def test_a_refused_sweep_does_not_touch_a_running_sessions_temporaries(study, tm
 def test_a_failed_first_session_leaves_no_folder(study, tmp_path, monkeypatch):
     """A sweep that fails before storing anything leaves nothing (no study.json that
     would refuse the corrected study)."""
-    from arsmc.sweep import runner
+    from arsmc.sweep import session
 
     def broken(*args, **kwargs):
         raise RuntimeError("executor cannot start")
 
-    monkeypatch.setattr(runner, "make_executor", broken)
+    monkeypatch.setattr(session, "make_executor", broken)
     folder = tmp_path / "sweep"
     with pytest.raises(RuntimeError):
         run_sweep(study, folder, executor="local", plots=False)

@@ -7,7 +7,7 @@ import dataclasses
 import time
 from pathlib import Path
 
-from ..reproduction import run_study, write_report
+from ..reproduction import run_reproduction, write_report
 from .common import output_folder, path_argument, progress_bar, staged_entries
 
 
@@ -44,7 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     output_folder(args.out)
     start = time.perf_counter()
-    study = run_study(args.quick, lambda r: progress_bar(r.name, args.quiet))
+    study = run_reproduction(args.quick, lambda r: progress_bar(r.name, args.quiet))
     with staged_entries(args.out) as stage:  # the report and figures/ replaced whole
         staged = write_report(study, stage)
     report = dataclasses.replace(

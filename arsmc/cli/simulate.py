@@ -11,9 +11,9 @@ import sys
 from pathlib import Path
 
 from ..errors import ConfigError
-from ..experiment import simulate
 from ..plots import plot_result
 from ..scenario import load_scenario
+from ..simulation import simulate
 from .common import (
     add_common_options,
     describe,

@@ -12,7 +12,7 @@ is never used); :func:`save_figure` writes one atomically.
 
 Example::
 
-    from arsmc.experiment import simulate
+    from arsmc.simulation import simulate
     from arsmc.plots import plot_result, plot_tracking_errors, save_figure
 
     result = simulate()                       # the paper's case (a)

@@ -1,7 +1,7 @@
 """Reproducing the paper's §5-6: the runs, the claims, the verdicts, the report.
 
-- :mod:`.study`: the runs (the paper's cases, the step disturbance, table 2's initial
-  positions, λ_min = 70, the observer) and :func:`run_study`.
+- :mod:`.runs`: the runs (the paper's cases, the step disturbance, table 2's initial
+  positions, λ_min = 70, the observer) and :func:`run_reproduction`.
 - :mod:`.verdicts`: verdict functions on measured numbers.
 - :mod:`.claims`: the paper's claims, each tied to its runs and check.
 - :mod:`.figures`: the paper's figures 1-7 and two extra ones, with captions.
@@ -24,7 +24,7 @@ from pathlib import Path
 from .claims import CLAIMS, PAPER_BOUND, Claim, ClaimResult, evaluate_claims
 from .figures import FIGURES, write_figures
 from .report import Report, render_report, write_report
-from .study import QUICK_DURATION, RUNS, Study, StudyRun, run_study
+from .runs import QUICK_DURATION, RUNS, ReproductionResults, ReproductionRun, run_reproduction
 from .verdicts import CAVEAT, NOT_REPRODUCED, REPRODUCED, Verdict
 
 __all__ = [
@@ -39,13 +39,13 @@ __all__ = [
     "Claim",
     "ClaimResult",
     "Report",
-    "Study",
-    "StudyRun",
+    "ReproductionResults",
+    "ReproductionRun",
     "Verdict",
     "evaluate_claims",
     "render_report",
     "reproduce",
-    "run_study",
+    "run_reproduction",
     "write_figures",
     "write_report",
 ]
@@ -55,7 +55,7 @@ def reproduce(
     out: str | Path,
     *,
     quick: bool = False,
-    progress: Callable[[StudyRun], Callable[[int, int], None] | None] | None = None,
+    progress: Callable[[ReproductionRun], Callable[[int, int], None] | None] | None = None,
 ) -> Report:
     """Run the study and write ``out/reproduction.md`` with ``out/figures/``."""
-    return write_report(run_study(quick, progress), out)
+    return write_report(run_reproduction(quick, progress), out)

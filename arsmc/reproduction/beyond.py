@@ -21,10 +21,10 @@ from typing import Any
 
 import numpy as np
 
-from ..experiment import simulate
 from ..plots._figure import new_figure
 from ..result import SimulationResult
-from .study_run import StudyRun
+from ..simulation import simulate
+from .run import ReproductionRun
 from .verdicts import CAVEAT, NOT_REPRODUCED, REPRODUCED, Verdict, numbers
 
 __all__ = [
@@ -53,15 +53,15 @@ INITIAL_WINDOW = 0.05
 
 _WRAPPED_Q2 = 5.0 - 2 * np.pi
 
-BEYOND_RUNS: tuple[StudyRun, ...] = (
-    StudyRun(
+BEYOND_RUNS: tuple[ReproductionRun, ...] = (
+    ReproductionRun(
         "long",
         "case (a) over 80 s (θ̂ drift, M̂ positive definite?)",
         "a",
         "paper_case_a.toml",
         extra_overrides=("simulator.duration=80.0", "simulator.output_dt=0.01"),
     ),
-    StudyRun(
+    ReproductionRun(
         "long_physical",
         "case (a) over 80 s, θ̂ kept physically consistent (controller.physical)",
         "a",
@@ -72,7 +72,7 @@ BEYOND_RUNS: tuple[StudyRun, ...] = (
             "controller.physical=true",
         ),
     ),
-    StudyRun(
+    ReproductionRun(
         "step_no_coulomb",
         "step disturbance (400, 200) N m without Coulomb friction",
         "a",
@@ -80,7 +80,7 @@ BEYOND_RUNS: tuple[StudyRun, ...] = (
         ("plant.disturbance='step'", "plant.disturbance_amplitude=[400.0, 200.0]"),
         ("plant.coulomb=0.0",),
     ),
-    StudyRun(
+    ReproductionRun(
         "initial_wrapped",
         "table 2's initial position with q2(0) = 5 - 2π rad (the paper's wrapped errors)",
         "a",
@@ -211,8 +211,8 @@ TRADEOFF_CLAIMS = ("compared_tradeoff_transient", "compared_tradeoff_steady")
 
 
 # -- the λ_min sweep ----------------------------------------------------------------------
-def _variant(run: StudyRun, value: float) -> StudyRun:
-    return StudyRun(
+def _variant(run: ReproductionRun, value: float) -> ReproductionRun:
+    return ReproductionRun(
         f"{run.name}@{value:g}",
         f"{run.title}, λ_min = {value:g}",
         run.case,
@@ -223,11 +223,11 @@ def _variant(run: StudyRun, value: float) -> StudyRun:
 
 
 def run_lambda_sweep(
-    runs: Mapping[str, StudyRun],
+    runs: Mapping[str, ReproductionRun],
     results: Mapping[str, SimulationResult],
     quick: bool,
     extra: Callable[[SimulationResult], dict],
-    progress: Callable[[StudyRun], Callable[[int, int], None] | None] | None = None,
+    progress: Callable[[ReproductionRun], Callable[[int, int], None] | None] | None = None,
 ) -> tuple[dict[float, dict[str, SimulationResult]], float]:
     """The proposed-law runs at every λ_min of :data:`LAMBDA_SWEEP` (by λ, then run name),
     reusing the study's own runs at λ_min = 1 and ``lambda_min_70``; and the time [s]."""

@@ -1,6 +1,6 @@
 """The paper's claims, each tied to the runs and the metrics that test it.
 
-A claim names the runs of the study it needs (:mod:`.study`) and a check that turns
+A claim names the runs of the study it needs (:mod:`.runs`) and a check that turns
 their metrics into a :class:`~.verdicts.Verdict`. :func:`evaluate_claims` takes
 metrics by run name, so the logic can be exercised on made-up numbers as well as on
 a real study.

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..plots._figure import finish, new_figure
-from .study_run import StudyRun
+from .run import ReproductionRun
 from .verdicts import Verdict, within_bound
 
 __all__ = ["DIGITAL_RUNS", "digital_claims", "digital_figure"]
@@ -27,8 +27,8 @@ _LOOP = (
     "actuators.delay=1",
 )
 
-DIGITAL_RUNS: tuple[StudyRun, ...] = (
-    StudyRun(
+DIGITAL_RUNS: tuple[ReproductionRun, ...] = (
+    ReproductionRun(
         "digital_paper",
         "case (a) on a digital controller (1 kHz, observer, 2^17 encoders, finite "
         "difference, one period of delay, realizable gains)",
@@ -36,7 +36,7 @@ DIGITAL_RUNS: tuple[StudyRun, ...] = (
         "paper_digital.toml",
         (*_LOOP, "controller.Kp=[27.2, 13.6]", "controller.KD=[0.197, 0.092]"),
     ),
-    StudyRun(
+    ReproductionRun(
         "digital_panda",
         "panda on a digital controller (the same loop, realizable gains, the disturbance "
         "and friction of panda_sinusoid.toml)",

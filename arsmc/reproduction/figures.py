@@ -10,7 +10,7 @@ from ..plots._figure import DPI, save_figure
 from .beyond import figure_lambda_sweep, figure_long_run
 from .claims import PAPER_BOUND
 from .digital_rows import digital_figure
-from .study import Study
+from .runs import ReproductionResults
 
 __all__ = ["FIGURES", "ReportFigure", "write_figures"]
 
@@ -28,7 +28,7 @@ class ReportFigure:
         file: PNG file name.
         title: Heading in the report.
         caption: The paper's caption (or what the extra figure shows).
-        runs: Study runs it draws.
+        runs: ReproductionResults runs it draws.
         command: The command that draws the same data on its own.
     """
 
@@ -146,7 +146,7 @@ FIGURES: tuple[ReportFigure, ...] = (
 """The report's figures, in order."""
 
 
-def write_figures(study: Study, folder: str | Path, dpi: int = DPI) -> list[Path]:
+def write_figures(study: ReproductionResults, folder: str | Path, dpi: int = DPI) -> list[Path]:
     """Draw every figure whose runs the study has; return the paths written."""
     folder = Path(folder)
     r = study.results

@@ -24,7 +24,7 @@ from .beyond import (
 )
 from .claims import PAPER_BOUND, ClaimResult, evaluate_claims
 from .figures import FIGURES, write_figures
-from .study import QUICK_DURATION, Study, StudyRun
+from .runs import QUICK_DURATION, ReproductionResults, ReproductionRun
 from .verdicts import CAVEAT, NOT_REPRODUCED, REPRODUCED, numbers
 
 __all__ = ["Report", "render_report", "run_settings", "write_report"]
@@ -53,7 +53,7 @@ class Report:
     figure_time: float
 
 
-def run_settings(run: StudyRun, result: SimulationResult) -> str:
+def run_settings(run: ReproductionRun, result: SimulationResult) -> str:
     """The settings that produced a run, in one line: file, law, λ_min, step, window."""
     info, scenario = result.info, result.scenario
     simulator = scenario.get("simulator", {})
@@ -74,7 +74,7 @@ def run_settings(run: StudyRun, result: SimulationResult) -> str:
     return ", ".join(parts)
 
 
-def _claims_section(study: Study, claims: list[ClaimResult]) -> list[str]:
+def _claims_section(study: ReproductionResults, claims: list[ClaimResult]) -> list[str]:
     sweep_header = " / ".join(f"{v:g}" for v in LAMBDA_SWEEP)
     by_lambda = (
         lambda_verdicts(study.lambda_sweep, study.metrics(), evaluate_claims)
@@ -124,7 +124,7 @@ def _claims_section(study: Study, claims: list[ClaimResult]) -> list[str]:
     return lines
 
 
-def _lambda_section(study: Study, claims: list[ClaimResult]) -> list[str]:
+def _lambda_section(study: ReproductionResults, claims: list[ClaimResult]) -> list[str]:
     by_key = {c.claim.key: c.verdict for c in claims}
     if "uub" not in by_key or "uub_lambda_min_70" not in by_key:
         return []
@@ -152,7 +152,7 @@ def _lambda_section(study: Study, claims: list[ClaimResult]) -> list[str]:
     ]
 
 
-def _sweep_section(study: Study, claims: list[ClaimResult]) -> list[str]:
+def _sweep_section(study: ReproductionResults, claims: list[ClaimResult]) -> list[str]:
     if not study.lambda_sweep:
         return []
     by_lambda = lambda_verdicts(study.lambda_sweep, study.metrics(), evaluate_claims)
@@ -164,7 +164,7 @@ def _sweep_section(study: Study, claims: list[ClaimResult]) -> list[str]:
     ]
 
 
-def _runs_section(study: Study) -> list[str]:
+def _runs_section(study: ReproductionResults) -> list[str]:
     names = list(study.results)
     table = metrics_table(
         [(name, study.results[name]) for name in names],
@@ -184,7 +184,7 @@ def _runs_section(study: Study) -> list[str]:
     return lines
 
 
-def _figures_section(study: Study, folder: str) -> list[str]:
+def _figures_section(study: ReproductionResults, folder: str) -> list[str]:
     lines = [
         "## Figures",
         "",
@@ -210,16 +210,16 @@ def _figures_section(study: Study, folder: str) -> list[str]:
     return lines
 
 
-def _tail(study: Study) -> float:
+def _tail(study: ReproductionResults) -> float:
     return float(next(iter(study.results.values())).metrics.get("tail", 0.5))
 
 
-def _ms(study: Study, name: str) -> str:
+def _ms(study: ReproductionResults, name: str) -> str:
     result = study.results.get(name)
     return "-" if result is None else f"{1e3 * result.scenario['simulator']['dt']:g} ms"
 
 
-def _decisions(study: Study) -> list[str]:
+def _decisions(study: ReproductionResults) -> list[str]:
     spacings = sorted(
         {
             1e3 * float(r.scenario["simulator"].get("output_dt") or r.scenario["simulator"]["dt"])
@@ -258,7 +258,10 @@ _OMEGA = (
 
 
 def render_report(
-    study: Study, claims: list[ClaimResult], figure_time: float, folder: str = "figures"
+    study: ReproductionResults,
+    claims: list[ClaimResult],
+    figure_time: float,
+    folder: str = "figures",
 ) -> str:
     """The markdown text of the report."""
     total = study.total_time + figure_time
@@ -301,7 +304,7 @@ def render_report(
 
 
 def write_report(
-    study: Study,
+    study: ReproductionResults,
     out: str | Path,
     *,
     name: str = "reproduction.md",
@@ -312,7 +315,7 @@ def write_report(
     """Write ``out/figures/*.png`` and then ``out/reproduction.md``, each atomically.
 
     Args:
-        study: From :func:`~.study.run_study`.
+        study: From :func:`~.runs.run_reproduction`.
         out: Output folder.
         name: File name of the markdown report.
         figures: Sub-folder of the figures (relative links in the report).

@@ -2,14 +2,13 @@
 
 A study (TOML) is a base scenario and the axes to vary (:mod:`.study`, :mod:`.axes`);
 it expands into numbered runs grouped into batches that advance in lock-step
-(:mod:`.runs`); each batch becomes rows (:mod:`.execute`, :mod:`.rows`) on an executor
+(:mod:`.plan`); each batch becomes rows (:mod:`.task`, :mod:`.rows`) on an executor
 (:mod:`.executors`: in-process, local processes or Dask); rows are stored per chunk
 so a sweep resumes where it stopped (:mod:`.storage`), then summarized and plotted
-(:mod:`.summary`, :mod:`.plots`). :func:`run_sweep` (:mod:`.runner`) does it all.
+(:mod:`.summary`, :mod:`.plots`). :func:`run_sweep` (:mod:`.session`) does it all.
 """
 
 from .axes import PER_RUN, Axis
-from .execute import execute_batch
 from .executors import (
     EXECUTORS,
     DaskExecutor,
@@ -18,12 +17,13 @@ from .executors import (
     LocalExecutor,
     make_executor,
 )
+from .plan import Batch, Run, expand, make_batches
 from .rows import STATUSES, columns
-from .runner import SweepReport, run_sweep
-from .runs import Batch, Run, expand, make_batches
+from .session import SweepReport, run_sweep
 from .storage import SweepStore, read_table
 from .study import Study, load_study, parse_study
 from .summary import summarize
+from .task import execute_batch
 
 __all__ = [
     "EXECUTORS",

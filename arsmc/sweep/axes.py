@@ -7,7 +7,7 @@ An axis varies one of
 * ``disturbance_scale``: a factor on the disturbance torque τ_d;
 * ``SECTION.KEY``: any scenario key except ``robot.*`` (gains, λ_min, the controller).
 
-The first four are per-run arrays of :func:`arsmc.experiment.build` (:data:`PER_RUN`),
+The first four are per-run arrays of :func:`arsmc.simulation.build` (:data:`PER_RUN`),
 so runs that differ only in them share a batch; a scenario key changes the controller
 or the scenario, so its values split runs into separate batches. An axis is on a grid
 (``values``, or ``start``/``stop``/``num``) or random (``distribution``).

@@ -89,7 +89,7 @@ def _context():
     methods = multiprocessing.get_all_start_methods()
     if "forkserver" in methods:  # safe with threads, and forks from a preloaded arsmc
         context = multiprocessing.get_context("forkserver")
-        context.set_forkserver_preload(["arsmc.sweep.execute"])
+        context.set_forkserver_preload(["arsmc.sweep.task"])
         return context
     return multiprocessing.get_context("spawn")
 

@@ -335,7 +335,7 @@ def _inspect(
     scenario: dict[str, Any],
 ) -> tuple[tuple[str, ...], tuple[str, ...], tuple[float, ...]]:
     """Build the base scenario once: fail early, and learn joint and parameter names."""
-    from ..experiment import build
+    from ..simulation import build
 
     experiment = build(scenario, batch=1)
     start = experiment.reference.sample(0.0)[0]

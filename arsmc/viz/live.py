@@ -54,9 +54,9 @@ from .page import READOUT_PATH, READOUT_PROPERTY
 from .scene import line_object, node_name
 
 if TYPE_CHECKING:
-    from ..experiment import Experiment
     from ..recording import Recorder
     from ..result import SimulationResult
+    from ..simulation import Experiment
     from .server import LiveViewer
 
 __all__ = [
@@ -731,7 +731,7 @@ def watch_run(
     progress=None,
     **options: Any,
 ) -> Iterator[RunMonitor]:
-    """Stream an :class:`~arsmc.experiment.Experiment` while it runs (``simulate(live=)``).
+    """Stream an :class:`~arsmc.simulation.Experiment` while it runs (``simulate(live=)``).
 
     Yields the :class:`RunMonitor` to hand the run loop as its progress callback; call
     its ``finish(result)`` when the run is over. Whatever happens, the publisher thread

@@ -23,6 +23,7 @@ from . import references as refs
 from .controllers.base import Controller
 from .errors import ConfigError, OracleUnavailableError, SimulationDivergedError
 from .joint_ranges import fit_sinusoid, leaves_limits
+from .lockstep import SimulatorSettings, Trajectory, run_batch
 from .metrics import compute_metrics
 from .notices import recorded
 from .parameters import ParameterBasis, base_parameters
@@ -33,7 +34,6 @@ from .robot import Robot
 from .scenario import Scenario, apply_overrides, configure, load_scenario, resolve
 from .sections import PlantConfig, ReferenceConfig
 from .sensors import Actuators, Sensors, actuators_from, sensors_from
-from .simulator import SimulatorSettings, Trajectory, run_batch
 from .step_size import choose_step
 from .validation import check_run
 
@@ -71,7 +71,7 @@ class Experiment:
     config: Scenario | None = None
 
     def run(self, progress: Callable[[int, int], None] | None = None) -> Trajectory:
-        """Integrate the batch (:func:`~arsmc.simulator.run_batch`)."""
+        """Integrate the batch (:func:`~arsmc.lockstep.run_batch`)."""
         return run_batch(
             self.robot,
             self.plant,
@@ -108,7 +108,7 @@ class Experiment:
     def sampled_controller(self):
         """The law as a digital controller for this batch
         (:class:`~arsmc.digital.SampledController`), its realizability checked."""
-        from .simulator import sampled_controller
+        from .lockstep import sampled_controller
 
         return sampled_controller(
             self.robot,

@@ -21,9 +21,9 @@ import math
 
 import pinocchio as pin
 
-__all__ = ["chunk_size", "chunk_starts", "composite_model"]
+__all__ = ["chunk_size", "chunk_starts", "side_by_side_model"]
 
-# Measured (benchmarks/bench_composite.py): on the paper's arm (40 entries per copy)
+# Measured (benchmarks/bench_side_by_side.py): on the paper's arm (40 entries per copy)
 # K = 4 to 8 serve a run in 0.55-0.65 µs against 0.8-1.5 µs alone (K = 8: fewest
 # chunks per batch); on 6-7 joint arms (360-490 entries) the algorithm dominates the
 # call and a composite gains nothing or loses.
@@ -65,7 +65,7 @@ def _tagged(model: pin.Model, copy: int) -> pin.Model:
     return tagged
 
 
-def composite_model(model: pin.Model, copies: int) -> pin.Model:
+def side_by_side_model(model: pin.Model, copies: int) -> pin.Model:
     """``copies`` copies of ``model`` side by side, copy k's joints after copy k-1's.
 
     Copy k's configuration is ``q[k nq : (k+1) nq]`` and its velocity

@@ -1,7 +1,7 @@
 """Simulate one batch of a study and turn it into rows: the unit of work of every executor.
 
 :func:`execute_batch` builds the batch's scenario once for all its runs (the per-run
-axes become the per-run arrays of :func:`arsmc.experiment.build`), advances them in
+axes become the per-run arrays of :func:`arsmc.simulation.build`), advances them in
 lock-step, and returns one row per run. It never raises for a failing run: an
 exception while building or simulating turns every run of the batch into an
 ``error`` row carrying the message, an exception while computing one run's metrics
@@ -15,12 +15,12 @@ from typing import Any
 
 import numpy as np
 
-from ..experiment import build, to_result
 from ..notices import recorded
 from ..robot import Robot, load_robot
 from ..sections import RobotConfig
+from ..simulation import build, to_result
+from .plan import Batch, Run
 from .rows import error_row, metric_row
-from .runs import Batch, Run
 from .study import Study
 
 __all__ = ["WARNING_SEPARATOR", "PerRun", "execute_batch", "per_run_arrays"]

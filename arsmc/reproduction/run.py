@@ -7,14 +7,14 @@ from typing import Any
 
 from ..scenario import apply_overrides, paper_scenario, resolve
 
-__all__ = ["QUICK_DURATION", "StudyRun"]
+__all__ = ["QUICK_DURATION", "ReproductionRun"]
 
 QUICK_DURATION = 1.0
 """Simulated time of every run with ``quick`` [s] (for tests: verdicts mean little)."""
 
 
 @dataclass(frozen=True)
-class StudyRun:
+class ReproductionRun:
     """One run of the reproduction.
 
     Attributes:

@@ -9,7 +9,7 @@ axis leaves the draws of the others alone.
 
 A batch is a group of runs that share every non-per-run value (scenario keys), cut
 into pieces of at most ``size`` runs: those advance in lock-step in one
-:func:`arsmc.simulator.run_batch` call.
+:func:`arsmc.lockstep.run_batch` call.
 """
 
 from __future__ import annotations

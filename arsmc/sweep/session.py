@@ -18,14 +18,14 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ConfigError
-from .execute import WARNING_SEPARATOR, execute_batch
 from .executors import Executor, check_executor, make_executor
 from .lock import session_lock
+from .plan import expand, make_batches
 from .rows import STATUSES, error_row
-from .runs import expand, make_batches
 from .storage import SweepStore, read_table
 from .study import Study
 from .summary import summarize
+from .task import WARNING_SEPARATOR, execute_batch
 
 __all__ = ["SweepReport", "run_sweep"]
 

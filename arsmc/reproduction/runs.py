@@ -1,8 +1,8 @@
 """The runs of the paper's §5-6, as scenarios, and running them.
 
-Each :class:`StudyRun` is one of the paper's cases (:func:`~arsmc.scenario.paper_scenario`)
+Each :class:`ReproductionRun` is one of the paper's cases (:func:`~arsmc.scenario.paper_scenario`)
 plus overrides. The shipped file ``scenarios/<file>`` holds the same scenario (a test
-checks that they resolve identically), and :attr:`StudyRun.command` is the one command
+checks that they resolve identically), and :attr:`ReproductionRun.command` is the one command
 that reruns it alone.
 """
 
@@ -15,47 +15,54 @@ from typing import Any
 
 import numpy as np
 
-from ..experiment import simulate
 from ..result import SimulationResult
+from ..simulation import simulate
 from .beyond import BEYOND_RUNS, run_lambda_sweep, torque_windows
 from .digital_rows import DIGITAL_RUNS
-from .study_run import QUICK_DURATION, StudyRun
+from .run import QUICK_DURATION, ReproductionRun
 
-__all__ = ["QUICK_DURATION", "RUNS", "Study", "StudyRun", "extra_metrics", "run_study"]
+__all__ = [
+    "QUICK_DURATION",
+    "RUNS",
+    "ReproductionResults",
+    "ReproductionRun",
+    "extra_metrics",
+    "run_reproduction",
+]
 
-RUNS: tuple[StudyRun, ...] = (
-    StudyRun(
+RUNS: tuple[ReproductionRun, ...] = (
+    ReproductionRun(
         "case_a", "case (a): proposed law, Coulomb friction compensated", "a", "paper_case_a.toml"
     ),
-    StudyRun(
+    ReproductionRun(
         "case_b",
         "case (b): proposed law, Coulomb friction not compensated",
         "b",
         "paper_case_b.toml",
     ),
-    StudyRun("case_c", "case (c): compared method (Table 1, new)", "c", "paper_case_c.toml"),
-    StudyRun(
+    ReproductionRun("case_c", "case (c): compared method (Table 1, new)", "c", "paper_case_c.toml"),
+    ReproductionRun(
         "step",
         "step disturbance (400, 200) N m, case (a) law",
         "a",
         "paper_step.toml",
         ("plant.disturbance='step'", "plant.disturbance_amplitude=[400.0, 200.0]"),
     ),
-    StudyRun(
+    ReproductionRun(
         "initial_positions",
         "new initial positions q(0) = (4, 5) rad (table 2)",
         "a",
         "paper_initial_positions.toml",
         ("plant.q0=[4.0, 5.0]",),
     ),
-    StudyRun(
+    ReproductionRun(
         "lambda_min_70",
         "case (a) with λ_min = 70 (the paper's definition)",
         "a",
         "paper_lambda_min_70.toml",
         ("controller.lambda_min=70.0",),
     ),
-    StudyRun(
+    ReproductionRun(
         "observer",
         "case (a) with the momentum observer instead of the oracle",
         "a",
@@ -89,7 +96,7 @@ def extra_metrics(result: SimulationResult, threshold: float = 10.0) -> dict[str
 
 
 @dataclass
-class Study:
+class ReproductionResults:
     """The results of a reproduction.
 
     Attributes:
@@ -103,7 +110,7 @@ class Study:
         lambda_sweep_time: Wall-clock time of the sweep [s].
     """
 
-    runs: dict[str, StudyRun]
+    runs: dict[str, ReproductionRun]
     results: dict[str, SimulationResult]
     runtimes: dict[str, float]
     quick: bool = False
@@ -116,12 +123,12 @@ class Study:
         return {name: result.metrics for name, result in self.results.items()}
 
 
-def run_study(
+def run_reproduction(
     quick: bool = False,
-    progress: Callable[[StudyRun], Callable[[int, int], None] | None] | None = None,
-    runs: Sequence[StudyRun] = RUNS,
+    progress: Callable[[ReproductionRun], Callable[[int, int], None] | None] | None = None,
+    runs: Sequence[ReproductionRun] = RUNS,
     lambda_sweep: bool = True,
-) -> Study:
+) -> ReproductionResults:
     """Run every study run in order; a diverged run is kept, marked, not raised.
 
     Args:
@@ -152,4 +159,6 @@ def run_study(
     sweep_time = 0.0
     if lambda_sweep:
         sweep, sweep_time = run_lambda_sweep(by_name, results, quick, extra_metrics, progress)
-    return Study(by_name, results, runtimes, quick, time.perf_counter() - start, sweep, sweep_time)
+    return ReproductionResults(
+        by_name, results, runtimes, quick, time.perf_counter() - start, sweep, sweep_time
+    )

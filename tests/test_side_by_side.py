@@ -13,8 +13,8 @@ import pytest
 
 from arsmc import paper
 from arsmc.basis_regressor import BasisRegressor
-from arsmc.composite import chunk_size, composite_model
 from arsmc.parameters import base_parameters
+from arsmc.side_by_side import chunk_size, side_by_side_model
 
 
 @pytest.mark.parametrize("name", ["kelly_2dof", "double_pendulum", "so100", "kinova"])
@@ -22,7 +22,7 @@ def test_composite_regressor_is_block_diagonal_and_exact(robots, name):
     """so100 names a joint and a link alike; kinova has continuous joints (nq != nv)."""
     robot = robots.get(name)
     model, copies = robot.model, 3
-    combined = composite_model(model, copies)
+    combined = side_by_side_model(model, copies)
     assert (combined.nq, combined.nv) == (copies * model.nq, copies * model.nv)
     q, dq, _, ddq = robot.random_states(copies, seed=4)
     Y = pin.computeJointTorqueRegressor(
@@ -41,9 +41,9 @@ def test_composite_regressor_is_block_diagonal_and_exact(robots, name):
 def test_composite_keeps_gravity_and_rejects_no_copies(robots):
     model = robots.get("kelly_2dof").model.copy()
     model.gravity = pin.Motion.Zero()
-    assert not composite_model(model, 2).gravity.np.any()
+    assert not side_by_side_model(model, 2).gravity.np.any()
     with pytest.raises(ValueError, match="at least one copy"):
-        composite_model(model, 0)
+        side_by_side_model(model, 0)
 
 
 def test_chunk_size_rule(robots):
