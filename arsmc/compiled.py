@@ -101,56 +101,44 @@ def _law(index, Y, z, dz, at, e, S, ddq_r, target, gains, rates, w):  # pragma: 
 
 
 @numba.njit(cache=True)
-def _stage(X, K, ref, tau_d, torque, nq, nv, plant, control):  # pragma: no cover
-    """dX/dt of X into K (as :class:`arsmc.closed_loop.Stage` does); ``torque``: also the
-    applied torque into the plant pack's ``u``."""
-    aba, arm, scale, coefficients, smoothing = plant[0], plant[1], plant[2], plant[3], plant[4]
-    lumped, gain, forces, drive, u = plant[5], plant[6], plant[7], plant[8], plant[9]
-    kind, law, surface_gains, surface, S = (
-        control[0],
-        control[1],
-        control[2],
-        control[3],
-        control[4],
-    )
+def _regress(q, dq, z, ref, control):  # pragma: no cover
+    """A regressor law's first half at (q, dq, z): the sliding surface (S and its rows in
+    ``control``'s buffers), the polarization triple by Pinocchio's C calls, Y by
+    ``combine``. Nothing for the model-based laws (their work is in :func:`_command`)."""
+    if control[0] != _ADAPTIVE:
+        return
+    surface_gains, surface, S = control[2], control[3], control[4]
     triple, arms, raw, spec, options = control[5], control[6], control[7], control[8], control[9]
-    transform, selected, Y, at, gains = (
-        control[10],
-        control[11],
-        control[12],
-        control[13],
-        control[14],
-    )
-    rates, w, rnea, nominal, pd_gains = (
-        control[15],
-        control[16],
-        control[17],
-        control[18],
-        control[19],
-    )
-    terms = control[20]
-    B = X.shape[0]
-    q = X[:, :nq]
-    dq = X[:, nq : nq + nv]
-    z = X[:, nq + nv :]
-    dz = K[:, 2 * nv :]
-    _forces(dq, tau_d, scale, coefficients, smoothing, lumped, forces)
+    transform, selected, Y = control[10], control[11], control[12]
+    nv = dq.shape[1]
+    sliding_kernel(q, dq, z[:, :nv], ref, surface_gains, S, surface)
+    for b in range(q.shape[0]):
+        _call8(
+            triple,
+            arms[0],
+            arms[1],
+            arms[2],
+            q[b].ctypes.data,
+            surface[3, b].ctypes.data,
+            surface[4, b].ctypes.data,
+            surface[2, b].ctypes.data,
+            raw[b].ctypes.data,
+        )
+    combine(raw, dq, spec, options, transform, selected, Y)
+
+
+@numba.njit(cache=True)
+def _command(q, dq, z, dz, ref, target, control):  # pragma: no cover
+    """The law's torque w (``control[16]``) and dz: the regressor law's own kernel on the
+    Y of :func:`_regress` (``target``: what sign(E) compares F_est with), or the PD
+    kernel and Pinocchio's RNEA for the model-based laws, or zero."""
+    kind, law, surface, S = control[0], control[1], control[3], control[4]
+    Y, at, gains, rates, w = control[12], control[13], control[14], control[15], control[16]
+    rnea, nominal, pd_gains = control[17], control[18], control[19]
+    terms, drive = control[20], control[21]
+    B, nv = dq.shape
     if kind == _ADAPTIVE:
-        sliding_kernel(q, dq, z[:, :nv], ref, surface_gains, S, surface)
-        for b in range(B):
-            _call8(
-                triple,
-                arms[0],
-                arms[1],
-                arms[2],
-                q[b].ctypes.data,
-                surface[3, b].ctypes.data,
-                surface[4, b].ctypes.data,
-                surface[2, b].ctypes.data,
-                raw[b].ctypes.data,
-            )
-        combine(raw, dq, spec, options, transform, selected, Y)
-        _law(law, Y, z, dz, at, surface[0], S, surface[2], forces[PERTURBATION], gains, rates, w)
+        _law(law, Y, z, dz, at, surface[0], S, surface[2], target, gains, rates, w)
     elif kind == _PASSIVE:
         w[:] = 0.0
     else:
@@ -180,6 +168,23 @@ def _stage(X, K, ref, tau_d, torque, nq, nv, plant, control):  # pragma: no cove
                 )
                 for j in range(nv):
                     w[b, j] += terms[1, b, j]
+
+
+@numba.njit(cache=True)
+def _stage(X, K, ref, tau_d, torque, nq, nv, plant, control):  # pragma: no cover
+    """dX/dt of X into K (as :class:`arsmc.closed_loop.Stage` does); ``torque``: also the
+    applied torque into the plant pack's ``u``."""
+    aba, arm, scale, coefficients, smoothing = plant[0], plant[1], plant[2], plant[3], plant[4]
+    lumped, gain, forces, drive, u = plant[5], plant[6], plant[7], plant[8], plant[9]
+    w = control[16]
+    B = X.shape[0]
+    q = X[:, :nq]
+    dq = X[:, nq : nq + nv]
+    z = X[:, nq + nv :]
+    dz = K[:, 2 * nv :]
+    _forces(dq, tau_d, scale, coefficients, smoothing, lumped, forces)
+    _regress(q, dq, z, ref, control)
+    _command(q, dq, z, dz, ref, forces[PERTURBATION], control)
     for b in range(B):
         for j in range(nv):
             drive[b, j] = w[b, j] + forces[EXTERNAL, b, j]
@@ -259,43 +264,47 @@ def _run(
     return n1 + 1
 
 
-def _dependencies_changed() -> None:
-    """Empty the on-disk cache of this module's kernels when a module whose kernels they
-    inline has changed: numba checks only the file of the function it caches, and a
-    stale loop would run a law's old kernel."""
+_INLINED = (
+    "arsmc.plant",
+    "arsmc.polarization",
+    "arsmc.recording",
+    "arsmc.integrators",
+    "arsmc.controllers.sliding",
+    "arsmc.controllers.arsmc_law",
+    "arsmc.controllers.compared",
+    "arsmc.controllers.slotine_li",
+    "arsmc.controllers.model_based",
+)
+"""Modules whose kernels this module's loop inlines."""
+
+
+def flush_stale(kernels, modules, tag: str) -> None:
+    """Empty the on-disk cache of ``kernels`` when one of ``modules`` (names), whose
+    kernels they inline, has changed: numba checks only the file of the function it
+    caches, and a stale loop would run a law's old kernel. ``tag`` names the marker
+    file that keeps the modules' digest beside the cache."""
     import hashlib
     import sys
     from pathlib import Path
 
-    names = (
-        "arsmc.plant",
-        "arsmc.polarization",
-        "arsmc.recording",
-        "arsmc.integrators",
-        "arsmc.controllers.sliding",
-        "arsmc.controllers.arsmc_law",
-        "arsmc.controllers.compared",
-        "arsmc.controllers.slotine_li",
-        "arsmc.controllers.model_based",
-    )
     stamp = hashlib.sha256()
-    for name in names:
+    for name in modules:
         path = Path(str(sys.modules[name].__file__))
         stamp.update(path.read_bytes())
-    marker = Path(cast(Any, _run)._cache._cache_path) / "compiled.dependencies"
+    marker = Path(cast(Any, kernels[-1])._cache._cache_path) / f"{tag}.dependencies"
     digest = stamp.hexdigest()
     try:
         if marker.read_text() == digest:
             return
     except OSError:
         pass
-    for kernel in (_law, _stage, _run):
+    for kernel in kernels:
         cast(Any, kernel)._cache.flush()
     with contextlib.suppress(OSError):  # a read-only install: its cache came with it
         marker.write_text(digest)
 
 
-_dependencies_changed()
+flush_stale((_law, _regress, _command, _stage, _run), _INLINED, "compiled")
 
 
 def enabled() -> bool:
@@ -311,25 +320,13 @@ def _law_index(controller) -> int | None:
     return None
 
 
-def plan(f: ClosedLoop, settings: SimulatorSettings) -> tuple | None:
-    """The compiled loop's plant and controller packs for this run, or None where it
-    does not serve (see the module doc; the run then takes the Python path)."""
-    plant, controller = f.plant, f.controller
-    if not (
-        enabled()
-        and settings.mode == "continuous"
-        and settings.integrator == "rk4"
-        and f.euclidean
-        and not plant.saturate
-        and controller.torque_input is None
-    ):
-        return None
-    B, nv = f.batch, f.nv
-    arm = native.NativeDynamics.create(plant._loop_model)
-    if arm is None:
-        return None
+def control_pack(controller) -> tuple | None:
+    """The compiled controller pack of :func:`_regress` and :func:`_command` for a law
+    (B runs), with the objects its C handles belong to (keep them alive), or None where
+    the compiled loop does not know the law (it then takes the Python path)."""
+    B, nv = controller.batch, controller.nv
     calls = native.addresses()
-    keep: list = [arm]
+    keep: list = []
     no_int = np.zeros(3, dtype=np.int64)
     dummy2, dummy3 = np.zeros((1, 1)), np.zeros((1, 1, 1))
     surface_gains, surface, raw, spec = dummy2, np.zeros((5, B, nv)), np.zeros((B, 3, 1, 1)), None
@@ -347,7 +344,7 @@ def plan(f: ClosedLoop, settings: SimulatorSettings) -> tuple | None:
             or triples is None
             or type(controller).bind is not _ADAPTIVE_BIND
             or getattr(controller, "projection", None) is not None  # keep_physical: Python
-            or parts not in (("integral", "theta_hat", "F_est"), ("integral", "theta_hat"))
+            or parts[:3] not in (("integral", "theta_hat", "F_est"), ("integral", "theta_hat"))
         ):
             return None
         kind, law = _ADAPTIVE, index
@@ -359,32 +356,24 @@ def plan(f: ClosedLoop, settings: SimulatorSettings) -> tuple | None:
         arms = triples.handles
         keep.append(triples)
     elif type(controller) in (ComputedTorque, PdGravity):
-        model_arm = native.NativeDynamics.create(controller.nominal)  # type: ignore[attr-defined]  # a model-based law here
+        model_arm = native.NativeDynamics.create(controller.nominal)
         if model_arm is None:
             return None
         keep.append(model_arm)
         kind = _COMPUTED_TORQUE if type(controller) is ComputedTorque else _PD_GRAVITY
-        nominal, pd_gains, arms = model_arm.handle, controller._gains, no_int  # type: ignore[attr-defined]
+        nominal, pd_gains, arms = model_arm.handle, controller._gains, no_int
     elif type(controller) is PassiveController:
         kind, arms = _PASSIVE, no_int
     else:
         return None
     if spec is None:
         spec = np.zeros((2, 1), dtype=np.int64)
-    forces, u, S, w = plant.new_forces(), np.zeros((B, nv)), np.zeros((B, nv)), np.zeros((B, nv))
-    plant_pack = (
-        calls["aba"],
-        arm.handle,
-        plant.disturbance_scale,
-        plant._coefficients,
-        plant.coulomb_smoothing,
-        plant._lumped,
-        np.ascontiguousarray(plant.feedback_gain, dtype=float),
-        forces,
-        np.zeros((B, nv)),
-        u,
+    # writeable copies of the constants: one compiled signature whatever their origin
+    surface_gains, spec, options, transform, at, gains, rates, pd_gains = (
+        np.array(a) for a in (surface_gains, spec, options, transform, at, gains, rates, pd_gains)
     )
-    control_pack = (
+    S, w = np.zeros((B, nv)), np.zeros((B, nv))
+    pack = (
         kind,
         law,
         surface_gains,
@@ -406,8 +395,46 @@ def plan(f: ClosedLoop, settings: SimulatorSettings) -> tuple | None:
         nominal,
         pd_gains,
         terms,
+        np.zeros((B, nv)),
     )
-    return plant_pack, control_pack, keep
+    return pack, keep
+
+
+def plan(f: ClosedLoop, settings: SimulatorSettings) -> tuple | None:
+    """The compiled loop's plant and controller packs for this run, or None where it
+    does not serve (see the module doc; the run then takes the Python path)."""
+    plant, controller = f.plant, f.controller
+    if not (
+        enabled()
+        and settings.mode == "continuous"
+        and settings.integrator == "rk4"
+        and f.euclidean
+        and not plant.saturate
+        and controller.torque_input is None
+    ):
+        return None
+    B, nv = f.batch, f.nv
+    arm = native.NativeDynamics.create(plant._loop_model)
+    if arm is None:
+        return None
+    packed = control_pack(controller)
+    if packed is None:
+        return None
+    control, keep = packed
+    forces, u = plant.new_forces(), np.zeros((B, nv))
+    plant_pack = (
+        native.addresses()["aba"],
+        arm.handle,
+        plant.disturbance_scale,
+        plant._coefficients,
+        plant.coulomb_smoothing,
+        plant._lumped,
+        np.ascontiguousarray(plant.feedback_gain, dtype=float),
+        forces,
+        np.zeros((B, nv)),
+        u,
+    )
+    return plant_pack, control, [arm, *keep]
 
 
 def integrate_compiled(

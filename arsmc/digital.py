@@ -146,6 +146,7 @@ class SampledController:
         )
         self._noise_scale = scale[:, None, :]
         self._no_noise = np.zeros((0, B, nv))
+        self._noisy = sensors.noisy
         self.x = np.zeros((B, nv))  # measured coordinates
         self.q = self.x if self.euclidean else np.zeros((B, nq))  # measured configuration
         self.v = np.zeros((B, nv))  # velocity estimate
@@ -161,13 +162,18 @@ class SampledController:
         self.tau = np.zeros((B, nv))
         self.unsaturated = np.zeros((B, nv))
         self._queue = np.zeros((actuators.delay, B, nv))
-        self._head = 0
-        self._started = False
+        self._flags = np.zeros(2, dtype=np.int64)  # the delay line's head; 1 once started
         self.ref = np.zeros((3, nv))
         self._gain = np.ascontiguousarray(controller.acceleration_gain, dtype=float)
         io = ControlIO(self.q, self.x, self.v, self.z, None, self.w, self.dz, self.S)
         self._control = controller.bind(io)
         self._torque_slot = controller.torque_slot(self.dz)
+        from .sampled_loop import period as compiled_period
+        from .sampled_loop import plan
+
+        self._period = compiled_period
+        self.packs = plan(self)
+        """The compiled period's packs (:mod:`arsmc.sampled_loop`), or None: Python."""
 
     def _coordinates(self, q: np.ndarray) -> np.ndarray:
         if self.euclidean:
@@ -193,8 +199,7 @@ class SampledController:
         self.z[:] = self.controller.initial_state(q, dq)
         self.dz[:] = 0.0
         self._queue[:] = 0.0
-        self._head = 0
-        self._started = False
+        self._flags[:] = 0
         self._rng = np.random.default_rng(self.sensors.seed)
         self.t = float(t)
 
@@ -207,9 +212,26 @@ class SampledController:
         sensors = self.sensors
         noise = (
             self._rng.standard_normal((2, self.batch, self.nv)) * self._noise_scale
-            if sensors.noisy
+            if self._noisy
             else self._no_noise
         )
+        packs = self.packs
+        if packs is not None:  # the compiled period (arsmc.sampled_loop), one call
+            self.reference.sample_into(t, self.ref)
+            self._period(
+                self.ref,
+                q,
+                dq,
+                noise,
+                packs.sense,
+                packs.control,
+                packs.observer,
+                packs.act,
+                self.z,
+                self.dz,
+            )
+            self.t = t
+            return self.tau
         measure(
             self._coordinates(q),
             dq,
@@ -228,8 +250,8 @@ class SampledController:
                 self.q[b] = self.robot.configuration(self.x[b])
         self.reference.sample_into(t, self.ref)
         self._control(t, self.ref)
-        actuators = self.actuators
-        self._head = _actuate(
+        actuators, flags = self.actuators, self._flags
+        flags[0] = _actuate(
             self.w,
             self.v,
             self._last_v,
@@ -237,16 +259,16 @@ class SampledController:
             self.alpha,
             self.period,
             self._gain,
-            self._started,
+            bool(flags[1]),
             actuators.saturation,
             actuators.effort_limit,
             actuators.torque_resolution,
             self._queue,
-            self._head,
+            int(flags[0]),
             self.tau,
             self.unsaturated,
         )
-        self._started = True
+        flags[1] = 1
         if self._torque_slot is not None:
             self._torque_slot += self.tau
         _advance(self.z, self.dz, self.period)

@@ -31,7 +31,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from . import compiled, paper
+from . import compiled, paper, sampled_loop
 from .closed_loop import ClosedLoop
 from .config import NUMBER, TEXT, Config, option
 from .controllers.base import Controller
@@ -360,6 +360,6 @@ def run_batch(
             compiled.integrate_compiled(f, X, settings, rec, progress, packs)
         else:
             integrate_continuous(f, X, settings, rec, progress)
-    else:
+    elif not sampled_loop.integrate(f, X, settings, rec, progress, sampled):
         integrate_sampled(f, X, settings, rec, progress, sampled)
     return rec.trajectory()

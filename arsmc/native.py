@@ -53,8 +53,9 @@ _TYPES = {
     "JointModelRevoluteUnboundedUnaligned": (11, True),
 }
 _P, _INT = ctypes.c_void_p, ctypes.POINTER(ctypes.c_int)
-_ABI = (1, 2)  # arsmc_abi_version() of the C++ sides this module speaks to
+_ABI = (1, 2, 3)  # arsmc_abi_version() of the C++ sides this module speaks to
 _DYNAMICS_ABI = 2  # from this version on: ABA, RNEA and one-run triples (arsmc.compiled)
+_REGRESSOR_ABI = 3  # from this version on: one regressor call (arsmc.sampled_loop)
 
 
 _enabled = True  # off inside disabled()
@@ -111,6 +112,10 @@ def _load() -> ctypes.CDLL | None:
                     getattr(lib, name).restype = None
                 lib.arsmc_triple.argtypes = [_P] * 8
                 lib.arsmc_triple.restype = None
+            lib.single = version() >= _REGRESSOR_ABI  # type: ignore[attr-defined]  # our flag
+            if lib.single:
+                lib.arsmc_regressor.argtypes = [_P] * 5
+                lib.arsmc_regressor.restype = None
             return lib
     return None
 
@@ -254,15 +259,18 @@ def dynamics_available() -> bool:
 
 
 def addresses() -> dict[str, int]:
-    """The C addresses of ``aba``, ``rnea`` and ``triple`` (one run each), for the
-    compiled run loop, which calls them directly (:mod:`arsmc.compiled`)."""
+    """The C addresses of ``aba``, ``rnea``, ``triple`` and ``regressor`` (one run
+    each), for the compiled loops, which call them directly (:mod:`arsmc.compiled`,
+    :mod:`arsmc.sampled_loop`); ``regressor`` is 0 in a build of interface 2."""
     lib = _library()
     if lib is None or not lib.dynamics:
         raise RuntimeError("the compiled run loop's entry points are not built")
-    return {
-        name: ctypes.cast(getattr(lib, f"arsmc_{name}"), ctypes.c_void_p).value  # type: ignore[misc]  # exported symbols are never NULL
-        for name in ("aba", "rnea", "triple")
+    names = ("aba", "rnea", "triple", "regressor") if lib.single else ("aba", "rnea", "triple")
+    found = {
+        name: ctypes.cast(getattr(lib, f"arsmc_{name}"), ctypes.c_void_p).value or 0
+        for name in names
     }
+    return {"regressor": 0, **found}
 
 
 class NativeDynamics:

@@ -32,7 +32,7 @@ extern "C" {
 
 // The interface's version: arsmc/native.py loads a library only if it matches (a stale
 // build from another version of this file is ignored, not called).
-int arsmc_abi_version() { return 2; }
+int arsmc_abi_version() { return 3; }
 
 // Joint types: 0-2 revolute about x, y, z; 3 revolute about ``axis``; 4-6 prismatic
 // along x, y, z; 7 prismatic along ``axis``; 8-10 continuous about x, y, z;
@@ -154,6 +154,18 @@ void arsmc_rnea(void* handle, const double* q, const double* v, const double* a,
 void arsmc_triple(void* plus, void* free, void* gravity, const double* q, const double* v_plus,
                   const double* v_minus, const double* a, double* raw) {
   arsmc_regressor_triples(plus, free, gravity, 1, q, v_plus, v_minus, a, raw);
+}
+
+// One regressor call (interface 3): out (nv x columns, row-major) = R(q, v, a) on the
+// arm of ``handle``. The sampled loop's observer needs R_F(q ± h dq, 0, dq) alone.
+void arsmc_regressor(void* handle, const double* q, const double* v, const double* a,
+                     double* out) {
+  auto* arm = static_cast<Arm*>(handle);
+  const Eigen::Index nq = arm->model.nq, nv = arm->model.nv;
+  const Eigen::Index columns = 10 * (arm->model.njoints - 1);
+  Eigen::Map<RowMajor>(out, nv, columns) = pin::computeJointTorqueRegressor(
+      arm->model, arm->data, Eigen::Map<const Eigen::VectorXd>(q, nq),
+      Eigen::Map<const Eigen::VectorXd>(v, nv), Eigen::Map<const Eigen::VectorXd>(a, nv));
 }
 
 }  // extern "C"
