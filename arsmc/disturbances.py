@@ -147,6 +147,9 @@ class FunctionDisturbance(Disturbance):
     ) -> None:
         super().__init__(nv)
         self.function = function
+        file, sep, attribute = name.partition(":")
+        if sep and file.endswith(".py"):
+            name = f"{_shown(file)}:{attribute}"
         self.name = name or getattr(function, "__name__", "function")
         self.key = key
         self.value_into(0.0, np.zeros(nv))
@@ -168,6 +171,15 @@ class FunctionDisturbance(Disturbance):
         out[:] = value
 
 
+def _shown(path: str) -> str:
+    """A scenario's file keys are absolute (joined to its folder): messages name a file
+    under the current folder as the user would type it."""
+    import os
+
+    relative = os.path.relpath(path) if os.path.isabs(path) else path
+    return path if relative.startswith("..") else relative
+
+
 def load_function(spec: str, key: str = "plant.disturbance_function") -> Callable:
     """Import ``module:attribute`` (or ``path/to/file.py:attribute``).
 
@@ -185,6 +197,8 @@ def load_function(spec: str, key: str = "plant.disturbance_function") -> Callabl
     try:
         if module_name.endswith(".py"):
             from .errors import read_text
+
+            module_name = _shown(module_name)
 
             source = read_text(module_name, key)  # missing, unreadable, not UTF-8
             spec_ = importlib.util.spec_from_file_location("arsmc_user_disturbance", module_name)

@@ -410,9 +410,10 @@ def load_scenario(
 
 def relative_to(data: dict[str, Any], folder: Path) -> dict[str, Any]:
     """``data`` with the relative paths of its file keys (``robot.source``,
-    ``reference.file``, an identification.json as ``controller.theta0``) joined to
-    ``folder``, the scenario file's: a scenario means the same files from whatever folder
-    it is run."""
+    ``reference.file``, ``plant.disturbance_function``'s ``file.py``, an
+    identification.json as ``controller.theta0``) joined to ``folder``, the scenario
+    file's (or the study file's): a scenario means the same files from whatever folder it
+    is run."""
     from .config import resolve_paths
 
     out = dict(data)
@@ -421,15 +422,13 @@ def relative_to(data: dict[str, Any], folder: Path) -> dict[str, Any]:
             continue
         if section == "controller":
             own, laws = law_tables(table)
-            name = table.get("name")
-            classes = [law_class(n, None).Config for n in ([name] if name else [])]
+            name = table.get("name", _default_law())
             joined = dict(table)
-            for cls in classes:
-                joined.update(resolve_paths(cls, own, folder))
+            joined.update(resolve_paths(law_class(name, None).Config, own, folder))
             for law, keys in laws.items():
                 joined[law] = resolve_paths(law_class(law, None).Config, keys, folder)
             out[section] = joined
-        elif section in ("robot", "reference"):  # plant's function file: its loader
+        elif section in ("robot", "plant", "reference"):
             out[section] = resolve_paths(section_class(section), table, folder)
     return out
 

@@ -34,6 +34,10 @@ def test_relative_paths_in_a_scenario_are_the_files_beside_it(tmp_path, monkeypa
     monkeypatch.chdir(elsewhere)
     given = load_scenario(scenario)
     assert given["robot"]["source"] == str(tmp_path / "scenarios" / "../robots/arm.urdf")
+    scenario.write_text(scenario.read_text() + '[controller]\ntheta0 = "id/identification.json"\n')
+    given = load_scenario(scenario)
+    assert given["controller"]["theta0"] == str(tmp_path / "scenarios/id/identification.json")
+    scenario.write_text(scenario.read_text().replace("id/identification.json", "nominal"))
     assert simulate(scenario).status == "ok"
 
 
@@ -89,3 +93,54 @@ def test_cli_simulate_with_a_robot_writes_its_own_folder(tmp_path, monkeypatch):
                  "--no-plots", "--quiet"]) == 0  # fmt: skip
     assert (tmp_path / "out" / "ur5_arsmc" / "result.npz").is_file()
     assert not (tmp_path / "out" / "paper_case_a").exists()
+
+
+DISTURBANCE = "import numpy as np\n\n\ndef torque(t):\n    return np.full(2, 0.1)\n"
+
+
+def test_relative_paths_in_a_study_are_the_files_beside_it(tmp_path, monkeypatch):
+    """The study's inline scenario is relative to the study file, its base scenario's
+    keys to the base file; a disturbance file in either as well."""
+    from arsmc.sweep import load_study
+
+    _arm(tmp_path / "robots")
+    studies = tmp_path / "studies"
+    (studies / "bases").mkdir(parents=True)
+    (studies / "kick.py").write_text(DISTURBANCE)
+    (studies / "bases" / "kick.py").write_text(DISTURBANCE)
+    axis = '[[axis]]\nvary = "q0"\njoint = 1\nvalues = [0.0, 0.5]\n'
+    (studies / "inline.toml").write_text(
+        '[scenario.robot]\nsource = "../robots/arm.urdf"\n'
+        '[scenario.plant]\ndisturbance = "function"\ndisturbance_function = "kick.py:torque"\n'
+        "[scenario.simulator]\nduration = 0.01\n" + axis
+    )
+    (studies / "bases" / "base.toml").write_text(
+        '[robot]\nsource = "../../robots/arm.urdf"\n'
+        '[plant]\ndisturbance = "function"\ndisturbance_function = "kick.py:torque"\n'
+        "[simulator]\nduration = 0.01\n"
+    )
+    (studies / "based.toml").write_text('[study]\nbase = "bases/base.toml"\n' + axis)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    inline = load_study("../studies/inline.toml")
+    assert inline.scenario["robot"]["source"] == str(studies / "../robots/arm.urdf")
+    assert inline.scenario["plant"]["disturbance_function"] == f"{studies / 'kick.py'}:torque"
+    based = load_study(studies / "based.toml")
+    assert based.scenario["robot"]["source"] == str(studies / "bases/../../robots/arm.urdf")
+    assert based.scenario["plant"]["disturbance_function"].startswith(str(studies / "bases"))
+    assert main(["sweep", "../studies/inline.toml", "--out", "doa", "--quiet"]) == 0
+    assert (elsewhere / "doa" / "runs.csv").read_text().count("\n") == 3  # header + 2 runs
+
+
+def test_a_scenarios_disturbance_file_is_the_one_beside_it(tmp_path, monkeypatch):
+    _arm(tmp_path)
+    (tmp_path / "kick.py").write_text(DISTURBANCE)
+    scenario = tmp_path / "run.toml"
+    scenario.write_text(
+        '[robot]\nsource = "arm.urdf"\n[plant]\ndisturbance = "function"\n'
+        'disturbance_function = "kick.py:torque"\n[simulator]\nduration = 0.01\n'
+    )
+    (tmp_path / "elsewhere").mkdir()
+    monkeypatch.chdir(tmp_path / "elsewhere")
+    assert simulate(scenario).status == "ok"

@@ -57,6 +57,7 @@ class SlidingConfig(LawConfig):
         "θ̂(0): a list, 'nominal' (the URDF's times theta0_scale) or an identification.json",
         (list, str),
         _theta0,
+        path=True,
     )
     theta0_scale: float | None = option(
         "factor on the nominal θ̂(0) [-]",

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ConfigError, InputFileError, StudyError, origin, read_text
-from ..scenario import apply_overrides, parse_override, resolve
+from ..scenario import apply_overrides, parse_override, relative_to, resolve
 from .axes import AXIS_KEYS, Axis, check_keys, number, parse_axis
 
 if sys.version_info >= (3, 11):
@@ -320,11 +320,13 @@ def _base_scenario(base, inline, overrides, base_dir, source) -> dict[str, Any]:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise StudyError("scenario", f"malformed TOML: {exc}", str(path)) from None
-        data = resolve(data, str(path))  # checked on its own, naming its file; paths absolute
+        data = resolve(data, str(path))  # checked on its own, naming its file
+        data = relative_to(data, path.resolve().parent)  # its files are beside it
     try:
         resolve(inline)
     except ConfigError as exc:
         raise StudyError(f"scenario.{exc.key}", exc.reason, source) from None
+    inline = relative_to(inline, Path(base_dir).resolve())  # the study file's folder
     merged = copy.deepcopy(data)
     for section, table in inline.items():
         merged.setdefault(section, {}).update(copy.deepcopy(table))
