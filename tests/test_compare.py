@@ -194,3 +194,18 @@ def test_bad_key_in_a_file_names_the_file(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and f"{bad}: plant.bogus: unknown key" in err[0]
     assert not out.exists()
+
+
+def test_without_a_scenario_the_table_and_folder_name_what_was_run(tmp_path, monkeypatch):
+    """--set robot.source=... is that robot's defaults, not "paper case a", and lands in
+    out/compare_<robot>, not over the paper's comparison."""
+    from test_robot_loading import J2, TWO_LINKS, urdf
+
+    (tmp_path / "arm.urdf").write_text(urdf(*TWO_LINKS, J2))
+    monkeypatch.chdir(tmp_path)
+    overrides = ["--set", "robot.source='arm.urdf'", "--set", "simulator.duration=0.01"]
+    assert main(["compare", "--controllers", "arsmc", *overrides, "--no-plots", "--quiet"]) == 0
+    text = (tmp_path / "out" / "compare_arm" / "metrics.md").read_text()
+    assert "| arsmc | arsmc | arm defaults |" in text and "paper case a" not in text
+    assert "Every run with `--set robot.source='arm.urdf'`, `--set simulator.duration=0.01`" in text
+    assert not (tmp_path / "out" / "compare_paper_case_a").exists()

@@ -6,9 +6,10 @@ import argparse
 from pathlib import Path
 
 from ..compare import Comparison, gain_rule, plan_comparison, run_comparison
-from ..paper import is_paper_arm
+from ..paper import ARM, is_paper_arm
 from ..plots import plot_comparison
 from ..reproduction.claims import PAPER_BOUND
+from ..scenario import load_scenario
 from ..tables import metrics_table
 from .common import add_common_options, output_folder, progress_bar, staged_output, write_text
 
@@ -74,10 +75,27 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
-def _default_out(scenarios: list[str]) -> Path:
-    if not scenarios:
+def _default_out(scenarios: list[str], overrides: list[str]) -> Path:
+    """out/compare_<scenario names>; without a scenario, out/compare_paper_case_a for the
+    paper's case as it is (no --set), else out/compare_<robot>: never another one's."""
+    if scenarios:
+        return Path("out") / ("compare_" + "_".join(Path(s).stem for s in scenarios[:3]))
+    if not overrides:
         return Path("out") / "compare_paper_case_a"
-    return Path("out") / ("compare_" + "_".join(Path(s).stem for s in scenarios[:3]))
+    return Path("out") / f"compare_{_robot_name(load_scenario(None, overrides))}"
+
+
+def _robot_name(scenario: dict) -> str:
+    return Path(str(scenario.get("robot", {}).get("source", ARM))).stem
+
+
+def _what(run) -> str:
+    """What a run ran: its scenario file, else its robot's defaults (the paper's case a
+    on the paper's arm)."""
+    if run.source:
+        return str(run.source)
+    robot = _robot_name(run.scenario)
+    return "paper case a" if robot == ARM else f"{robot} defaults"
 
 
 def _bounds(comparison: Comparison) -> tuple[float, ...] | None:
@@ -112,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
         omega_n=args.omega_n,
         damping=args.damping,
     )
-    out = output_folder(args.out or _default_out(scenarios))
+    out = output_folder(args.out or _default_out(scenarios, args.overrides))
     rule = _rule(plan, args)
     if not args.quiet:
         print(rule)
@@ -132,7 +150,10 @@ def run(args: argparse.Namespace) -> int:
             written += [result.save(stage / _file_name(label)) for label, result in labelled]
         written.append(write_text(stage / "metrics.csv", table.to_csv()))
         written.append(
-            write_text(stage / "metrics.md", _markdown(comparison, table.to_markdown(), rule))
+            write_text(
+                stage / "metrics.md",
+                _markdown(comparison, table.to_markdown(), rule, args.overrides),
+            )
         )
     if not args.quiet:
         print(table.to_text())
@@ -156,10 +177,14 @@ def _gain_text(gains: dict[str, list[float]]) -> str:
     )
 
 
-def _markdown(comparison: Comparison, table: str, rule: str = "") -> str:
+def _markdown(
+    comparison: Comparison, table: str, rule: str = "", overrides: list[str] | None = None
+) -> str:
     lines = ["# Comparison", ""]
     if rule:
         lines += [rule[0].upper() + rule[1:] + ".", ""]
+    if overrides:
+        lines += ["Every run with " + ", ".join(f"`--set {o}`" for o in overrides) + ".", ""]
     lines += [
         "| run | controller | scenario | step | matched gains |",
         "|---|---|---|---|---|",
@@ -168,7 +193,7 @@ def _markdown(comparison: Comparison, table: str, rule: str = "") -> str:
         simulator = run.scenario["simulator"]
         step = f"dt = {simulator['dt']:g} s" + (f" ({run.note})" if run.note else "")
         lines.append(
-            f"| {run.label} | {run.controller} | {run.source or 'paper case a'} | {step} "
+            f"| {run.label} | {run.controller} | {_what(run)} | {step} "
             f"| {_gain_text(run.gains) or '-'} |"
         )
     return "\n".join(lines) + "\n\nMetrics, one row per joint:\n\n" + table
