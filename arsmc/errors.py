@@ -135,6 +135,25 @@ class SimulationDivergedError(ArsmcError, RuntimeError):
         )
 
 
+class PageError(ArsmcError, ValueError):
+    """A standalone viewer page that would not load in a browser; it is not written.
+
+    Attributes:
+        path: The page asked for.
+        problems: What would stop it loading, one entry each.
+    """
+
+    def __init__(self, path: str, problems: Sequence[str]) -> None:
+        self.path = str(path)
+        self.problems = list(problems)
+        shown = "; ".join(self.problems[:3])
+        more = f"; and {len(self.problems) - 3} more" if len(self.problems) > 3 else ""
+        super().__init__(
+            f"{self.path}: the page would not load in a browser, so it was not written: "
+            f"{shown}{more}"
+        )
+
+
 class ViewerError(ArsmcError, RuntimeError):
     """The live viewer could not be started or stopped answering.
 

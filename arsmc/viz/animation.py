@@ -279,10 +279,27 @@ class Animation:
         return standalone_html(self.commands(play=play), title=self._title(), legend=self._legend())
 
     def save(self, path: str | Path, play: bool = True) -> Path:
-        """Write :meth:`html` to ``path`` atomically (a temporary name, then rename)."""
-        from ..atomic import write_text
+        """Write :meth:`html` to ``path`` atomically (a temporary name, then rename).
 
-        return write_text(path, self.html(play=play))
+        Raises:
+            PageError: The page would not load in a browser (:mod:`arsmc.viz.check`: a
+                mesh no loader reads, a reference it does not carry, numbers that are not
+                finite, a scene too large); nothing is written.
+        """
+        from ..atomic import write_text
+        from ..errors import PageError
+        from .check import page_problems
+        from .html import standalone_html
+
+        commands = self.commands(play=play)
+        problems = page_problems(commands)
+        if problems:
+            raise PageError(str(path), problems)
+        page = standalone_html(commands, title=self._title(), legend=self._legend())
+        problems = page_problems([], encoded_size=len(page))
+        if problems:
+            raise PageError(str(path), problems)
+        return write_text(path, page)
 
     def serve(self, port: int | None = None, timeout: float = 20.0) -> LiveViewer:
         """Start a local meshcat server showing the animation; see :func:`arsmc.viz.serve`."""

@@ -32,6 +32,7 @@ __all__ = [
     "SceneObject",
     "bounding_sphere",
     "line_object",
+    "mesh_problem",
     "node_name",
     "scene_objects",
     "three_object",
@@ -223,21 +224,35 @@ def undrawable(geometry: pin.GeometryObject) -> str:
     if not file.is_file():
         return "the file is missing"
     try:
-        if suffix == ".obj":
-            return _obj_problem(file)
-        if suffix == ".stl":
-            return _stl_problem(file)
-        if suffix == ".dae":
-            ET.parse(file)
-    except (OSError, ET.ParseError) as exc:
+        return mesh_problem(suffix[1:], file.read_bytes())
+    except OSError as exc:
         return f"unreadable: {exc}"
-    return ""
 
 
-def _obj_problem(file: Path) -> str:
+def mesh_problem(mesh_format: str, data: bytes | str) -> str:
+    """Why the browser's loader for ``mesh_format`` (stl, obj, dae) cannot draw ``data``
+    (the file's content), or "" if it can. The scene's fallback and the check of a
+    written page (:mod:`arsmc.viz.check`) both ask this."""
+    if mesh_format == "stl":
+        return _stl_problem(data.encode() if isinstance(data, str) else data)
+    text = data if isinstance(data, str) else data.decode("utf-8", errors="replace")
+    if mesh_format == "obj":
+        return _obj_problem(text)
+    if mesh_format == "dae":
+        try:
+            root = ET.fromstring(text)
+        except ET.ParseError as exc:
+            return f"unreadable: {exc}"
+        if root.tag.rpartition("}")[2] != "COLLADA":
+            return f"not a COLLADA document (its root is <{root.tag.rpartition('}')[2]}>)"
+        return ""
+    return f"no loader for .{mesh_format}"
+
+
+def _obj_problem(text: str) -> str:
     """meshcat's OBJ loader fails on faces that mix v, v/vt, v//vn and v/vt/vn."""
     kinds = set()
-    for line in file.read_text(errors="replace").splitlines():
+    for line in text.splitlines():
         if line.startswith("f "):
             for token in line.split()[1:]:
                 parts = token.split("/")
@@ -247,17 +262,15 @@ def _obj_problem(file: Path) -> str:
     return ""
 
 
-def _stl_problem(file: Path) -> str:
-    size = file.stat().st_size
-    with file.open("rb") as handle:
-        head = handle.read(84)
+def _stl_problem(data: bytes) -> str:
+    head = data[:84]
     if head.lstrip().startswith(b"solid") and b"\0" not in head:
         return ""  # ASCII STL
     if len(head) < 84:
         return "a truncated STL file"
     count = int.from_bytes(head[80:84], "little")
-    if size != 84 + 50 * count:
-        return f"a binary STL of {size} bytes cannot hold its {count} triangles"
+    if len(data) != 84 + 50 * count:
+        return f"a binary STL of {len(data)} bytes cannot hold its {count} triangles"
     return ""
 
 
