@@ -111,25 +111,36 @@ class SimulationResult:
         """Unit of each joint's torque or force: ``"N"`` on prismatic joints, else ``"N m"``."""
         return ["N" if unit == "m" else "N m" for unit in self.joint_units]
 
-    def load_robot(self):
-        """The robot of the run's scenario, loaded afresh."""
+    def check_robot(self) -> bool:
+        """Warn if the run's URDF file changed since the run (its content hash differs).
+
+        Returns:
+            True if it changed; False if it is the same, or no file or hash was recorded.
+        """
         import hashlib
         import warnings
 
+        path = self.info.get("robot_path")
+        if not (path and Path(path).is_file() and self.info.get("robot_hash")):
+            return False
+        if hashlib.sha256(Path(path).read_bytes()).hexdigest() == self.info["robot_hash"]:
+            return False
+        warnings.warn(
+            f"{path} changed since the run (its content hash differs): the robot "
+            "drawn and measured now is not the one simulated",
+            stacklevel=3,
+        )
+        return True
+
+    def load_robot(self):
+        """The robot of the run's scenario, loaded afresh (warning if its file changed)."""
         from .robot import load_robot
         from .sections import RobotConfig
 
         robot = RobotConfig.from_table(self.scenario.get("robot", {}), None)
         path = self.info.get("robot_path")
         source = path if path and Path(path).is_file() else robot.source
-        if path and Path(path).is_file() and self.info.get("robot_hash"):
-            now = hashlib.sha256(Path(path).read_bytes()).hexdigest()
-            if now != self.info["robot_hash"]:
-                warnings.warn(
-                    f"{path} changed since the run (its content hash differs): the robot "
-                    "drawn and measured now is not the one simulated",
-                    stacklevel=2,
-                )
+        self.check_robot()
         return load_robot(
             source, robot.lock_joints, strict=robot.strict, package_dirs=robot.package_dirs
         )

@@ -142,3 +142,26 @@ def test_a_bad_gain_leaves_no_output_folder(tmp_path, capsys):
     assert main(["simulate", "--set", "controller.Kp=[1, 2, 3]", "--out", str(out)]) == 2
     assert "controller.Kp" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_the_gains_used_are_printed_saved_and_shown(tmp_path, capsys):
+    """The settings line's gains are the run's (what its scenario reruns with), in
+    metrics.json and result.npz, and `show` prints the same line."""
+    from arsmc.cli.common import format_gains
+
+    out = tmp_path / "ur5"
+    overrides = ["--set", "robot.source=ur5", "--set", "simulator.duration=0.01"]
+    assert main(["simulate", *overrides, "--out", str(out), "--no-plots"]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    result = SimulationResult.load(out / "result.npz")
+    gains = result.info["gains"]
+    assert set(gains) == {"Lambda", "beta", "Kp", "KD", "Gamma", "gamma", "lambda_min"}
+    used = result.scenario["controller"]
+    for key in ("Lambda", "beta", "Kp", "KD", "Gamma"):
+        assert gains[key] == pytest.approx(used[key], rel=1e-12)
+    assert len(set(gains["Kp"])) > 1  # derived per joint from the arm's inertia
+    line = "gains: " + format_gains(gains)
+    assert line in printed and f"Kp = [{gains['Kp'][0]:.3g}, " in line
+    assert json.loads((out / "metrics.json").read_text())["gains"] == gains
+    assert main(["show", str(out / "result.npz"), "--no-plots"]) == 0
+    assert line in capsys.readouterr().out.splitlines()

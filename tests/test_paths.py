@@ -144,3 +144,21 @@ def test_a_scenarios_disturbance_file_is_the_one_beside_it(tmp_path, monkeypatch
     (tmp_path / "elsewhere").mkdir()
     monkeypatch.chdir(tmp_path / "elsewhere")
     assert simulate(scenario).status == "ok"
+
+
+def test_show_says_when_the_urdf_changed_only_in_its_inertias(tmp_path, capsys):
+    path = _arm(tmp_path / "robots")
+    out = tmp_path / "run"
+    run = ["--set", f"robot.source='{path}'", "--set", "simulator.duration=0.01"]
+    assert main(["simulate", *run, "--out", str(out), "--no-plots", "--quiet"]) == 0
+    result = str(out / "result.npz")
+    assert main(["show", result, "--no-plots"]) == 0
+    assert "changed since the run" not in capsys.readouterr().err
+    text = path.read_text()
+    path.write_text(text.replace('izz="0.1"', 'izz="0.12"'))  # same joints, other inertias
+    assert load_robot(path).joint_names == ("j1", "j2")
+    warning = f"arsmc: warning: {path} changed since the run (its content hash differs)"
+    assert main(["show", result, "--no-plots"]) == 0
+    assert warning in capsys.readouterr().err
+    assert main(["show", result, "--out", str(tmp_path / "plots")]) == 0
+    assert capsys.readouterr().err.count(warning) == 1

@@ -344,3 +344,15 @@ def test_the_console_script_prints_one_line(tmp_path, text):
     )
     _check(done.returncode, done.stderr, text)
     assert done.returncode == 2
+
+
+def test_a_duplicated_material_prints_no_lines_of_the_cpp_parser(tmp_path):
+    """The mutation that once printed urdfdom's C++ lines (two <material>s of one name):
+    now one warning of arsmc's and a normal run."""
+    root = ET.fromstring(URDF.read_text())
+    material = next(root.iter("material"))
+    root.insert(0, ET.fromstring(ET.tostring(material)))
+    root.insert(0, ET.fromstring(ET.tostring(material)))  # a top-level one, twice
+    status, err, native = _in_child(_simulate_urdf, tmp_path, ET.tostring(root, encoding="unicode"))
+    assert (status, native) == (0, "")
+    assert f"material '{material.get('name')}': is defined twice" in err

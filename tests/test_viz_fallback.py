@@ -14,9 +14,8 @@ import browser
 import numpy as np
 import pytest
 
-from arsmc import load_robot
+from arsmc import load_robot, simulate
 from arsmc.errors import PageError
-from arsmc.experiment import simulate
 from arsmc.viz import Animation
 from arsmc.viz.check import MAX_SCENE_CHARACTERS, page_problems
 from arsmc.viz.commands import set_object, set_transform

@@ -37,6 +37,8 @@ def run(args: argparse.Namespace) -> int:
     result = SimulationResult.load(args.result)
     out = args.out or args.result.parent
     plots = []
+    if not args.plots:  # the plots load the robot, which says it; the metrics alone too
+        result.check_robot()
     if args.plots and out.absolute() == args.result.absolute().parent:
         output_folder(out)  # beside the result: each plot replaced atomically
         plots = plot_result(result, out)
