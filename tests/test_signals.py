@@ -235,3 +235,74 @@ def test_a_held_lock_is_refused_with_its_holder(tmp_path):
         holder.wait()
     with session_lock(tmp_path):  # flock released by the system when the holder died
         pass
+
+
+BLOCKING = '''import os
+import time
+from pathlib import Path
+
+HERE = Path(__file__).parent
+
+
+def torque(t):
+    """At t > 0 (in a worker's run, not when the study is checked), say so and wait."""
+    if t > 0:
+        marker = HERE / f"running-{os.getpid()}"
+        if not marker.exists():
+            marker.write_text("")
+        deadline = time.monotonic() + 120
+        while not (HERE / "release").exists() and time.monotonic() < deadline:
+            time.sleep(0.01)
+    return [0.0, 0.0]
+'''
+"""A disturbance whose run waits until released: the sweep is mid-run when signalled,
+however fast the engine is, and a worker cannot finish on its own before the signal."""
+
+
+def test_sigterm_stops_a_sweep_on_a_local_dask_cluster(tmp_path):
+    """SIGTERM to a sweep on a LocalCluster (a worker process, busy in a run it cannot
+    leave): one line, exit 143, the worker and every other child (resource tracker)
+    gone within 2 s, the lock released; the sweep resumes and stores every run once."""
+    pytest.importorskip("dask.distributed")
+    signum = signal.SIGTERM
+    (tmp_path / "block.py").write_text(BLOCKING)
+    text = STUDY.replace("SLOW", str(tmp_path / "block.py")).replace(
+        "duration = 1.0", "duration = 0.05"
+    )
+    study = tmp_path / "block.toml"
+    study.write_text(text)
+    out = tmp_path / "out"
+    command = [*ARSMC, "sweep", str(study), "--out", str(out), "--executor", "dask"]
+    process = subprocess.Popen(
+        [*command, "--workers", "1", "--no-plots"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+
+        def running() -> bool:  # a run started in the worker process
+            pids = {int(p.name.split("-")[1]) for p in tmp_path.glob("running-*")}
+            return bool(pids - {process.pid}) or process.poll() is not None
+
+        _wait_for(running, 120, "a run in the Dask worker")
+        assert process.poll() is None, process.stderr.read()
+        children = _descendants(process.pid)
+        assert len(children) >= 2  # the worker and the resource tracker
+        assert (out / ".lock").exists()
+        process.send_signal(signum)
+        assert _gone_within(children, CHILDREN_GONE_WITHIN) == []
+        process.wait(timeout=10)
+        stderr = process.stderr.read()
+        assert process.returncode == 128 + signum, stderr
+        assert stderr.strip().splitlines() == [f"arsmc sweep: interrupted ({signum.name})"]
+        assert not (out / ".lock").exists()
+    finally:
+        (tmp_path / "release").write_text("")
+        if process.poll() is None:
+            process.kill()
+    resumed = parse_study(tomllib.loads(text), name="slow")
+    report = run_sweep(resumed, out, executor="inline", plots=False)
+    rows = read_table(out / "runs.csv")
+    assert [row["run"] for row in rows] == [0, 1, 2, 3]
+    assert report.ran + report.skipped == 4

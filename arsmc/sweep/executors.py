@@ -17,8 +17,10 @@ lost Dask worker) is yielded with its exception, and the sweep records its runs 
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
+import signal
 import uuid
 from abc import ABC, abstractmethod
 from collections import deque
@@ -271,6 +273,7 @@ class DaskExecutor(Executor):
 
         self.cluster = None
         self.scheduler = scheduler
+        self._abandoned = False
         try:
             if scheduler:
                 self.client = Client(scheduler, timeout=f"{timeout}s")
@@ -311,6 +314,8 @@ class DaskExecutor(Executor):
             for i, args in enumerate(tasks)
         ]
         index = {future.key: i for i, future in enumerate(futures)}
+        self._abandoned = False
+        finished = False
         try:
             for future in as_completed(futures):
                 try:
@@ -320,13 +325,32 @@ class DaskExecutor(Executor):
                 else:
                     yield index[future.key], result, None
                 future.release()
+            finished = True
         finally:
+            if not finished:  # interrupted (Ctrl-C, SIGTERM, an error in the caller)
+                self._abandoned = True  # close() stops the local workers without waiting
             self.client.cancel([f for f in futures if not f.done()])
 
     def close(self) -> None:
+        if self._abandoned and self.cluster is not None:
+            self._kill_workers()
         self.client.close()
         if self.cluster is not None:
             self.cluster.close()
+
+    def _kill_workers(self) -> None:
+        """End the LocalCluster's worker processes at once: a worker busy in a run does
+        not leave it when asked to close (the cluster waits 4 s and more before it kills
+        it), and nothing a worker holds is kept. Each nanny is told first that its
+        worker's end is expected, so that it does not start a new one."""
+        cluster = self.cluster
+        for nanny in list(cluster.workers.values()) if cluster is not None else []:
+            with contextlib.suppress(Exception):
+                nanny.close_gracefully()  # no restart when its worker process ends
+            pid = getattr(nanny, "pid", None)
+            if pid:
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(pid, signal.SIGKILL)
 
 
 EXECUTORS = ("local", "dask", "inline")
