@@ -24,9 +24,10 @@ What it serves (:func:`plan`): continuous mode, RK4, configurations that add (nq
 nv), no torque saturation, the extension built with its dynamics entry points, and a
 controller it knows: the three regressor laws with the ``oracle`` estimator, computed
 torque, PD plus gravity, none. Everything else (a law from outside the package, the
-observer, saturation, continuous joints, Euler, sampled mode) runs the Python path of
+observer, saturation, continuous joints, Euler) runs the Python path of
 :mod:`arsmc.integrators`, which gives the same results to round-off; so does
-``ARSMC_COMPILED=0``.
+``ARSMC_COMPILED=0``. Sampled mode has its own compiled loop,
+:mod:`arsmc.sampled_loop`, on the same :func:`_regress` and :func:`_command`.
 
 Between chunks (``progress.every`` steps, else about a hundredth of the run) it fills
 the reference and disturbance tables of the next chunk, marks diverged runs and calls

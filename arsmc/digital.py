@@ -4,7 +4,11 @@
 lock-step; :class:`DigitalController` is that step for one run, with numpy (nv,)
 arrays in and out, for a robot's loop or another simulator. ``simulator.mode =
 "sampled"`` runs :class:`SampledController` itself between the plant's steps, so a
-sampled simulation tests the code a robot would run.
+sampled simulation tests the code a robot would run. Where the native extension is
+built, a period is one call of the compiled :func:`arsmc.sampled_loop.period` (made of
+this module's and the laws' kernels); otherwise, and with ``ARSMC_COMPILED=0``, it is
+the Python period of :meth:`SampledController.__call__`, with the same results to
+round-off.
 
 One period at t_k, from what a robot has at that instant:
 

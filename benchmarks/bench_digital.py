@@ -1,29 +1,36 @@
-"""The digital controller's step on panda with the observer, against the law alone.
+"""The digital controller's step on panda with the observer: compiled, Python, and the
+Pinocchio calls it makes.
 
     python benchmarks/bench_digital.py [--calls N] [--sensors]
 
-Measures, in the same run and interleaved:
+Measures, in the same run and interleaved, per call:
 
 1. ``DigitalController.step(t, q, dq)``: everything a robot's loop calls once per
    period (encoder pipeline, reference, the law, acceleration estimate, delay line,
-   observer's torque input, the state's Euler step, numpy in and out);
-2. the law's bound evaluation alone on the same buffers (what the law costs);
-3. the Pinocchio calls the law makes alone: the ceiling.
+   observer's torque input, the state's Euler step, numpy in and out), on the compiled
+   period of :mod:`arsmc.sampled_loop` where it is built;
+2. the same step on the Python path (a controller built with ``ARSMC_COMPILED=0``);
+3. the Pinocchio regressor calls the compiled period makes (the law's polarization
+   triple, the observer's triple and its two shifted momenta), alone in a compiled
+   loop: the ceiling.
 
 Prints the median and the 99th percentile per call [µs], the share of a 1 kHz period
-that stays free, and the ratios 1/2 (the glue) and 1/3. The target: a median of at
-most 100 µs (90 % of a 1 kHz period free), 30 µs aimed at.
+that stays free, and the ratios. The target: a median of at most 100 µs (90 % of a
+1 kHz period free), 30 µs aimed at.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import time
+import warnings
 
+import numba
 import numpy as np
-import pinocchio as pin
 
 import arsmc
+from arsmc import sampled_loop
 
 SCENARIO = {
     "robot": {"source": "panda"},
@@ -44,52 +51,75 @@ def _trajectory(digital, n):
     return t, q, dq
 
 
+@numba.njit
+def _regressor_calls(control, observer, x, v):  # pragma: no cover
+    """The compiled period's regressor calls, with their arguments, and nothing else."""
+    surface = control[3]
+    sampled_loop._triples(control[5], control[6], x, surface[3], surface[4], surface[2], control[7])
+    zeros = observer[5]
+    sampled_loop._triples(observer[0], observer[1], x, zeros, v, v, observer[9])
+    sampled_loop._momenta(observer[0], observer[22], observer[2], x, zeros, v, observer[10])
+    sampled_loop._momenta(observer[0], observer[22], observer[2], x, zeros, v, observer[11])
+
+
+def _python_controller(scenario):
+    saved = os.environ.get("ARSMC_COMPILED")
+    os.environ["ARSMC_COMPILED"] = "0"
+    try:
+        return arsmc.digital_controller(scenario)
+    finally:
+        if saved is None:
+            del os.environ["ARSMC_COMPILED"]
+        else:
+            os.environ["ARSMC_COMPILED"] = saved
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--calls", type=int, default=5000)
     parser.add_argument("--sensors", action="store_true", help="2^17-count encoders, delay 1")
     args = parser.parse_args()
     scenario = {**SCENARIO, **(REAL_SENSORS if args.sensors else {})}
-    digital = arsmc.digital_controller(scenario)
-    sampled = digital.sampled
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        digital = arsmc.digital_controller(scenario)
+        python = _python_controller(scenario)
+    packs = digital.sampled.packs
+    if packs is None:
+        print("the compiled period is not built here (no extension): step() runs in Python")
     t, q, dq = _trajectory(digital, args.calls)
     digital.reset(q[0], dq[0])
+    python.reset(q[0], dq[0])
+    x, v = digital.sampled.x, digital.sampled.v
 
-    law, ref = sampled._control, sampled.ref
-    model = sampled.controller.regressor.model if hasattr(sampled.controller, "regressor") else None
-    data = model.createData() if model is not None else None
-    zero = np.zeros(digital.nv)
-
-    def pinocchio_calls(k):
-        # the law's regressor calls (three of the polarization) plus the observer's seven
-        for _ in range(10):
-            pin.computeJointTorqueRegressor(model, data, q[k], dq[k], zero)
-
-    step_times, law_times, pin_times = [], [], []
+    step_times, python_times, pin_times = [], [], []
     for k in range(args.calls):
         start = time.perf_counter()
         digital.step(t[k], q[k], dq[k])
         middle = time.perf_counter()
-        law(t[k], ref)
+        python.step(t[k], q[k], dq[k])
         end = time.perf_counter()
-        if data is not None:
-            pinocchio_calls(k)
+        if packs is not None:
+            _regressor_calls(packs.control, packs.observer, x, v)
         pin_times.append(time.perf_counter() - end)
         step_times.append(middle - start)
-        law_times.append(end - middle)
+        python_times.append(end - middle)
     skip = min(200, args.calls // 10)  # compilation and caches warm up
     step_us = np.array(step_times[skip:]) * 1e6
-    law_us = np.array(law_times[skip:]) * 1e6
+    python_us = np.array(python_times[skip:]) * 1e6
     pin_us = np.array(pin_times[skip:]) * 1e6
     median = float(np.median(step_us))
     print(f"panda, arsmc with observer, {'2^17 encoders + delay 1' if args.sensors else 'ideal'}")
-    print(f"  step()           median {median:6.1f} µs   p99 {np.percentile(step_us, 99):6.1f} µs")
-    print(f"  law alone        median {np.median(law_us):6.1f} µs")
-    print(f"  Pinocchio alone  median {np.median(pin_us):6.1f} µs  (10 regressor calls)")
-    print(
-        f"  step / law = {median / np.median(law_us):.2f}   step / Pinocchio = "
-        f"{median / np.median(pin_us):.2f}"
-    )
+    p99 = np.percentile(step_us, 99)
+    print(f"  step()             median {median:6.1f} µs   p99 {p99:6.1f} µs")
+    print(f"  step(), Python     median {np.median(python_us):6.1f} µs")
+    if packs is not None:
+        calls = 7 if packs.observer[22] else 9
+        print(f"  regressor calls    median {np.median(pin_us):6.1f} µs  ({calls} calls, compiled)")
+        print(
+            f"  Python / step = {np.median(python_us) / median:.2f}   step / calls = "
+            f"{median / np.median(pin_us):.2f}"
+        )
     print(f"  1 kHz period free: {1 - median / 1000:.1%}  (target >= 90 %, median <= 100 µs)")
 
 

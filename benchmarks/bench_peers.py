@@ -1,6 +1,6 @@
 """arsmc against its peers on one task, one process per engine, interleaved rounds.
 
-    python benchmarks/bench_peers.py [--rounds 3] [--duration 10]
+    python benchmarks/bench_peers.py [--rounds 3] [--duration 10] [--engines mujoco,...]
 
 The task, the same for every engine: computed torque on panda (fingers locked), the
 controller's model exact, K_p = 100, K_d = 20, q_d = q0 + 0.5 sin t, RK4 at 1 ms,
@@ -12,7 +12,9 @@ controller's model exact, K_p = 100, K_d = 20, q_d = q0 + 0.5 sin t, RK4 at 1 ms
 * ``pinocchio``: a plain Python loop of Pinocchio calls: the law by RNEA once per step
   (zero-order hold), ABA at each RK4 stage.
 * ``arsmc sampled``: ``arsmc.simulate``, sampled mode at 1 kHz (the digital
-  controller's step, then the plant under the held torque).
+  controller's period, then the plant under the held torque: the compiled sampled
+  loop where it is built), its realizability check included; the check's own time is
+  measured too and the rate without it printed.
 * ``arsmc continuous``: ``arsmc.simulate``, continuous mode (the law at every RK4
   stage; the compiled run loop where it is built).
 * ``arsmc paper``: the paper's run (case (a), continuous, 20 s), against the same
@@ -200,10 +202,30 @@ def _time_simulate(scenario: dict, duration: float) -> tuple[float, object]:
         return time.perf_counter() - start, result
 
 
+def _check_time(scenario: dict) -> float:
+    """The wall time of the sampled loop's realizability check (part of a sampled
+    ``simulate``): building the digital controller, which is that check."""
+    import warnings
+
+    from arsmc.scenario import resolve
+    from arsmc.simulation import build
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        experiment = build(resolve(json.loads(json.dumps(scenario))))
+        start = time.perf_counter()
+        experiment.sampled_controller()
+        return time.perf_counter() - start
+
+
 def run_arsmc(mode: str, duration: float) -> dict:
     _, offset = _panda()
-    wall, result = _time_simulate(_arsmc_scenario(mode, duration), duration)
-    return {"wall": wall, "error": _error(result.t, result.q, offset)}
+    scenario = _arsmc_scenario(mode, duration)
+    wall, result = _time_simulate(scenario, duration)
+    out = {"wall": wall, "error": _error(result.t, result.q, offset)}
+    if mode == "sampled":
+        out["check"] = _check_time(scenario)
+    return out
 
 
 def run_paper(duration: float) -> dict:
@@ -237,14 +259,22 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--duration", type=float, default=10.0)
+    parser.add_argument(
+        "--engines", help=f"comma-separated subset of: {', '.join(ENGINES)} (default: all)"
+    )
     parser.add_argument("--engine", help=argparse.SUPPRESS)  # one child process
     args = parser.parse_args()
     if args.engine:
         print(json.dumps(_child(args.engine, args.duration)))
         return
-    skipped = {e: why for e in ENGINES if (why := _available(e)) is not None}
-    engines = [e for e in ENGINES if e not in skipped]
+    chosen = ENGINES if not args.engines else tuple(e.strip() for e in args.engines.split(","))
+    unknown = [e for e in chosen if e not in ENGINES]
+    if unknown:
+        parser.error(f"unknown engine {unknown[0]!r}; expected some of {', '.join(ENGINES)}")
+    skipped = {e: why for e in chosen if (why := _available(e)) is not None}
+    engines = [e for e in chosen if e not in skipped]
     walls: dict[str, list[float]] = {e: [] for e in engines}
+    checks: list[float] = []
     errors: dict[str, float | None] = {}
     for r in range(args.rounds):
         for engine in engines:
@@ -257,6 +287,8 @@ def main() -> None:
             line = json.loads(out.stdout.strip().splitlines()[-1])
             walls[engine].append(line["wall"])
             errors[engine] = line["error"]
+            if "check" in line:
+                checks.append(line["check"])
         print(f"round {r + 1}: " + ", ".join(f"{e} {walls[e][-1]:.3f} s" for e in engines))
     rtf = {}
     for e in engines:
@@ -276,6 +308,14 @@ def main() -> None:
         print(f"{e:<18} {rtf[e]:7.1f} {vs_mujoco:>10} {vs_plain:>14} {err:>16}")
     for e, why in skipped.items():
         print(f"{e:<18} skipped: {why}")
+    if checks and "arsmc sampled" in walls:
+        check, wall = statistics.median(checks), statistics.median(walls["arsmc sampled"])
+        loop = args.duration / max(wall - check, 1e-9)
+        vs = f", {loop / rtf['mujoco']:.2f}x MuJoCo" if "mujoco" in rtf else ""
+        print(
+            f"arsmc sampled: its realizability check {check:.3f} s of {wall:.3f} s "
+            f"({check / wall:.0%}); without it RTF {loop:.1f}{vs}"
+        )
 
 
 if __name__ == "__main__":
