@@ -39,7 +39,7 @@ from .digital import SampledController
 from .errors import ConfigError, RealizabilityError
 from .integrators import integrate_continuous, integrate_sampled
 from .plant import Plant
-from .realizability import linearize
+from .realizability import feedback_gains, linearize
 from .recording import Recorder, Trajectory
 from .references import Reference
 from .sensors import Actuators, Sensors, actuators_from, sensors_from
@@ -198,6 +198,7 @@ def sampled_controller(
         robot, controller, reference, period, sensors, actuators, settings.acceleration_cutoff
     )
     damping = plant.damping if plant is not None else None
+    model = plant.model if plant is not None else None
 
     gains = feedback_gains(controller)
     key_a = "KD" if "KD" in gains and np.any(controller.acceleration_gain) else None
@@ -217,6 +218,7 @@ def sampled_controller(
             damping,
             halved,
             key_a,
+            model=model,
         )
 
     linear = loop()
@@ -258,16 +260,6 @@ def _round_down(value: float, digits: int = 3) -> float:
         return value
     scale = 10.0 ** (digits - 1 - math.floor(math.log10(value)))
     return math.floor(value * scale) / scale
-
-
-def feedback_gains(controller: Controller) -> dict[str, np.ndarray]:
-    """The law's feedback gains by scenario key (K for slotine-li is its Kp)."""
-    gains = {}
-    for key, attribute in (("Kp", "Kp"), ("Kp", "K"), ("KD", "KD"), ("Kd", "Kd")):
-        value = getattr(controller, attribute, None)
-        if value is not None and key not in gains:
-            gains[key] = np.asarray(value, dtype=float)
-    return gains
 
 
 _RK4_REAL_LIMIT = 2.785  # RK4 is stable for h λ in [-2.785, 0] on the real axis

@@ -30,13 +30,16 @@ period.
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import math
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg import expm
 
 from .controllers.base import ControlIO, Controller
 from .references import Reference
@@ -48,6 +51,8 @@ __all__ = [
     "Linearization",
     "Realizability",
     "assess",
+    "clear_cache",
+    "feedback_gains",
     "largest_scale",
     "linearize",
     "loop_radius",
@@ -62,6 +67,7 @@ FEEDBACK_GAINS = ("Kp", "KD", "Kd")
 """The gain keys a refusal scales down to find what passes."""
 
 _STEP = 1e-6
+_JUMP = 1.0  # [units of w or dz per unit of the input]: a jump of h * _JUMP is no jump
 _AWAY_FROM_REST = 1e-3  # linearize off dq = 0, where Coulomb columns switch sign
 
 
@@ -108,8 +114,23 @@ def _plant_map(model, damping, q, dq, ddq, period):
     A[nv : 2 * nv, :nv] = data.ddq_dq
     A[nv : 2 * nv, nv : 2 * nv] = data.ddq_dv - Minv * damping[None, :]
     A[nv : 2 * nv, 2 * nv :] = Minv
-    E = expm(A * period)
+    E = _expm(A * period)
     return E[: 2 * nv, : 2 * nv], E[: 2 * nv, 2 * nv :], applied
+
+
+def _expm(A: np.ndarray) -> np.ndarray:
+    """exp(A) by scaling and squaring a Taylor series (to round-off: the scaled norm is
+    at most 1/2 and 18 terms leave 1e-22); scipy's Padé code costs 15 ms at this size."""
+    norm = float(np.max(np.sum(np.abs(A), axis=0)))
+    squarings = max(0, math.ceil(math.log2(norm / 0.5))) if norm > 0.5 else 0
+    X = A / 2.0**squarings
+    n = A.shape[0]
+    E = np.eye(n) + X / 18.0
+    for k in range(17, 0, -1):
+        E = np.eye(n) + (X @ E) / k
+    for _ in range(squarings):
+        E = E @ E
+    return E
 
 
 @dataclass(frozen=True)
@@ -192,63 +213,87 @@ def sampled_loop_matrix(
     return out
 
 
-def _jacobians(robot, controller: Controller, t, ref, x, dq, z, u) -> LawJacobians:
-    """The law's Jacobians at one state by central differences, several perturbations
-    per evaluation (one per row of its batch).
+def _batched(robot, controller: Controller, rows: int) -> Controller:
+    """The same law for ``rows`` runs, so that one evaluation computes every
+    perturbation; the law itself (evaluated in chunks of its batch) if it cannot be
+    rebuilt from its configuration."""
+    if controller.batch >= rows:
+        return controller
+    config = getattr(controller, "config", None)
+    try:
+        copy = type(controller)(robot, config, batch=rows)  # type: ignore[call-arg]
+    except Exception:  # a law from outside with another constructor
+        return controller
+    if getattr(controller, "projection", None) is not None:
+        copy.keep_physical()  # type: ignore[attr-defined]
+    if copy.layout.size != controller.layout.size:
+        return controller
+    return copy
 
-    A column whose two step sizes (h and 10 h) disagree is a switching term (sign(E)
-    where E = 0): its derivative is not defined there and it is held (zero).
+
+def _jacobians(robot, controller: Controller, t, ref, x, dq, z, switching=()) -> LawJacobians:
+    """The law's Jacobians at one state by central differences, every perturbation a
+    row of one batched evaluation (:func:`_batched`).
+
+    A column whose one-sided differences disagree is a switching term (sign(E) where
+    E = 0): its derivative is not defined there and it is held (zero). The applied
+    torque enters only the state part the law integrates (:attr:`torque_input`), with
+    coefficient one: that Jacobian is exact without evaluation.
     """
-    nv, nz, B = robot.nv, z.shape[0], controller.batch
-    groups = (("x", nv), ("v", nv), ("z", nz), ("u", nv))
-    cases = [
-        (g, j, s, h)
-        for g, n in groups
-        for j in range(n)
-        for h in (_STEP, 10 * _STEP)
-        for s in (1.0, -1.0)
-    ]
-    W = np.zeros((len(cases), nv))
-    D = np.zeros((len(cases), nz))
-    rows = {g: np.zeros((B, v.shape[0])) for g, v in (("x", x), ("v", dq), ("z", z), ("u", u))}
-    Q = rows["x"] if robot.nq == nv else np.zeros((B, robot.nq))
-    io = ControlIO.around(Q, rows["x"], rows["v"], rows["z"], np.zeros((B, nv)))
+    nv, nz = robot.nv, z.shape[0]
+    groups = (("x", nv), ("v", nv), ("z", nz))
+    held = np.zeros(nz, dtype=bool)
+    for part in switching:
+        held[controller.layout.slices[part]] = True
+    # a held part is a constant of the loop: what it feeds never moves an eigenvalue
+    # (Linearization.radius leaves it out), so its columns are not evaluated
+    columns = [(g, j) for g, n in groups for j in range(n) if not (g == "z" and held[j])]
+    rows = 1 + 2 * len(columns)
+    B = controller.batch
+    inputs = {"x": np.zeros((B, nv)), "v": np.zeros((B, nv)), "z": np.zeros((B, nz))}
+    Q = inputs["x"] if robot.nq == nv else np.zeros((B, robot.nq))
+    io = ControlIO.around(Q, inputs["x"], inputs["v"], inputs["z"], np.zeros((B, nv)))
     step = controller.bind(io)  # bound once: every evaluation writes into io.w, io.dz
-    slot = controller.torque_slot(io.dz)
     ref = np.asarray(ref, dtype=float)
-    for start in range(0, len(cases), B):
-        chunk = cases[start : start + B]
-        for g, v in (("x", x), ("v", dq), ("z", z), ("u", u)):
-            rows[g][:] = v[None]
-        for r, (g, j, s, h) in enumerate(chunk):
-            rows[g][r, j] += s * h
+    base = {"x": x, "v": dq, "z": z}
+    W, D = np.zeros((rows, nv)), np.zeros((rows, nz))
+    # row 0: the state itself; rows 1 + 2c, 2 + 2c: column c stepped by +h, -h
+    plan = [None] + [(g, j, s) for g, j in columns for s in (_STEP, -_STEP)]
+    for start in range(0, rows, B):
+        chunk = plan[start : start + B]
+        for g, v in base.items():
+            inputs[g][:] = v[None]
+        for r, item in enumerate(chunk):
+            if item is not None:
+                g, j, s = item
+                inputs[g][r, j] += s
         if robot.nq != nv:
-            Q[:] = [robot.configuration(row) for row in rows["x"]]
+            Q[:] = [robot.configuration(row) for row in inputs["x"]]
         step(t, ref)
-        if slot is not None:
-            slot += rows["u"]
         W[start : start + len(chunk)] = io.w[: len(chunk)]
         D[start : start + len(chunk)] = io.dz[: len(chunk)]
-    out = {}
-    for g, n in groups:
-        jw, jd = np.zeros((nv, n)), np.zeros((nz, n))
-        for j in range(n):
-            i = cases.index((g, j, 1.0, _STEP))
-            fine_w, fine_d = (W[i] - W[i + 1]) / (2 * _STEP), (D[i] - D[i + 1]) / (2 * _STEP)
-            wide_w = (W[i + 2] - W[i + 3]) / (20 * _STEP)
-            wide_d = (D[i + 2] - D[i + 3]) / (20 * _STEP)
-            smooth_w = np.abs(fine_w - wide_w) <= 1e-3 * (1.0 + np.abs(wide_w))
-            smooth_d = np.abs(fine_d - wide_d) <= 1e-3 * (1.0 + np.abs(wide_d))
-            jw[:, j] = np.where(smooth_w, fine_w, 0.0)
-            jd[:, j] = np.where(smooth_d, fine_d, 0.0)
-        out[g] = (jw, jd)
-    law = LawJacobians(
-        out["x"][0], out["v"][0], out["z"][0], out["x"][1], out["v"][1], out["z"][1], out["u"][1]
-    )
-    for part in getattr(controller, "switching_parts", ()):
-        rows = controller.layout.slices[part]  # type: ignore[assignment]
+    plus_w, minus_w = W[1::2], W[2::2]
+    plus_d, minus_d = D[1::2], D[2::2]
+    cw = ((plus_w - minus_w) / (2 * _STEP)).T
+    cd = ((plus_d - minus_d) / (2 * _STEP)).T
+    # a jump inside ±h makes the one-sided differences disagree by jump / h
+    for J, plus, minus, zero in ((cw, plus_w, minus_w, W[0]), (cd, plus_d, minus_d, D[0])):
+        gap = np.abs((plus - zero) - (zero - minus)).T / _STEP
+        J[gap > 1e-3 * (1.0 + np.abs(J)) + _JUMP] = 0.0
+    evaluated = np.concatenate([np.ones(2 * nv, dtype=bool), ~held])
+    jw, jd = np.zeros((nv, 2 * nv + nz)), np.zeros((nz, 2 * nv + nz))
+    jw[:, evaluated], jd[:, evaluated] = cw, cd
+    split = np.cumsum([n for _, n in groups])[:-1]
+    w_x, w_v, w_z = np.split(jw, split, axis=1)
+    z_x, z_v, z_z = np.split(jd, split, axis=1)
+    z_u = np.zeros((nz, nv))
+    if controller.torque_input is not None:
+        z_u[controller.layout.slices[controller.torque_input]] = np.eye(nv)
+    law = LawJacobians(w_x, w_v, w_z, z_x, z_v, z_z, z_u)
+    for part in switching:
+        held = controller.layout.slices[part]
         for block in (law.z_x, law.z_v, law.z_z, law.z_u):
-            block[rows] = 0.0  # type: ignore[call-overload]
+            block[held] = 0.0
     return law
 
 
@@ -264,6 +309,8 @@ class Linearization:
         slopes: Per feedback-gain key, per posture, the change of the torque's
             Jacobians per unit of that gain's scale (the torque is affine in its gains).
         acceleration_key: The gain key K_a belongs to (``KD``), or None.
+        points: Per posture, where the law was linearized (t, reference, x, dq, z),
+            for :meth:`with_slopes`; ``robot`` and ``switching`` with them.
     """
 
     postures: list
@@ -274,28 +321,94 @@ class Linearization:
     alpha: float
     slopes: dict = field(default_factory=dict)
     acceleration_key: str | None = None
+    points: list = field(default_factory=list, repr=False)
+    robot: Any = field(default=None, repr=False)
+    switching: tuple = ()
+    _search_order: list = field(default_factory=list, repr=False, compare=False)
 
     def radius(self, scales: dict[str, float] | float = 1.0) -> Realizability:
         """The worst spectral radius with the feedback gains scaled: one factor for
-        all of them, or one per key (missing keys: 1)."""
+        all of them, or one per key (missing keys: 1).
+
+        States the loop keeps exactly constant (the held θ̂ and F_est, the observer's
+        initial momentum) are left out: each is an eigenvalue of exactly one that only
+        shifts the equilibrium, never a growing mode (decisions §14)."""
         if not isinstance(scales, dict):
             scales = dict.fromkeys(self.slopes, float(scales))
         unknown = [k for k, v in scales.items() if v != 1.0 and k not in self.slopes]
         if unknown:
             raise ValueError(f"no slope for {unknown}: linearize with the rescaled laws")
-        k_a = scales.get(self.acceleration_key, 1.0) if self.acceleration_key else 1.0
         worst, when = 0.0, None
+        for k in range(len(self.postures)):
+            radius = self._radius_at(k, scales)
+            if not radius <= worst:  # NaN counts as the worst
+                worst, when = radius, self.postures[k][0]
+        return Realizability(worst, when, self.period)
+
+    def _radius_at(self, k: int, scales: dict[str, float]) -> float:
+        _, Phi, Gamma, law = self.postures[k]
+        for key, factor in scales.items():
+            if factor != 1.0:
+                law = law.plus(factor - 1.0, self.slopes[key][k])
+        k_a = scales.get(self.acceleration_key, 1.0) if self.acceleration_key else 1.0
+        A = sampled_loop_matrix(
+            Phi, Gamma, law, self.gain * k_a, self.period, self.sensors, self.delay, self.alpha
+        )
+        return _spectral_radius(A)
+
+    def _passing(self, scales: dict[str, float] | float) -> float:
+        """For the searches: 0.0 if the loop passes at these scales, else 2.0, the
+        posture that failed last tried first (a failure then costs one posture)."""
+        if not isinstance(scales, dict):
+            scales = dict.fromkeys(self.slopes, float(scales))
+        order = self._order
+        for i, k in enumerate(list(order)):
+            if not self._radius_at(k, scales) <= 1.0 + TOLERANCE:
+                order.insert(0, order.pop(i))
+                return 2.0
+        return 0.0
+
+    @property
+    def _order(self) -> list[int]:
+        if len(self._search_order) != len(self.postures):
+            self._search_order[:] = range(len(self.postures))
+        return self._search_order
+
+    def scaled(self, scales: dict[str, float]) -> Linearization:
+        """This loop with the feedback gains scaled by ``scales`` (per key), its slopes
+        per unit of the new scale: the linearization of the rescaled law, without
+        evaluating it again."""
+        scales = {k: float(v) for k, v in scales.items() if v != 1.0}
+        if any(k not in self.slopes for k in scales):
+            raise ValueError(f"no slope for {sorted(set(scales) - set(self.slopes))}")
+        postures = []
         for k, (label, Phi, Gamma, law) in enumerate(self.postures):
             for key, factor in scales.items():
-                if factor != 1.0:
-                    law = law.plus(factor - 1.0, self.slopes[key][k])
-            A = sampled_loop_matrix(
-                Phi, Gamma, law, self.gain * k_a, self.period, self.sensors, self.delay, self.alpha
-            )
-            radius = float(np.max(np.abs(np.linalg.eigvals(A))))
-            if not radius <= worst:  # NaN counts as the worst
-                worst, when = radius, label
-        return Realizability(worst, when, self.period)
+                law = law.plus(factor - 1.0, self.slopes[key][k])
+            postures.append((label, Phi, Gamma, law))
+        slopes = {
+            key: [_times(s, scales.get(key, 1.0)) for s in per] for key, per in self.slopes.items()
+        }
+        k_a = scales.get(self.acceleration_key, 1.0) if self.acceleration_key else 1.0
+        return dataclasses.replace(self, postures=postures, gain=self.gain * k_a, slopes=slopes)
+
+    def with_slopes(self, halved: dict[str, Controller]) -> Linearization:
+        """This loop with the slopes of the keys of ``halved`` (the same law with that
+        gain halved) added, evaluated at the same points."""
+        slopes = dict(self.slopes)
+        for key, half in halved.items():
+            if key in slopes:
+                continue
+            half = _batched(self.robot, half, self._rows())
+            slopes[key] = [
+                _slope(law, _jacobians(self.robot, half, *point, self.switching))
+                for (*_, law), point in zip(self.postures, self.points, strict=True)
+            ]
+        return dataclasses.replace(self, slopes=slopes)
+
+    def _rows(self) -> int:
+        nz = self.postures[0][3].w_z.shape[1] if self.postures else 0
+        return 1 + 2 * (2 * self.gain.shape[0] + nz)
 
     @property
     def feedback(self) -> bool:
@@ -311,31 +424,56 @@ class Linearization:
     def gain_margin(self, high: float = 1e4) -> float:
         """The largest common factor on the feedback gains that still passes (below
         one: the gains as they are fail; 0: even 1e-4 of them fails)."""
-        return largest_scale(lambda s: self.radius(s).radius, high=high)
+        return largest_scale(self._passing, high=high)
 
-    def nearest(self, margin: float = 2.0, points: int = 25) -> dict[str, float]:
-        """The per-key factors nearest the gains as they are (in log distance) whose
-        loop still passes with every gain ``margin`` times larger."""
+    def frontier(self, margin: float = 2.0, points: int = 25) -> list[dict[str, float]]:
+        """Per-key factors that pass with every gain ``margin`` times larger, each the
+        largest second factor for a first on a log grid, nearest the gains as they are
+        (in log distance) first."""
         keys = list(self.slopes)
         if not keys:
-            return {}
+            return []
         if len(keys) == 1:
-            return {keys[0]: largest_scale(lambda s: self.radius(s * margin).radius)}
+            a = largest_scale(lambda s: self._passing(s * margin))
+            return [{keys[0]: a}] if a > 0 else []
         first, second = keys[0], keys[1]
-        best, best_distance = None, math.inf
+        found = []
         for log_a in np.linspace(math.log(1e-4), 0.0, points):
             a = math.exp(log_a)
 
             def radius_at(b, a=a):
-                return self.radius({first: a * margin, second: b * margin}).radius
+                return self._passing({first: a * margin, second: b * margin})
 
             b = largest_scale(radius_at)
-            if b <= 0:
-                continue
-            distance = log_a**2 + math.log(b) ** 2
-            if distance < best_distance:
-                best, best_distance = {first: a, second: b}, distance
-        return best or dict.fromkeys(keys, 0.0)
+            if b > 0:
+                found.append((log_a**2 + math.log(b) ** 2, {first: a, second: b}))
+        return [scales for _, scales in sorted(found, key=lambda item: item[0])]
+
+    def nearest(self, margin: float = 2.0, points: int = 25) -> dict[str, float]:
+        """The per-key factors nearest the gains as they are (in log distance) whose
+        loop still passes with every gain ``margin`` times larger."""
+        found = self.frontier(margin, points)
+        return found[0] if found else dict.fromkeys(self.slopes, 0.0)
+
+
+def _times(j: LawJacobians, factor: float) -> LawJacobians:
+    """A slope per unit of a scale ``factor`` times larger (torque part only)."""
+    return LawJacobians(factor * j.w_x, factor * j.w_v, factor * j.w_z, j.z_x, j.z_v, j.z_z, j.z_u)
+
+
+def _spectral_radius(A: np.ndarray) -> float:
+    """max |eig(A)|, the states A keeps exactly constant (a row of the identity)
+    left out: their eigenvalue is exactly one and they feed the others only as a
+    constant input."""
+    n = A.shape[0]
+    constant = np.all(np.eye(n) == A, axis=1)
+    keep = ~constant
+    if not keep.any():
+        return 1.0
+    sub = A[np.ix_(keep, keep)]
+    if not np.all(np.isfinite(sub)):
+        return math.nan
+    return float(np.max(np.abs(np.linalg.eigvals(sub))))
 
 
 def _postures(robot, controller, reference, duration, q0, dq0, samples):
@@ -361,6 +499,85 @@ def _postures(robot, controller, reference, duration, q0, dq0, samples):
     return postures
 
 
+_CACHE: OrderedDict = OrderedDict()
+_CACHE_SIZE = 16
+
+
+def clear_cache() -> None:
+    """Forget the linearizations kept in this process."""
+    _CACHE.clear()
+
+
+def _fingerprint(models, damping, controller, postures, period, sensors, delay, alpha):
+    """What a linearization depends on apart from the feedback gains, as a hashable
+    key (None when the law's configuration cannot be read)."""
+    config = getattr(controller, "config", None)
+    if config is None or not dataclasses.is_dataclass(config):
+        return None
+    digest = hashlib.sha1()
+
+    def add(value):
+        if isinstance(value, np.ndarray) or (
+            isinstance(value, (list, tuple))
+            and value
+            and all(isinstance(v, (int, float, np.floating)) for v in value)
+        ):
+            digest.update(np.ascontiguousarray(value, dtype=float).tobytes())
+        else:
+            digest.update(repr(value).encode())
+
+    add(type(controller).__module__ + "." + type(controller).__qualname__)
+    for f in dataclasses.fields(config):
+        if f.name not in FEEDBACK_GAINS:
+            digest.update(f.name.encode())
+            add(getattr(config, f.name))
+    for model in models:  # the plant's and the robot's (the law's own is built from it)
+        for i in range(1, model.njoints):
+            add(model.inertias[i].toDynamicParameters())
+            add(model.jointPlacements[i].homogeneous)
+            add(model.joints[i].shortname())
+        add(np.asarray(model.armature))
+    add(damping)
+    for label, t, ref, q, dq, ddq, z in postures:
+        add((label, t))
+        for a in (ref, q, dq, ddq, z):
+            add(np.asarray(a))
+    add((period, repr(sensors), delay, alpha))
+    return digest.hexdigest()
+
+
+def _uniform_factors(new: dict[str, np.ndarray], old: dict[str, np.ndarray]):
+    """Per key the factor f with new = f old, or None if some key is not such a
+    multiple."""
+    if set(new) != set(old):
+        return None
+    factors = {}
+    for key, value in new.items():
+        base = np.asarray(old[key], dtype=float)
+        value = np.asarray(value, dtype=float)
+        if not np.any(base):
+            if np.any(value):
+                return None
+            factors[key] = 1.0
+            continue
+        i = int(np.argmax(np.abs(base)))
+        f = float(value[i] / base[i])
+        if not np.allclose(value, f * base, rtol=1e-12, atol=0.0):
+            return None
+        factors[key] = f
+    return factors
+
+
+def feedback_gains(controller: Controller) -> dict[str, np.ndarray]:
+    """The law's feedback gains by scenario key (K for slotine-li is its Kp)."""
+    gains = {}
+    for key, attribute in (("Kp", "Kp"), ("Kp", "K"), ("KD", "KD"), ("Kd", "Kd")):
+        value = getattr(controller, attribute, None)
+        if value is not None and key not in gains:
+            gains[key] = np.asarray(value, dtype=float)
+    return gains
+
+
 def linearize(
     robot,
     controller: Controller,
@@ -376,44 +593,85 @@ def linearize(
     halved: dict[str, Controller] | None = None,
     acceleration_key: str | None = None,
     samples: int = 21,
+    model=None,
 ) -> Linearization:
     """The sampled loop linearized at the initial states and along the reference.
 
+    A linearization is kept in the process, by everything it depends on but the
+    feedback gains: the same loop with its gains scaled (the refusal's search, the
+    defaults scaled to what passes) is read from it through its slopes.
+
     Args:
-        robot: The arm; its model is the plant's (``damping``: its viscous friction,
-            the URDF's by default).
+        robot: The arm (sizes, coordinates).
         controller: The law (its current gains and initial state).
         reference: The desired motion; postures at ``samples`` times over ``duration``.
         period: Controller period T [s].
         sensors, actuators: The encoder pipeline and the delay.
         acceleration_cutoff: Cut-off of the acceleration estimate [Hz].
         q0, dq0: Initial states (B, nq), (B, nv), also checked; None: none.
+        damping: The plant's viscous friction (nv,) [N m s/rad]; the URDF's by default.
         halved: Per feedback-gain key, the same law with that gain halved: gives
             the Jacobians' slope in its scale, for :meth:`Linearization.radius` at
             other scales.
         acceleration_key: The key whose scale also scales K_a (``KD``).
+        model: The plant's Pinocchio model (a payload, say); the robot's by default.
     """
+    model = robot.model if model is None else model
     damping = np.asarray(robot.damping if damping is None else damping, dtype=float)
     alpha = 1.0 - math.exp(-2.0 * math.pi * acceleration_cutoff * period)
     halved = halved or {}
+    chosen = _postures(robot, controller, reference, duration, q0, dq0, samples)
+    key = _fingerprint(
+        (model, robot.model), damping, controller, chosen, period, sensors, actuators.delay, alpha
+    )
+    gains = feedback_gains(controller)
+    cached = _CACHE.get(key) if key is not None else None
+    if cached is not None:
+        _CACHE.move_to_end(key)
+        old_gains, loop = cached
+        factors = _uniform_factors(gains, old_gains)
+        if factors is not None and all(f == 1.0 or k in loop.slopes for k, f in factors.items()):
+            loop = loop.with_slopes(halved).scaled(factors)
+            _CACHE[key] = (gains, loop)  # the slopes it has now, at these gains
+            return dataclasses.replace(
+                loop,
+                slopes={k: v for k, v in loop.slopes.items() if k in halved},
+                acceleration_key=acceleration_key,
+            )
+    switching = tuple(getattr(controller, "switching_parts", ()))
+    nz = controller.layout.size if hasattr(controller, "layout") else 0
+    batched = _batched(robot, controller, 1 + 2 * (2 * robot.nv + nz))
     postures: list = []
-    slopes: dict[str, list] = {key: [] for key in halved}
-    for label, t, ref, q, dq, ddq, z in _postures(
-        robot, controller, reference, duration, q0, dq0, samples
-    ):
+    points: list = []
+    for label, t, ref, q, dq, ddq, z in chosen:
         away = np.where(np.abs(dq) < _AWAY_FROM_REST, _AWAY_FROM_REST, dq)
         ref = ref.copy()
         ref[1] = away  # the motion through the posture moves with it: S stays zero
         x = robot.coordinates(q)
-        Phi, Gamma, tau = _plant_map(robot.model, damping, q, dq, ddq, period)
-        law = _jacobians(robot, controller, t, ref, x, away, z, tau)
-        postures.append((label, Phi, Gamma, law))
-        for key, half in halved.items():
-            slopes[key].append(_slope(law, _jacobians(robot, half, t, ref, x, away, z, tau)))
+        Phi, Gamma, _ = _plant_map(model, damping, q, dq, ddq, period)
+        point = (t, ref, x, away, z)
+        postures.append((label, Phi, Gamma, _jacobians(robot, batched, *point, switching)))
+        points.append(point)
     gain = np.asarray(controller.acceleration_gain, dtype=float)
-    return Linearization(
-        postures, gain, period, sensors, actuators.delay, alpha, slopes, acceleration_key
+    loop = Linearization(
+        postures,
+        gain,
+        period,
+        sensors,
+        actuators.delay,
+        alpha,
+        {},
+        acceleration_key,
+        points,
+        robot,
+        switching,
     )
+    loop = loop.with_slopes(halved)
+    if key is not None:
+        _CACHE[key] = (gains, loop)
+        while len(_CACHE) > _CACHE_SIZE:
+            _CACHE.popitem(last=False)
+    return loop
 
 
 def _slope(full: LawJacobians, half: LawJacobians) -> LawJacobians:
@@ -485,8 +743,6 @@ def assess(experiment, margin: float = 2.0) -> Assessment:
     """Judge the feedback gains of an experiment's law at its ``control_dt``, with its
     sensors and actuators: radius, gain margin, and the nearest gains that pass with
     ``margin`` in hand (:meth:`Linearization.nearest`)."""
-    from .lockstep import feedback_gains
-
     robot, controller, settings = experiment.robot, experiment.controller, experiment.settings
     period = settings.dt * settings.control_every
     gains = {k: v for k, v in feedback_gains(controller).items() if np.any(v)}
@@ -505,6 +761,7 @@ def assess(experiment, margin: float = 2.0) -> Assessment:
         experiment.plant.damping,
         {k: experiment.rescaled_controller({k: 0.5}) for k in gains},
         key_a,
+        model=experiment.plant.model,
     )
     verdict = loop.radius()
     if not loop.feedback:
