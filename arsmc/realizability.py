@@ -48,10 +48,12 @@ from .sensors import Actuators, Sensors
 __all__ = [
     "FEEDBACK_GAINS",
     "Assessment",
+    "Confirmation",
     "Linearization",
     "Realizability",
     "assess",
     "clear_cache",
+    "confirm",
     "feedback_gains",
     "largest_scale",
     "linearize",
@@ -63,11 +65,16 @@ TOLERANCE = 1e-6
 """A radius up to 1 + TOLERANCE passes (a law without feedback leaves the plant's
 double integrator at exactly one)."""
 
+RUN_MARGIN = 1.25
+"""A proposal must run with its gains as proposed and divided by this (the run fails
+at too small gains: a large error outlasts them and the adaptation runs away)."""
+
 FEEDBACK_GAINS = ("Kp", "KD", "Kd")
 """The gain keys a refusal scales down to find what passes."""
 
 _STEP = 1e-6
 _JUMP = 1.0  # [units of w or dz per unit of the input]: a jump of h * _JUMP is no jump
+_FRONTIER_STEPS = 12  # bisections in log s: within 0.02 %, on the passing side
 _AWAY_FROM_REST = 1e-3  # linearize off dq = 0, where Coulomb columns switch sign
 
 
@@ -221,7 +228,7 @@ def _batched(robot, controller: Controller, rows: int) -> Controller:
         return controller
     config = getattr(controller, "config", None)
     try:
-        copy = type(controller)(robot, config, batch=rows)  # type: ignore[call-arg]
+        copy = type(controller)(robot, config, batch=rows)  # type: ignore[call-arg, arg-type]
     except Exception:  # a law from outside with another constructor
         return controller
     if getattr(controller, "projection", None) is not None:
@@ -291,9 +298,9 @@ def _jacobians(robot, controller: Controller, t, ref, x, dq, z, switching=()) ->
         z_u[controller.layout.slices[controller.torque_input]] = np.eye(nv)
     law = LawJacobians(w_x, w_v, w_z, z_x, z_v, z_z, z_u)
     for part in switching:
-        held = controller.layout.slices[part]
+        part_rows = controller.layout.slices[part]
         for block in (law.z_x, law.z_v, law.z_z, law.z_u):
-            block[held] = 0.0
+            block[part_rows] = 0.0
     return law
 
 
@@ -401,8 +408,8 @@ class Linearization:
                 continue
             half = _batched(self.robot, half, self._rows())
             slopes[key] = [
-                _slope(law, _jacobians(self.robot, half, *point, self.switching))
-                for (*_, law), point in zip(self.postures, self.points, strict=True)
+                _slope(law, _jacobians(self.robot, half, t, ref, x, v, z, self.switching))
+                for (*_, law), (t, ref, x, v, z) in zip(self.postures, self.points, strict=True)
             ]
         return dataclasses.replace(self, slopes=slopes)
 
@@ -434,7 +441,7 @@ class Linearization:
         if not keys:
             return []
         if len(keys) == 1:
-            a = largest_scale(lambda s: self._passing(s * margin))
+            a = largest_scale(lambda s: self._passing(s * margin), steps=_FRONTIER_STEPS)
             return [{keys[0]: a}] if a > 0 else []
         first, second = keys[0], keys[1]
         found = []
@@ -444,7 +451,7 @@ class Linearization:
             def radius_at(b, a=a):
                 return self._passing({first: a * margin, second: b * margin})
 
-            b = largest_scale(radius_at)
+            b = largest_scale(radius_at, steps=_FRONTIER_STEPS)
             if b > 0:
                 found.append((log_a**2 + math.log(b) ** 2, {first: a, second: b}))
         return [scales for _, scales in sorted(found, key=lambda item: item[0])]
@@ -716,6 +723,33 @@ def largest_scale(
 
 
 @dataclass(frozen=True)
+class Confirmation:
+    """Gains run once, nonlinear and sampled, under the scenario's own conditions (its
+    initial state, disturbance, friction, sensors and delay): what a small-signal test
+    cannot see (a large initial error, the sign-switching adaptation) shows here.
+
+    Attributes:
+        gains: The feedback gains run, by scenario key.
+        diverged_at: When the run diverged [s]; None if it ran to its end.
+        tail_error: max |e| per joint over the second half of the run (None if it
+            diverged) [rad or m].
+        duration: Simulated time [s].
+        smaller_diverged_at: When the same run with the gains divided by
+            :data:`RUN_MARGIN` diverged [s] (None: it ran, or it was not tried).
+    """
+
+    gains: dict[str, np.ndarray]
+    diverged_at: float | None
+    tail_error: np.ndarray | None
+    duration: float
+    smaller_diverged_at: float | None = None
+
+    @property
+    def runs(self) -> bool:
+        return self.diverged_at is None and self.smaller_diverged_at is None
+
+
+@dataclass(frozen=True)
 class Assessment:
     """A law's gains judged for a sampled loop.
 
@@ -727,8 +761,12 @@ class Assessment:
             gains pass with that margin; < 1: they fail; None for a law without
             feedback).
         nearest: Per key, the gains nearest these (log distance) that pass with every
-            gain ``margin`` times larger; None when the gains already do.
+            gain ``margin`` times larger and, when confirmed, also run; None when the
+            gains already do, or when no such gains run.
         margin: The factor ``nearest`` keeps in hand.
+        confirmation: The run of the proposal (``nearest``, or the gains as they are
+            when they pass with ``margin``); None if not confirmed.
+        rejected: The runs of nearer gains that passed the linear test and diverged.
     """
 
     law: str
@@ -737,12 +775,70 @@ class Assessment:
     gain_margin: float | None
     nearest: dict[str, np.ndarray] | None
     margin: float
+    confirmation: Confirmation | None = None
+    rejected: tuple[Confirmation, ...] = ()
 
 
-def assess(experiment, margin: float = 2.0) -> Assessment:
+class _DivergedError(Exception):
+    """Raised by :class:`_StopAtDivergence` to end a run whose every run diverged."""
+
+
+class _StopAtDivergence:
+    """A progress callback (the run loops' protocol: ``attach``, ``every``) that ends
+    the run once every run of its batch has diverged: nothing after it is read."""
+
+    every = 50
+
+    def __init__(self) -> None:
+        self.recorder = None
+
+    def attach(self, recorder) -> None:
+        self.recorder = recorder
+
+    def __call__(self, step: int, steps: int) -> None:
+        if self.recorder is not None and np.all(np.isfinite(self.recorder.diverged_at)):
+            raise _DivergedError
+
+
+def confirm(experiment, scales: dict[str, float] | None = None) -> Confirmation:
+    """Run the experiment once with its feedback gains scaled by ``scales`` (per key)
+    and say whether it diverged (its linearization is read from the process's store
+    and the run stops where it diverges, so the run costs what the run costs)."""
+    import warnings
+
+    from .simulation import to_result
+
+    scales = {k: v for k, v in (scales or {}).items() if v != 1.0}
+    controller = experiment.rescaled_controller(scales) if scales else experiment.controller
+    trial = dataclasses.replace(experiment, controller=controller)
+    gains = {k: v for k, v in feedback_gains(controller).items() if np.any(v)}
+    duration = trial.settings.duration
+    watch = _StopAtDivergence()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            trajectory = trial.run(watch)
+        except _DivergedError:
+            at = float(np.min(watch.recorder.diverged_at))  # type: ignore[attr-defined]
+            return Confirmation(gains, at, None, duration)
+        result = to_result(trial, trajectory)
+    at = float(np.min(trajectory.diverged_at))
+    if math.isfinite(at) or result.status == "diverged":
+        return Confirmation(gains, at, None, duration)
+    tail = np.asarray(result.metrics["max_abs_error_tail"], dtype=float)
+    return Confirmation(gains, None, tail, duration)
+
+
+def assess(
+    experiment, margin: float = 2.0, confirmed: bool = False, candidates: int = 25
+) -> Assessment:
     """Judge the feedback gains of an experiment's law at its ``control_dt``, with its
     sensors and actuators: radius, gain margin, and the nearest gains that pass with
-    ``margin`` in hand (:meth:`Linearization.nearest`)."""
+    ``margin`` in hand (:meth:`Linearization.frontier`).
+
+    With ``confirmed``, a proposal must also run: the frontier's gains are run
+    (:func:`confirm`) nearest first until one does not diverge; the nearer ones that
+    diverged are reported in ``rejected``."""
     robot, controller, settings = experiment.robot, experiment.controller, experiment.settings
     period = settings.dt * settings.control_every
     gains = {k: v for k, v in feedback_gains(controller).items() if np.any(v)}
@@ -764,18 +860,54 @@ def assess(experiment, margin: float = 2.0) -> Assessment:
         model=experiment.plant.model,
     )
     verdict = loop.radius()
+    law = experiment.info["controller"]
     if not loop.feedback:
-        return Assessment(experiment.info["controller"], gains, verdict, None, None, margin)
+        return Assessment(law, gains, verdict, None, None, margin)
     factor = loop.gain_margin()
-    nearest = None
-    if factor < margin:
-        scales = loop.nearest(margin)
+    if factor >= margin:
+        run = _confirmed(experiment, dict.fromkeys(gains, 1.0)) if confirmed else None
+        return Assessment(law, gains, verdict, factor, None, margin, run)
+    frontier = loop.frontier(margin, candidates)
+    if not confirmed:
+        scales = frontier[0] if frontier else dict.fromkeys(gains, 0.0)
         nearest = {k: gains[k] * scales[k] for k in gains}
-    return Assessment(experiment.info["controller"], gains, verdict, factor, nearest, margin)
+        return Assessment(law, gains, verdict, factor, nearest, margin)
+    rejected: list[Confirmation] = []
+    for scales in frontier:
+        scales = {k: _cut(v) for k, v in scales.items()}  # printable, and still passing
+        run = _confirmed(experiment, scales)
+        if run.runs:
+            nearest = {k: gains[k] * scales[k] for k in gains}
+            return Assessment(law, gains, verdict, factor, nearest, margin, run, tuple(rejected))
+        rejected.append(run)
+    return Assessment(law, gains, verdict, factor, None, margin, None, tuple(rejected))
+
+
+def _confirmed(experiment, scales: dict[str, float]) -> Confirmation:
+    """:func:`confirm` at these scales and, if that runs, at scales :data:`RUN_MARGIN`
+    times smaller."""
+    run = confirm(experiment, scales)
+    if run.runs:
+        below = confirm(experiment, {k: v / RUN_MARGIN for k, v in scales.items()})
+        run = dataclasses.replace(run, smaller_diverged_at=below.diverged_at)
+    return run
+
+
+def _cut(value: float, digits: int = 3) -> float:
+    """``value`` cut (not rounded) to ``digits`` significant digits."""
+    if value <= 0 or not math.isfinite(value):
+        return value
+    scale = 10.0 ** (digits - 1 - math.floor(math.log10(value)))
+    return math.floor(value * scale) / scale
 
 
 def assess_defaults(
-    robot: str, control_dt: float, overrides=(), laws=None, margin: float = 2.0
+    robot: str,
+    control_dt: float,
+    overrides=(),
+    laws=None,
+    margin: float = 2.0,
+    confirmed: bool = False,
 ) -> list[Assessment]:
     """:func:`assess` for each law's default gains on ``robot`` at ``control_dt`` [s]
     (the ``arsmc`` law with its observer: a sampled loop has no oracle). ``overrides``:
@@ -801,5 +933,5 @@ def assess_defaults(
         scenario = resolve(apply_overrides(data, list(overrides)))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            results.append(assess(build(scenario), margin))
+            results.append(assess(build(scenario), margin, confirmed))
     return results

@@ -8,6 +8,7 @@ run stable and 8 diverges; the paper's K_p with K_D = 0 diverges at 1 kHz and ru
 
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -140,6 +141,7 @@ def test_gains_command_prints_each_law_with_its_margin(capsys):
                 "computed-torque",
                 "--law",
                 "none",
+                "--no-run",
             ]
         )
         == 0
@@ -155,28 +157,99 @@ def test_gains_command_prints_each_law_with_its_margin(capsys):
 
 
 def test_the_digital_reproduction_uses_the_proposed_gains():
-    """scenarios/paper_digital.toml carries the gains `arsmc gains` proposes for its
-    loop (nearest the paper's, a factor 2 in hand), cut to three digits."""
-    from arsmc.lockstep import _round_down
+    """scenarios/paper_digital.toml and panda_digital.toml carry the gains `arsmc gains`
+    proposes for their loop, cut to three digits: nearest the defaults, passing the
+    linearized loop with a factor in hand, and running (nonlinear, sampled, under the
+    scenario's own disturbance and initial error) as proposed and 1.25 times smaller.
+    On the paper's arm no gains do that with a factor 2 (every candidate diverges: K_p
+    too small for the paper's disturbance); the file uses a factor 1.5."""
     from arsmc.realizability import assess
-    from arsmc.scenario import load_scenario
+    from arsmc.reproduction.digital_rows import DIGITAL_RUNS
+    from arsmc.scenario import apply_overrides, load_scenario
+    from arsmc.simulation import build
 
-    scenario = load_scenario(Path(__file__).parents[1] / "scenarios" / "paper_digital.toml")
-    shipped = dict(scenario["controller"])
-    proposal = assess(build(scenario)).nearest  # judged at the shipped gains...
-    assert proposal is None or all(
-        np.all(v <= np.asarray(shipped[k]) * 1.001) for k, v in proposal.items()
-    )
-    paper = load_scenario(
-        None,
-        [
-            "controller.estimator=observer",
-            "simulator.mode=sampled",
-            "sensors.counts_per_revolution=131072",
-            "sensors.velocity=difference",
-            "actuators.delay=1",
-        ],
-    )
-    nearest = assess(build(paper)).nearest  # ...and from the paper's gains
+    folder = Path(__file__).parents[1] / "scenarios"
+    loop = [
+        "controller.estimator=observer",
+        "simulator.mode=sampled",
+        "sensors.counts_per_revolution=131072",
+        "sensors.velocity=difference",
+        "actuators.delay=1",
+    ]
+    paper = build(load_scenario(None, loop))
+    with_two = assess(paper, 2.0, confirmed=True)
+    assert with_two.nearest is None and len(with_two.rejected) >= 10
+    assert not any(run.runs for run in with_two.rejected)
+    with_one_and_a_half = assess(paper, 1.5, confirmed=True)
+    run = with_one_and_a_half.confirmation
+    assert run is not None and run.runs and run.duration == 20.0
+    _is_cut(with_one_and_a_half.nearest, load_scenario(folder / "paper_digital.toml"))
+
+    panda = DIGITAL_RUNS[1]
+    plant = [o for o in panda.file_overrides if not o.startswith("controller.K")]
+    proposal = assess(build(resolve(apply_overrides({}, plant))), 2.0, confirmed=True)
+    assert proposal.confirmation is not None and proposal.confirmation.runs
+    _is_cut(proposal.nearest, load_scenario(folder / "panda_digital.toml"))
+
+
+def _is_cut(proposal, scenario):
+    """The scenario's gains are the proposal's cut (down) to three digits."""
     for key in ("Kp", "KD"):
-        assert [_round_down(x) for x in nearest[key]] == shipped[key], key
+        shipped, proposed = np.asarray(scenario["controller"][key]), proposal[key]
+        assert np.all(shipped <= proposed * (1 + 1e-9)), key
+        assert np.all(shipped >= proposed * (1 - 1e-2)), key
+
+
+def _law(nv, nz, w_x=0.0, w_v=0.0, w_z=None, z_x=None, z_z=None):
+    return LawJacobians(
+        np.full((nv, nv), w_x),
+        np.full((nv, nv), w_v),
+        np.zeros((nv, nz)) if w_z is None else w_z,
+        np.zeros((nz, nv)) if z_x is None else z_x,
+        np.zeros((nz, nv)),
+        np.zeros((nz, nz)) if z_z is None else z_z,
+        np.zeros((nz, nv)),
+    )
+
+
+def test_neutral_states_do_not_refuse_and_growing_ones_do():
+    """A state the loop keeps exactly constant (a held estimate that only offsets the
+    torque) and an integrator of e the law does not feed back are neutral: the radius
+    is that of the rest. The same integrator fed back with the wrong sign grows and is
+    refused."""
+    from arsmc.realizability import _spectral_radius
+
+    T, M, Kp, Kd = 1e-3, 1.0, 100.0, 20.0
+    Phi = np.array([[1.0, T], [0.0, 1.0]])
+    Gamma = np.array([[T * T / (2 * M)], [T / M]])
+    ideal = Sensors(resolution=np.zeros(1), position_noise=np.zeros(1))
+    loop = partial(sampled_loop_matrix, Phi, Gamma, gain=np.zeros(1), period=T)
+
+    def radius(law):
+        return _spectral_radius(loop(law, sensors=ideal, delay=0, alpha=0.5))
+
+    pd = radius(_law(1, 0, -Kp, -Kd))
+    assert pd < 1.0 - 1e-3
+    held = radius(_law(1, 1, -Kp, -Kd, w_z=np.array([[-1.0]])))  # constant, feeds τ
+    assert held == pytest.approx(pd, abs=1e-12)
+    unfed = radius(_law(1, 1, -Kp, -Kd, z_x=np.array([[1.0]])))  # ∫e, not fed back
+    assert unfed == pytest.approx(1.0, abs=1e-12)
+    wrong = radius(_law(1, 1, -Kp, -Kd, w_z=np.array([[+50.0]]), z_x=np.array([[1.0]])))
+    assert wrong > 1.0 + 1e-4
+
+
+def test_computed_torque_on_panda_at_1khz_is_accepted_and_runs():
+    """Computed torque with K_p = 100, K_d = 20 on the exact model of panda at 1 kHz
+    (the task of benchmarks/bench_peers.py) passes the check with room (radius about
+    0.99 = exp(-10 T), the error dynamics' own pole), and the sampled run tracks."""
+    scenario = {
+        "robot": {"source": "panda"},
+        "controller": {"name": "computed-torque", "model_error": 1.0, "Kp": 100.0, "Kd": 20.0},
+        "simulator": {"mode": "sampled", "control_dt": 1e-3, "duration": 1.0},
+    }
+    radius = _radius(resolve(scenario))
+    assert radius == pytest.approx(np.exp(-10e-3), abs=2e-3)
+    result = simulate(scenario)  # realizability = "error": a refusal raises
+    assert result.status == "ok"
+    # the start's error decays as (1 + 10 t) e^(-10 t): about 4 % of it is left at 0.5 s
+    assert max(result.metrics["max_abs_error_tail"]) < 5e-3

@@ -2,10 +2,15 @@
 
 Case (a) and panda run as a robot would run them: 1 kHz, sign(E) from the momentum
 observer (a robot has no oracle), 2^17-count encoders, velocity by finite difference of
-the encoder, one period of computation delay, with the gains nearest the defaults that
-this sampled loop realizes with a factor 2 in hand (``arsmc gains``; a test checks the
-shipped files carry them). The paper claims nothing for a digital loop: the rows report
-what the law gives, judged by the rule of the others.
+the encoder, one period of computation delay, with the gains the project proposes for
+that loop (``arsmc gains``): the nearest the defaults that pass the linearized loop
+with a factor in hand AND run, nonlinear and sampled, under the scenario's own
+conditions, as proposed and 1.25 times smaller (a test checks the shipped files carry
+them). On panda the factor is 2. On the paper's arm no gains pass with 2 in hand and
+run (the nearest diverge between 0.4 and 2.8 s: too little K_p for the paper's 500 N m
+disturbance); with 1.5 in hand K_p = (58.4, 29.2), K_D = (0.168, 0.0784) run. The
+paper claims nothing for a digital loop: the rows report what the law gives, judged
+by the rule of the others.
 """
 
 from __future__ import annotations
@@ -31,15 +36,15 @@ DIGITAL_RUNS: tuple[ReproductionRun, ...] = (
     ReproductionRun(
         "digital_paper",
         "case (a) on a digital controller (1 kHz, observer, 2^17 encoders, finite "
-        "difference, one period of delay, realizable gains)",
+        "difference, one period of delay, the proposed gains: 1.5x in hand, they run)",
         "a",
         "paper_digital.toml",
-        (*_LOOP, "controller.Kp=[27.2, 13.6]", "controller.KD=[0.197, 0.092]"),
+        (*_LOOP, "controller.Kp=[58.4, 29.2]", "controller.KD=[0.168, 0.0784]"),
     ),
     ReproductionRun(
         "digital_panda",
-        "panda on a digital controller (the same loop, realizable gains, the disturbance "
-        "and friction of panda_sinusoid.toml)",
+        "panda on a digital controller (the same loop, the proposed gains: 2x in hand, "
+        "they run; the disturbance and friction of panda_sinusoid.toml)",
         "",
         "panda_digital.toml",
         (
@@ -50,7 +55,8 @@ DIGITAL_RUNS: tuple[ReproductionRun, ...] = (
             "plant.disturbance_omega=3.0",
             "plant.disturbance_phase=0.0",
             *_LOOP,
-            "controller.Kp=[4.17, 97.3, 2.9, 21.6, 1.42, 1.86, 0.281]",
+            "controller.Kp=[5.22, 23.1, 3.81, 5.62, 0.433, 0.4, 0.0599]",
+            "controller.KD=[0.00146, 0.00146, 0.00146, 0.00146, 0.00146, 0.00146, 0.00146]",
         ),
     ),
 )
@@ -75,8 +81,9 @@ def digital_claims(claim_type, bound, bound_text):
         claim_type(
             "digital_paper",
             "On a digital controller (1 kHz, observer, 2^17-count encoders, finite-difference "
-            "velocity, one period of delay) with the gains nearest the paper's that the "
-            "sampled loop realizes, case (a) keeps the error in the ultimate bound.",
+            "velocity, one period of delay) with the gains the project proposes nearest the "
+            "paper's (they pass the linearized loop with 1.5x in hand and run), case (a) "
+            "keeps the error in the ultimate bound.",
             "project check (no claim of the paper)",
             bound_text,
             ("digital_paper",),
@@ -84,9 +91,9 @@ def digital_claims(claim_type, bound, bound_text):
         ),
         claim_type(
             "digital_panda",
-            "The same digital controller on panda (its realizable gains, a sum-of-sines "
-            "disturbance and Coulomb friction) keeps every joint within the paper's looser "
-            "bound.",
+            "The same digital controller on panda (the proposed gains: 2x in hand, they run; "
+            "a sum-of-sines disturbance and Coulomb friction) keeps every joint within the "
+            "paper's looser bound.",
             "project check (no claim of the paper)",
             f"|e_j| <= {bound[0]} rad",
             ("digital_panda",),
