@@ -39,7 +39,7 @@ from .digital import SampledController
 from .errors import ConfigError, RealizabilityError
 from .integrators import integrate_continuous, integrate_sampled
 from .plant import Plant
-from .realizability import feedback_gains, linearize
+from .realizability import ALL, feedback_gains, linearize
 from .recording import Recorder, Trajectory
 from .references import Reference
 from .sensors import Actuators, Sensors, actuators_from, sensors_from
@@ -233,7 +233,9 @@ def sampled_controller(
         )
         factor = 0.0
         if rescale is not None:
-            scaled_loop = loop({k: rescale({k: 0.5}) for k, v in gains.items() if np.any(v)})
+            # every gain scaled together: one slope (decisions §14)
+            keys = [k for k, v in gains.items() if np.any(v)]
+            scaled_loop = loop({ALL: rescale(dict.fromkeys(keys, 0.5))})
             factor = _round_down(scaled_loop.gain_margin(high=1.0))
             if factor > 0:
                 scaled = ", ".join(

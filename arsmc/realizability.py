@@ -46,6 +46,7 @@ from .references import Reference
 from .sensors import Actuators, Sensors
 
 __all__ = [
+    "ALL",
     "FEEDBACK_GAINS",
     "Assessment",
     "Confirmation",
@@ -71,6 +72,10 @@ at too small gains: a large error outlasts them and the adaptation runs away).""
 
 FEEDBACK_GAINS = ("Kp", "KD", "Kd")
 """The gain keys a refusal scales down to find what passes."""
+
+ALL = "*"
+"""The slope key of every feedback gain scaled together (a refusal's search needs no
+more than that one slope)."""
 
 _STEP = 1e-6
 _JUMP = 1.0  # [units of w or dz per unit of the input]: a jump of h * _JUMP is no jump
@@ -340,8 +345,7 @@ class Linearization:
         States the loop keeps exactly constant (the held θ̂ and F_est, the observer's
         initial momentum) are left out: each is an eigenvalue of exactly one that only
         shifts the equilibrium, never a growing mode (decisions §14)."""
-        if not isinstance(scales, dict):
-            scales = dict.fromkeys(self.slopes, float(scales))
+        scales = self._as_scales(scales)
         unknown = [k for k, v in scales.items() if v != 1.0 and k not in self.slopes]
         if unknown:
             raise ValueError(f"no slope for {unknown}: linearize with the rescaled laws")
@@ -352,12 +356,25 @@ class Linearization:
                 worst, when = radius, self.postures[k][0]
         return Realizability(worst, when, self.period)
 
+    def _as_scales(self, scales: dict[str, float] | float) -> dict[str, float]:
+        """One factor for every gain: by the common slope if there is one."""
+        if isinstance(scales, dict):
+            return scales
+        if ALL in self.slopes:
+            return {ALL: float(scales)}
+        return dict.fromkeys(self.slopes, float(scales))
+
+    def _acceleration_scale(self, scales: dict[str, float]) -> float:
+        if ALL in scales:
+            return scales[ALL] if self.acceleration_key else 1.0
+        return scales.get(self.acceleration_key, 1.0) if self.acceleration_key else 1.0
+
     def _radius_at(self, k: int, scales: dict[str, float]) -> float:
         _, Phi, Gamma, law = self.postures[k]
         for key, factor in scales.items():
             if factor != 1.0:
                 law = law.plus(factor - 1.0, self.slopes[key][k])
-        k_a = scales.get(self.acceleration_key, 1.0) if self.acceleration_key else 1.0
+        k_a = self._acceleration_scale(scales)
         A = sampled_loop_matrix(
             Phi, Gamma, law, self.gain * k_a, self.period, self.sensors, self.delay, self.alpha
         )
@@ -366,8 +383,7 @@ class Linearization:
     def _passing(self, scales: dict[str, float] | float) -> float:
         """For the searches: 0.0 if the loop passes at these scales, else 2.0, the
         posture that failed last tried first (a failure then costs one posture)."""
-        if not isinstance(scales, dict):
-            scales = dict.fromkeys(self.slopes, float(scales))
+        scales = self._as_scales(scales)
         order = self._order
         for i, k in enumerate(list(order)):
             if not self._radius_at(k, scales) <= 1.0 + TOLERANCE:
@@ -382,9 +398,9 @@ class Linearization:
         return self._search_order
 
     def scaled(self, scales: dict[str, float]) -> Linearization:
-        """This loop with the feedback gains scaled by ``scales`` (per key), its slopes
-        per unit of the new scale: the linearization of the rescaled law, without
-        evaluating it again."""
+        """This loop with the feedback gains scaled by ``scales`` (per key, or every
+        gain by :data:`ALL`), its slopes per unit of the new scale: the linearization
+        of the rescaled law, without evaluating it again."""
         scales = {k: float(v) for k, v in scales.items() if v != 1.0}
         if any(k not in self.slopes for k in scales):
             raise ValueError(f"no slope for {sorted(set(scales) - set(self.slopes))}")
@@ -393,10 +409,14 @@ class Linearization:
             for key, factor in scales.items():
                 law = law.plus(factor - 1.0, self.slopes[key][k])
             postures.append((label, Phi, Gamma, law))
-        slopes = {
-            key: [_times(s, scales.get(key, 1.0)) for s in per] for key, per in self.slopes.items()
-        }
-        k_a = scales.get(self.acceleration_key, 1.0) if self.acceleration_key else 1.0
+        common = scales.get(ALL)
+        slopes = {}
+        for key, per in self.slopes.items():
+            factor = common if common is not None else scales.get(key, 1.0)
+            if key == ALL and common is None and scales:
+                continue  # the gains no longer scale together from here
+            slopes[key] = [_times(s, factor) for s in per]
+        k_a = self._acceleration_scale(scales)
         return dataclasses.replace(self, postures=postures, gain=self.gain * k_a, slopes=slopes)
 
     def with_slopes(self, halved: dict[str, Controller]) -> Linearization:
@@ -437,7 +457,7 @@ class Linearization:
         """Per-key factors that pass with every gain ``margin`` times larger, each the
         largest second factor for a first on a log grid, nearest the gains as they are
         (in log distance) first."""
-        keys = list(self.slopes)
+        keys = [k for k in self.slopes if k != ALL]
         if not keys:
             return []
         if len(keys) == 1:
@@ -460,7 +480,7 @@ class Linearization:
         """The per-key factors nearest the gains as they are (in log distance) whose
         loop still passes with every gain ``margin`` times larger."""
         found = self.frontier(margin, points)
-        return found[0] if found else dict.fromkeys(self.slopes, 0.0)
+        return found[0] if found else {k: 0.0 for k in self.slopes if k != ALL}
 
 
 def _times(j: LawJacobians, factor: float) -> LawJacobians:
@@ -637,6 +657,14 @@ def linearize(
         _CACHE.move_to_end(key)
         old_gains, loop = cached
         factors = _uniform_factors(gains, old_gains)
+        if factors is not None:
+            moved = {k: f for k, f in factors.items() if f != 1.0}
+            if (
+                ALL in loop.slopes
+                and len(set(moved.values())) == 1
+                and set(moved) == {k for k, v in old_gains.items() if np.any(v)}
+            ):
+                factors = {ALL: next(iter(moved.values()))}  # every gain scaled together
         if factors is not None and all(f == 1.0 or k in loop.slopes for k, f in factors.items()):
             loop = loop.with_slopes(halved).scaled(factors)
             _CACHE[key] = (gains, loop)  # the slopes it has now, at these gains

@@ -1,7 +1,7 @@
 """The digital controller's step on panda with the observer: compiled, Python, and the
 Pinocchio calls it makes.
 
-    python benchmarks/bench_digital.py [--calls N] [--sensors]
+    python benchmarks/bench_digital.py [--calls N] [--sensors] [--rounds R]
 
 Measures, in the same run and interleaved, per call:
 
@@ -17,6 +17,13 @@ Measures, in the same run and interleaved, per call:
 Prints the median and the 99th percentile per call [µs], the share of a 1 kHz period
 that stays free, and the ratios. The target: a median of at most 100 µs (90 % of a
 1 kHz period free), 30 µs aimed at.
+
+Then the realizability check against the run it guards, in the same process, ``R``
+rounds (medians): a 10 s sampled run of panda with the observer and its default gains
+(which the check refuses at 1 kHz and scales, decisions §15), cold (the process's store
+of linearizations emptied): the check (linearization, slopes, the scale search, the
+check of the scaled gains) against the run's loop. The target: the check at most 10 %
+of the run.
 """
 
 from __future__ import annotations
@@ -78,6 +85,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--calls", type=int, default=5000)
     parser.add_argument("--sensors", action="store_true", help="2^17-count encoders, delay 1")
+    parser.add_argument("--rounds", type=int, default=3, help="rounds of the check vs the run")
     args = parser.parse_args()
     scenario = {**SCENARIO, **(REAL_SENSORS if args.sensors else {})}
     with warnings.catch_warnings():
@@ -121,6 +129,35 @@ def main() -> None:
             f"{median / np.median(pin_us):.2f}"
         )
     print(f"  1 kHz period free: {1 - median / 1000:.1%}  (target >= 90 %, median <= 100 µs)")
+    check_against_run(args.rounds)
+
+
+def check_against_run(rounds: int) -> None:
+    """The realizability check of a 10 s panda sampled run against the run's loop."""
+    import warnings
+
+    from arsmc import realizability
+    from arsmc.scenario import resolve
+    from arsmc.simulation import build, realizable_defaults
+
+    given = resolve({**SCENARIO, "simulator": {**SCENARIO["simulator"], "duration": 10.0}})
+    checks, runs = [], []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for _ in range(rounds + 1):  # the first round loads the compiled code
+            realizability.clear_cache()
+            start = time.perf_counter()
+            experiment = realizable_defaults(build(given), given)
+            middle = time.perf_counter()
+            experiment.run()  # its own check reads the store: the loop alone
+            end = time.perf_counter()
+            checks.append(middle - start)
+            runs.append(end - middle)
+    check, run = float(np.median(checks[1:])), float(np.median(runs[1:]))
+    print("\nrealizability check vs the 10 s panda sampled run it guards (cold store)")
+    print(f"  check (build, linearize, scale, recheck)  median {check:6.3f} s")
+    print(f"  run                                       median {run:6.3f} s")
+    print(f"  check / run = {check / run:.1%}  (target <= 10 %)")
 
 
 if __name__ == "__main__":
