@@ -255,10 +255,12 @@ def _jacobians(robot, controller: Controller, t, ref, x, dq, z, switching=()) ->
     nv, nz = robot.nv, z.shape[0]
     groups = (("x", nv), ("v", nv), ("z", nz))
     held = np.zeros(nz, dtype=bool)
-    for part in switching:
-        held[controller.layout.slices[part]] = True
-    # a held part is a constant of the loop: what it feeds never moves an eigenvalue
-    # (Linearization.radius leaves it out), so its columns are not evaluated
+    constant = getattr(controller, "constant_parts", ())
+    for part in (*switching, *constant):
+        if part in controller.layout:
+            held[controller.layout.slices[part]] = True
+    # a held or constant part is a constant of the loop: what it feeds never moves an
+    # eigenvalue (Linearization.radius leaves it out), so its columns are not evaluated
     columns = [(g, j) for g, n in groups for j in range(n) if not (g == "z" and held[j])]
     rows = 1 + 2 * len(columns)
     B = controller.batch

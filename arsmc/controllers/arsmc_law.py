@@ -127,6 +127,9 @@ class ArsmcController(AdaptiveSliding):
     switching_parts: ClassVar[tuple[str, ...]] = ("theta_hat", "F_est")
     """State parts that change as sign(·)|S|: no first-order part on S = 0 (the
     realizability test holds them, decisions §14)."""
+    constant_parts: ClassVar[tuple[str, ...]] = ("observer_p0",)
+    """State parts that never change (the observer's initial momentum): the realizability
+    test need not perturb them (decisions §14)."""
     Config: ClassVar[type[ArsmcConfig]] = ArsmcConfig
     config: ArsmcConfig
 
