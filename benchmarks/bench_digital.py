@@ -134,8 +134,6 @@ def main() -> None:
 
 def check_against_run(rounds: int) -> None:
     """The realizability check of a 10 s panda sampled run against the run's loop."""
-    import warnings
-
     from arsmc import realizability
     from arsmc.scenario import resolve
     from arsmc.simulation import build, realizable_defaults
