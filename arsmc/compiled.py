@@ -203,7 +203,7 @@ def _stage(X, K, ref, tau_d, torque, nq, nv, plant, control):  # pragma: no cove
             K[b, j] = dq[b, j]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)  # a live viewer's thread runs while a chunk does
 def _run(
     n0,
     n1,
@@ -489,4 +489,7 @@ def integrate_compiled(
             worst[:] = 0.0
         if progress is not None:
             progress(min(n_next, steps), steps)
+            # A callback may change its chunk length as it goes (the live viewer keeps a
+            # chunk near 1/60 s of wall time).
+            chunk = min(max(int(getattr(progress, "every", None) or chunk), 1), 4096)
         n = n_next

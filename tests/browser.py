@@ -28,7 +28,7 @@ import numpy as np
 from PIL import Image
 from tornado.websocket import websocket_connect
 
-__all__ = ["Session", "chromium", "dump_dom", "screenshot"]
+__all__ = ["Session", "chromium", "decode", "dump_dom", "screenshot"]
 
 _NAMES = ("chromium", "chromium-browser")
 _LOCAL_HOSTS = {"127.0.0.1", "localhost", "::1"}
@@ -116,6 +116,12 @@ def _run(url: str, folder: str, extra: list[str], budget_ms: int, timeout: float
     return out.decode("utf-8", "replace")
 
 
+def decode(data: str) -> np.ndarray:
+    """RGB image (height, width, 3) of a base64 PNG, as DevTools sends them."""
+    with Image.open(io.BytesIO(base64.b64decode(data))) as image:
+        return np.asarray(image.convert("RGB"))
+
+
 def _check_local(url: str) -> None:
     parsed = urlparse(url)
     if parsed.scheme == "file" or (parsed.scheme == "http" and parsed.hostname in _LOCAL_HOSTS):
@@ -179,6 +185,14 @@ class Session:
         reply = self.call("Runtime.evaluate", expression=expression, returnByValue=True)
         return reply.get("result", {}).get("value")
 
+    def drawn(self) -> None:
+        """Wait until the page has drawn two more frames (what it has now is on screen)."""
+        self.call(
+            "Runtime.evaluate",
+            expression="new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))",
+            awaitPromise=True,
+        )
+
     def wait_for(self, expression: str, timeout: float = 30.0, interval: float = 0.1) -> Any:
         """Poll a JavaScript expression until it is truthy; its value."""
         deadline = time.monotonic() + timeout
@@ -191,9 +205,35 @@ class Session:
 
     def screenshot(self) -> np.ndarray:
         """RGB screenshot (height, width, 3) of the page as it is now."""
-        reply = self.call("Page.captureScreenshot", format="png")
-        with Image.open(io.BytesIO(base64.b64decode(reply["data"]))) as image:
-            return np.asarray(image.convert("RGB"))
+        return decode(self.call("Page.captureScreenshot", format="png")["data"])
+
+    def screencast(self, seconds: float) -> list[tuple[float, str]]:
+        """The frames the page draws over the next ``seconds``, by their own timestamps.
+
+        DevTools' screencast hands over each frame as the compositor makes it, stamped
+        with the time it was drawn: no frame waits for a capture to be requested (a
+        screenshot of a busy WebGL page takes a few tenths of a second to come). Returns
+        (timestamp [s], base64 PNG) pairs; :func:`decode` turns one into an image.
+        """
+        self.call("Page.startScreencast", format="png", everyNthFrame=1)
+        frames: list[tuple[float, str]] = []
+        try:
+            while not frames or frames[-1][0] - frames[0][0] < seconds:
+                message = self._receive()
+                if message.get("method") != "Page.screencastFrame":
+                    continue
+                params = message["params"]
+                self._post("Page.screencastFrameAck", sessionId=params["sessionId"])
+                frames.append((float(params["metadata"]["timestamp"]), params["data"]))
+        finally:
+            self.call("Page.stopScreencast")
+        return frames
+
+    def _post(self, method: str, **params: Any) -> None:
+        """A DevTools command whose reply is not waited for."""
+        self._id += 1
+        text = json.dumps({"id": self._id, "method": method, "params": params})
+        self._run(lambda: self._socket.write_message(text))
 
     def call(self, method: str, **params: Any) -> dict[str, Any]:
         """One DevTools command and its result."""

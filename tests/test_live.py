@@ -76,6 +76,16 @@ class Listener:
         self._stop = True
         self._thread.join(5)
 
+    def wait_for_replay(self, timeout: float = 20.0) -> bool:
+        """Wait until a replay has come after the start of a stream (which stops any)."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            animations = [c["animations"] for _, c in self.of("set_animation")]
+            if [] in animations and animations[-1]:
+                return True
+            time.sleep(0.02)
+        return False
+
     def of(self, kind: str, prefix: str = "") -> list[tuple[float, dict]]:
         return [
             (t, c) for t, c in self.commands if c["type"] == kind and c["path"].startswith(prefix)
@@ -140,17 +150,23 @@ def test_published_samples_reach_the_page_as_joint_poses(viewer, robots):
             while time.perf_counter() < start + t:
                 pass
         wall = time.perf_counter() - start
-        time.sleep(0.3)
-        stream.close()
+        stream.close()  # every frame sent has been taken by the server
+        joints = [f"/arsmc/robot/{name}" for name in robot.joint_names]
+
+        def pose_sets():
+            return [(t, c) for t, c in listener.of("set_transform") if c["path"] == joints[-1]]
+
+        deadline = time.monotonic() + 10
+        while len(pose_sets()) < stream.frames + 1 and time.monotonic() < deadline:
+            time.sleep(0.02)
     finally:
         listener.close()
-    joints = [f"/arsmc/robot/{name}" for name in robot.joint_names]
-    frames = [(t, c) for t, c in listener.of("set_transform") if c["path"] == joints[-1]]
-    # About FPS frames per second of wall time, never more: one set of poses per frame.
-    assert 0.5 * FPS * wall < len(frames) <= FPS * wall + 3
-    # Each set of poses the stream sent arrived (the last may be in flight on closing),
-    # and the pose drawn before the first sample.
-    assert stream.frames <= len(frames) <= stream.frames + 1
+    # Each set of poses the stream sent arrived, and the pose drawn before the first sample;
+    # about FPS frames per second of wall time, never more: one set of poses per frame.
+    received = pose_sets()
+    assert len(received) == stream.frames + 1
+    assert 0.5 * FPS * wall < stream.frames <= FPS * wall + 3
+    frames = received
     # Each pose is Pinocchio's placement of the joint at one of the published samples.
     model, data = robot.model, robot.model.createData()
     jid = model.getJointId(robot.joint_names[-1])
@@ -179,29 +195,68 @@ def test_published_samples_reach_the_page_as_joint_poses(viewer, robots):
     assert paths
 
 
+def floats(ext) -> np.ndarray:
+    return np.frombuffer(ext.data, dtype=np.float32)
+
+
+def live_paths(listener: Listener, which: str) -> np.ndarray:
+    """The live path as the page has it at the end: its segments, latest version of each."""
+    segments: dict[int, np.ndarray] = {}
+    for _, command in listener.of("set_object", f"/arsmc/traces/{which}/"):
+        (geometry,) = command["object"]["geometries"]
+        points = floats(geometry["data"]["attributes"]["position"]["array"]).reshape(-1, 3)
+        segments[int(command["path"].rsplit("/", 1)[1])] = points
+    assert sorted(segments) == list(range(len(segments)))
+    parts = [segments[0]] + [segments[k][1:] for k in range(1, len(segments))]  # shared ends
+    return np.concatenate(parts)
+
+
 def test_simulate_live_streams_the_run_and_leaves_a_replay(viewer):
-    scenario = {**load_scenario(None), "simulator": {"duration": 2.0}}
+    scenario = {**load_scenario(None), "simulator": {"duration": 20.0}}
     plain = arsmc.simulate(scenario)
     listener = Listener(viewer.port)
     try:
-        watched = arsmc.simulate(scenario, live=viewer, speed=4.0)  # 0.5 s: some frames
-        time.sleep(0.3)
+        watched = arsmc.simulate(scenario, live=viewer)  # as fast as it goes
+        # simulate returns as soon as the run is over; the replay follows
+        assert viewer.live.wait(20) and listener.wait_for_replay()
     finally:
         listener.close()
     # Watching does not change the run.
     np.testing.assert_array_equal(watched.q, plain.q)
     np.testing.assert_array_equal(watched.tau, plain.tau)
-    assert viewer.live.frames >= 5 and viewer.live.error is None
-    # The end: the live paths go, the whole run loops as an animation, and the readout
-    # holds the run's timeline.
-    assert listener.of("delete", "/arsmc/traces")
+    assert viewer.live.frames >= 1 and viewer.live.error is None
+    # The end: the whole run loops as an animation, the same as the standalone page's
+    # (computed frame by frame while the run ran), and the readout holds its timeline.
     *earlier, animation = listener.of("set_animation")
     assert earlier[-1][1]["animations"] == []  # at the start: stops an earlier replay
-    clips = animation[1]["animations"]
-    assert {clip["path"] for clip in clips} >= {"/arsmc/robot/shoulder", "/arsmc/ghost/elbow"}
+    expected = Animation.from_result(watched)  # 30 frames per second: 601 frames
+    clips = {clip["path"]: clip["clip"] for clip in animation[1]["animations"]}
+    reference = {clip["path"]: clip["clip"] for clip in expected.commands()[-1]["animations"]}
+    assert (
+        set(clips)
+        == set(reference)
+        == {
+            f"/arsmc/{role}/{joint}"
+            for role in ("robot", "ghost")
+            for joint in ("shoulder", "elbow")
+        }
+    )
+    for path, clip in clips.items():
+        position, quaternion = clip["tracks"]
+        position_ref, quaternion_ref = reference[path]["tracks"]
+        np.testing.assert_allclose(floats(position["times"]), floats(position_ref["times"]))
+        assert len(floats(position["times"])) == 601
+        np.testing.assert_allclose(floats(position["values"]), floats(position_ref["values"]))
+        q, q_ref = (floats(x["values"]).reshape(-1, 4) for x in (quaternion, quaternion_ref))
+        sign = np.sign(q[0] @ q_ref[0])  # a quaternion and its opposite are one rotation
+        np.testing.assert_allclose(q, sign * q_ref, atol=1e-6)
+    # The live paths are the replay's: the tool's positions at its frames.
+    for which in ("actual", "desired"):
+        np.testing.assert_allclose(live_paths(listener, which), expected.trace(which), atol=1e-6)
+    assert not listener.of("delete", "/arsmc/traces")  # kept, not sent again
     final = listener.of("set_property", READOUT_PATH)[-1][1]["value"]
-    times = np.frombuffer(final["timeline"]["t"].data, dtype=np.float32)
-    assert len(times) == 61 and times[-1] == pytest.approx(2.0)
+    times = floats(final["timeline"]["t"])
+    assert len(times) == 601 and times[-1] == pytest.approx(20.0)
     assert final["status"] == "done" and final["bound_name"] == "paper"
 
 
@@ -233,7 +288,7 @@ def test_a_digital_controller_loop_on_mujoco_streams_through_the_same_viewer(vie
     listener = Listener(viewer.port)
     try:
         watched = loop.run(None, overrides, live=viewer, speed=2.0)  # 1 s at 2x: 0.5 s
-        time.sleep(0.3)
+        assert viewer.live.wait(20) and listener.wait_for_replay()
     finally:
         listener.close()
     np.testing.assert_array_equal(watched.q, plain.q)  # watching changes nothing
@@ -361,11 +416,16 @@ def test_the_live_page_shows_the_arm_moving_and_everything_stops(tmp_path):
                 "Number(document.body.dataset.arsmcTime) > 0.2 && document.body.dataset.arsmcTime"
             )
         )
-        first = page.screenshot()
-        time.sleep(0.5)  # a screenshot takes about half a second: the two are ~1 s apart
-        second = page.screenshot()
+        # Every frame the page draws for 1.6 s, stamped by the compositor when drawn; the
+        # two shots are the pair of frames closest to a second apart.
+        frames = page.screencast(1.6)
         second_time = float(page.evaluate("document.body.dataset.arsmcTime"))
         status = page.evaluate("document.body.dataset.arsmcStatus")
+        stamps = np.array([stamp for stamp, _ in frames])
+        gaps = np.abs(stamps[None, :] - stamps[:, None] - 1.0)
+        i, j = np.unravel_index(np.argmin(gaps), gaps.shape)
+        gap = stamps[j] - stamps[i]
+        first, second = browser.decode(frames[i][1]), browser.decode(frames[j][1])
         # Nothing drawn but the view: the background the robot is compared with.
         robot = arsmc.load_robot("kelly_2dof")
         experiment = build({**load_scenario(None), "simulator": {"duration": duration}})
@@ -374,7 +434,7 @@ def test_the_live_page_shows_the_arm_moving_and_everything_stops(tmp_path):
         blank.write_text(standalone_html(view.commands(shifted=SHIFTED)))
         page.open(blank.as_uri())
         page.wait_for("document.body.dataset.arsmcCommands")
-        time.sleep(0.5)
+        page.drawn()
         empty = page.screenshot()
         # The end of the run, then Ctrl-C: the command and its server are gone in 2 s.
         printed = []
@@ -387,6 +447,9 @@ def test_the_live_page_shows_the_arm_moving_and_everything_stops(tmp_path):
         assert time.monotonic() - ended < 2.0
         _, err = process.communicate()
     assert process.returncode == 0, err
+    # The two shots are a second apart (within 0.1 s), while the run runs in real time.
+    print(f"live: {len(frames)} frames in {stamps[-1] - stamps[0]:.2f} s; shots {gap:.3f} s apart")
+    assert abs(gap - 1.0) <= 0.1
     assert status == "running" and 0.2 < first_time < second_time < duration
     result = SimulationResult.load(tmp_path / "run" / "result.npz")
     animation = Animation.from_result(result)
@@ -411,7 +474,7 @@ def test_the_live_page_shows_the_arm_moving_and_everything_stops(tmp_path):
     changed_inside = int((moved & inside & ~panel).sum())
     changed_outside = int((moved & ~inside & ~panel).sum())
     print(
-        f"live: t = {first_time:.2f} and {second_time:.2f} s; {changed_inside} pixels changed "
+        f"live: t = {first_time:.2f} to {second_time:.2f} s; {changed_inside} pixels changed "
         f"where the arm moves, {changed_outside} elsewhere"
     )
     assert changed_inside > 500

@@ -7,7 +7,7 @@ bridge serving meshcat's bundled viewer, with these changes:
   instead of searched past when one was asked for;
 * ``/static/`` is arsmc's live page (:mod:`arsmc.viz.page`: the viewer, the legend and
   the readout) rather than meshcat's bare one;
-* one message may carry several commands (:data:`~arsmc.viz.commands.BATCH`), applied
+* one message may carry several commands (:data:`~arsmc.viz.page.BATCH`), applied
   in order, so that a frame of a live run costs one round trip;
 * a ``set_property`` replaces an earlier one of the same node and property instead of
   piling up, so a page opened late replays the current state, not the whole history;
@@ -15,15 +15,37 @@ bridge serving meshcat's bundled viewer, with these changes:
 
 It prints ``zmq_url=...`` and ``web_url=...`` (or ``error=...``) on stdout, then serves
 until it is terminated.
+
+:func:`arsmc.viz.start_viewer` runs this file by its path (``python _bridge.py``), not as
+a module of the package: importing the ``arsmc`` package (Pinocchio, SciPy, the
+controllers) would take the server a second or more to start, and it needs none of it,
+only meshcat's server, tornado and :mod:`arsmc.viz.page` (standard library only).
 """
 
 from __future__ import annotations
 
+import importlib.util
+import sys
+from types import ModuleType
+
+if __name__ == "__main__" and not __package__:
+    # Run by path: this folder is first on sys.path, where its html.py would hide the
+    # standard library's html (which tornado imports). Take it off before any import.
+    del sys.path[0]
+    # meshcat's server modules need nothing of meshcat's own __init__, which imports the
+    # visualizer and NumPy (a quarter of a second of the server's start): an empty
+    # package module in its place lets them load from meshcat's folder all the same.
+    _meshcat = importlib.util.find_spec("meshcat")
+    if _meshcat is not None and _meshcat.submodule_search_locations:
+        _package = ModuleType("meshcat")
+        _package.__path__ = list(_meshcat.submodule_search_locations)
+        sys.modules["meshcat"] = _package
+
 import argparse
 import contextlib
 import os
-import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 import tornado.ioloop
 import tornado.routing
@@ -33,8 +55,23 @@ import umsgpack
 from meshcat.servers.tree import find_node
 from meshcat.servers.zmqserver import MESHCAT_COMMANDS, ZMQWebSocketBridge
 
-from .commands import BATCH
-from .page import live_page
+
+def _page_module() -> ModuleType:
+    """arsmc.viz.page: imported as usual inside the package, else loaded from its file."""
+    if __package__:
+        return importlib.import_module(".page", __package__)
+    spec = importlib.util.spec_from_file_location(
+        "_arsmc_page", Path(__file__).with_name("page.py")
+    )
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+_page = _page_module()
+BATCH: str = _page.BATCH
+live_page = _page.live_page
 
 _HOST = "127.0.0.1"
 _PARENT_CHECK = 0.25  # seconds between checks that the parent process is still there

@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 import pinocchio as pin
+from scipy.spatial.transform import Rotation
 
 from ..errors import ConfigError
 from ..robot import Robot
@@ -33,7 +34,7 @@ if TYPE_CHECKING:
     from ..result import SimulationResult
     from .server import LiveViewer
 
-__all__ = ["ACTUAL_COLOR", "DESIRED_COLOR", "Animation", "frame_indices"]
+__all__ = ["ACTUAL_COLOR", "DESIRED_COLOR", "Animation", "frame_indices", "joint_clip"]
 
 GeometryKind = Literal["visual", "collision"]
 Which = Literal["actual", "desired"]
@@ -45,7 +46,7 @@ DESIRED_COLOR: RGB = (0.1, 0.75, 0.3)
 GHOST_OPACITY = 0.35
 ROOT = "/arsmc"
 SHIFTED = (ROOT, "/Grid", "/Axes")  # what the camera's shift moves
-_LOOP_FOREVER = 1_000_000  # three.js repetitions; an int keeps msgpack and JS happy
+LOOP_FOREVER = 1_000_000  # three.js repetitions; an int keeps msgpack and JS happy
 
 
 def frame_indices(t: np.ndarray, fps: float) -> np.ndarray:
@@ -268,7 +269,7 @@ class Animation:
             commands.append(set_object(f"{ROOT}/traces/{which}", trace))
         commands += (self.view() if view is None else view).commands(shifted=SHIFTED)
         if clips:
-            repetitions = _LOOP_FOREVER if self.loop else 1
+            repetitions = LOOP_FOREVER if self.loop else 1
             commands.append(set_animation(clips, play=play, repetitions=repetitions))
         return commands
 
@@ -339,15 +340,8 @@ class Animation:
         return self._cache[key]
 
     def _clip(self, path: str, poses: np.ndarray) -> dict[str, Any]:
-        # Key times in frames at the clip's rate, as three.js AnimationClip.parse reads them.
-        times = (self.times - self.times[0]) * self.fps
-        positions = poses[:, :3, 3]
-        quaternions = np.array([pin.Quaternion(pose[:3, :3]).coeffs() for pose in poses])  # x y z w
-        tracks = [
-            _track(".position", "vector3", times, positions),
-            _track(".quaternion", "quaternion", times, _continuous(quaternions)),
-        ]
-        return {"path": path, "clip": {"fps": self.fps, "name": "default", "tracks": tracks}}
+        quaternions = Rotation.from_matrix(poses[:, :3, :3]).as_quat()  # x y z w
+        return joint_clip(path, self.times, self.fps, poses[:, :3, 3], quaternions)
 
     def _title(self) -> str:
         return f"arsmc: {self.robot.name}"
@@ -423,10 +417,26 @@ def _track(name: str, kind: str, times: np.ndarray, values: np.ndarray) -> dict[
     return {"name": name, "type": kind, "times": float_array(times), "values": float_array(values)}
 
 
+def joint_clip(
+    path: str, times: np.ndarray, fps: float, positions: np.ndarray, quaternions: np.ndarray
+) -> dict[str, Any]:
+    """The animation clip of one scene node: its positions (F, 3) and quaternions (F, 4,
+    x y z w) at the frame ``times`` [s] of a ``fps`` animation."""
+    # Key times in frames at the clip's rate, as three.js AnimationClip.parse reads them.
+    keys = (np.asarray(times, dtype=float) - times[0]) * fps
+    tracks = [
+        _track(".position", "vector3", keys, positions),
+        _track(".quaternion", "quaternion", keys, _continuous(quaternions)),
+    ]
+    return {"path": path, "clip": {"fps": fps, "name": "default", "tracks": tracks}}
+
+
 def _continuous(quaternions: np.ndarray) -> np.ndarray:
     """Flip signs so that consecutive quaternions agree (no spurious half turns)."""
-    quaternions = quaternions.copy()
-    for k in range(1, len(quaternions)):
-        if quaternions[k] @ quaternions[k - 1] < 0:
-            quaternions[k] = -quaternions[k]
-    return quaternions
+    quaternions = np.array(quaternions, dtype=float)
+    if len(quaternions) < 2:
+        return quaternions
+    # Each flip carries over to every later quaternion: a running product of signs.
+    agree = np.einsum("ij,ij->i", quaternions[1:], quaternions[:-1]) >= 0
+    signs = np.cumprod(np.concatenate([[1.0], np.where(agree, 1.0, -1.0)]))
+    return quaternions * signs[:, None]

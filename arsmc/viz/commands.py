@@ -12,6 +12,8 @@ from typing import Any
 import numpy as np
 import umsgpack
 
+from .page import BATCH
+
 __all__ = [
     "BATCH",
     "Command",
@@ -77,10 +79,6 @@ def set_animation(clips: list[dict[str, Any]], play: bool = True, repetitions: i
 def delete(path: str) -> Command:
     """Remove the node at ``path`` and everything below it."""
     return {"type": "delete", "path": path}
-
-
-BATCH = "arsmc_batch"
-"""The server command (of arsmc's bridge) that carries several commands in one message."""
 
 
 def pack_batch(commands: list[Command]) -> bytes:

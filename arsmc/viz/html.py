@@ -15,12 +15,11 @@ from __future__ import annotations
 import base64
 import gzip
 import html
+import importlib.util
 import struct
 from collections.abc import Sequence
 from functools import cache
 from pathlib import Path
-
-import meshcat
 
 from .commands import Command, pack
 
@@ -85,7 +84,12 @@ body {{ margin: 0; }}
 @cache
 def viewer_script() -> str:
     """meshcat's bundled viewer, the JavaScript that the page embeds."""
-    path = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
+    # Found without importing meshcat, whose package imports its whole server (tornado).
+    spec = importlib.util.find_spec("meshcat")
+    if spec is None or not spec.submodule_search_locations:
+        raise ModuleNotFoundError("meshcat is not installed (pip install meshcat)")
+    folder = Path(next(iter(spec.submodule_search_locations)))
+    path = folder / "viewer" / "dist" / "main.min.js"
     # An inline script ends at the first "</script"; the bundle has none, but be safe.
     return path.read_text(encoding="utf-8").replace("</script", "<\\/script")
 

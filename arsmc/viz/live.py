@@ -39,7 +39,15 @@ from scipy.ndimage import maximum_filter1d
 
 from ..errors import ConfigError, ViewerError
 from ..robot import Robot
-from .animation import ACTUAL_COLOR, DESIRED_COLOR, ROOT, Animation
+from .animation import (
+    ACTUAL_COLOR,
+    DESIRED_COLOR,
+    LOOP_FOREVER,
+    ROOT,
+    Animation,
+    _trace_frame,
+    joint_clip,
+)
 from .camera import CameraView, frame_points
 from .commands import (
     Command,
@@ -70,11 +78,14 @@ __all__ = [
 
 FPS = 30.0  # frames per second of wall time
 READOUT_RATE = 5.0  # readout and path updates per second of wall time
-TRACE_RATE = 30.0  # points of the paths per second of simulated time
 PEAK_WINDOW = 1.0  # the readout's peaks are over the last second of simulated time [s]
 _SEGMENT = 400  # points per path segment; a full one is left alone, a new one started
 _BEHIND = 0.25  # the page says "behind" once a sample comes this late [s]
 _SLACK = 0.05  # a paced run that reaches 95 % of its speed kept up
+_CHUNK = 1.0 / 60.0  # wall time of a chunk of the run loop between two callbacks [s]
+_MOST = 4096  # steps of a chunk at most
+_VIEW_SAMPLES = 101  # samples of the reference the camera frames, at most
+REPLAY_FPS = 30.0  # frames per second of simulated time of the replay (and the paths' points)
 
 
 class Pacer:
@@ -185,16 +196,86 @@ class _Samples:
             new[: self.count] = old[: self.count]
             setattr(self, name, new)
 
+    def share(self, t, q, q_d, tau) -> None:
+        """Read the samples from these arrays, which someone else fills (no copies): their
+        first ``count`` rows are complete (see :meth:`filled`)."""
+        self.count = 0
+        self.t, self.q, self.q_d, self.tau = t, q, q_d, tau
+
+    def filled(self, count: int) -> None:
+        """The first ``count`` rows of the shared arrays are complete."""
+        self.count = count
+
     def snapshot(self) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         n = self.count  # first the count, then the arrays
         return n, self.t, self.q, self.q_d, self.tau
 
 
+class _Frames:
+    """The replay's frames computed so far, in growing arrays.
+
+    Frame k is the sample nearest to ``t0 + k / fps`` (ties to the earlier one), plus
+    the last sample: :func:`~arsmc.viz.animation.frame_indices` of the whole run, found
+    tick by tick as the samples come (a tick is decided once a sample at or after it
+    exists). For each frame: the sample's index, per role the pose of each moving joint
+    (x y z, quaternion x y z w), per path the tool's position.
+    """
+
+    def __init__(self, joints: dict[str, int], paths: tuple[str, ...], fps: float) -> None:
+        self.fps = fps
+        self.count = 0
+        self.tick = 0  # the next tick of the grid to decide
+        self.index = np.zeros(256, dtype=int)
+        self.poses = {role: np.zeros((256, m, 7)) for role, m in joints.items()}
+        self.points = {which: np.zeros((256, 3)) for which in paths}
+
+    def ticks(self, t: np.ndarray, end: int, final: bool) -> np.ndarray:
+        """The sample indices of the frames that ``t[:end]`` decides and that are new."""
+        t0 = t[0]
+        if final:  # every tick up to the last sample, and the last sample
+            last = int(np.floor((t[end - 1] - t0) * self.fps + 1e-9)) + 1
+        else:  # the ticks that a sample at or after them exists for
+            last = int(np.floor((t[end - 1] - t0) * self.fps)) + 1
+        grid = t0 + np.arange(self.tick, max(last, self.tick)) / self.fps
+        after = np.searchsorted(t[:end], grid)
+        if not final:
+            grid, after = grid[after < end], after[after < end]
+        self.tick += len(grid)
+        after = np.clip(after, 0, end - 1)
+        before = np.clip(after - 1, 0, end - 1)
+        nearest = np.where(np.abs(t[before] - grid) <= np.abs(t[after] - grid), before, after)
+        if final:
+            nearest = np.append(nearest, end - 1)
+        done = self.index[self.count - 1] if self.count else -1
+        nearest = nearest[nearest > done]
+        return np.unique(nearest)
+
+    def reserve(self, extra: int) -> None:
+        needed = self.count + extra
+        if needed <= len(self.index):
+            return
+        size = max(needed, 2 * len(self.index))
+        self.index = np.resize(self.index, size)
+        for table in (self.poses, self.points):
+            for key, array in table.items():
+                grown = np.zeros((size, *array.shape[1:]))
+                grown[: self.count] = array[: self.count]
+                table[key] = grown
+
+
 class LiveStream:
     """One robot in a live viewer, following the samples of a running loop.
 
-    Create it with :meth:`arsmc.viz.LiveViewer.stream` (it draws the scene at once),
-    call :meth:`publish` from the loop, and :meth:`finish` at the end.
+    Create it with :meth:`arsmc.viz.LiveViewer.stream`, call :meth:`publish` from the
+    loop, and :meth:`finish` at the end. All the drawing is done by the stream's
+    publisher thread: the scene first, then the frames, then the replay.
+
+    While it streams, the thread also computes the replay's frames as the samples come
+    (the run decimated to 30 frames per second of simulated time, as
+    :class:`~arsmc.viz.Animation` does: the joint poses of robot and ghost and the tool's
+    positions), and the live paths are drawn through those same points: at the end only
+    the animation clips and the last stretch of the paths are left to send, and the
+    page keeps what it already has.
 
     Args:
         viewer: The running viewer.
@@ -248,46 +329,46 @@ class LiveStream:
         self.status = "running"
         self.error: ViewerError | None = None  # why streaming stopped, if it did
         self.frames = 0  # sets of poses sent
-        self._samples = _Samples(robot.nq, nv)
-        self._stop = threading.Event()
-        self._lock = threading.Lock()  # one sender at a time: the thread or finish()
-        self._thread: threading.Thread | None = None
-        self._finished = False
-
-        q0 = robot.neutral() if q0 is None else np.asarray(q0, dtype=float).reshape(robot.nq)
-        times, q_ref = _reference_motion(robot, reference, duration, q0)
+        self.trace_frame = _trace_frame(robot, trace_frame)
+        self.view: CameraView | None = None  # chosen when the scene is drawn
+        self._q0 = robot.neutral() if q0 is None else np.asarray(q0, dtype=float).reshape(robot.nq)
+        self._reference = reference
         self._ghost = ghost
-        # A one-frame animation of the start draws the scene; the camera sees the reference.
-        self._scene = Animation.from_trajectory(
-            robot, times[:1], q0[None], q_ref[:1] if ghost else None, trace_frame=trace_frame
-        )
-        self.trace_frame = self._scene.trace_frame
-        self.view = reference_view(robot, q0, reference, duration, self.trace_frame)
+        self._samples = _Samples(robot.nq, nv)
         self._model = robot.model
-        self._data = {"robot": self._model.createData(), "ghost": self._model.createData()}
         self._frame_id = self._model.getFrameId(self.trace_frame)
-        self._nodes = {role: self._joint_nodes(role) for role in self._roles()}
-        self._trace: dict[str, list[np.ndarray]] = {which: [] for which in self._which()}
-        self._segment = dict.fromkeys(self._trace, 0)  # the growing segment of each path
-        self._traced = 0  # samples looked at for the paths
-        self._trace_next_t = -math.inf
+        self._data = {"robot": self._model.createData(), "ghost": self._model.createData()}
+        self._nodes: dict[str, list[tuple[int, str]]] = {}
         self._shown = -1  # index of the sample last drawn
         self._next_readout = 0.0
+        self._frames: _Frames | None = None  # the replay's, computed as the samples come
+        self._with_ghost = ghost  # the replay has a ghost (the samples carry a reference)
+        self._finite = 0  # samples checked to be finite
+        self._end: int | None = None  # the first sample that is not (a diverged run)
+        self._segment = dict.fromkeys(self._which(), 0)  # the growing segment of each path
+        self._sent = dict.fromkeys(self._which(), 0)  # its points on the page
+        # The publisher thread and what it is asked to do.
+        self._thread: threading.Thread | None = None
+        self._wake = threading.Event()
+        self._drawn = threading.Event()
+        self._done = threading.Event()
+        self._abort = False
+        self._final: tuple[Any, ...] | None = None  # the replay asked for by finish()
 
     # -- the loop's side ----------------------------------------------------------------
-    def start(self) -> LiveStream:
-        """Draw the scene and start the publisher thread (done by ``viewer.stream``)."""
-        # Whatever an earlier stream or replay left goes first: another robot's joints, a
-        # looping animation (an empty one stops it).
-        commands = [
-            set_animation([], play=False),
-            delete(ROOT),
-            *self._scene.commands(play=False, view=self.view),
-        ]
-        commands.append(self._readout_command(self._readout(None)))
-        self.viewer.send_batch(commands)
+    def start(self, wait: bool = True) -> LiveStream:
+        """Start the publisher thread, which draws the scene first (``viewer.stream``).
+
+        Args:
+            wait: Return once the scene is on the server (raising its error if it could
+                not be drawn); else at once, and the scene is drawn while the loop runs.
+        """
         self._thread = threading.Thread(target=self._run, name="arsmc-live", daemon=True)
         self._thread.start()
+        if wait:
+            self._drawn.wait()
+            if self.error is not None:
+                raise self.error
         return self
 
     def publish(
@@ -318,69 +399,125 @@ class LiveStream:
         """Several samples at once, (N,) times and (N, ·) arrays; never paced."""
         self._samples.extend(t, q, q_d, tau)
 
+    def share(self, t: np.ndarray, q: np.ndarray, q_d: np.ndarray, tau: np.ndarray) -> None:
+        """Read the samples from arrays that the loop fills (a run's records), instead of
+        copies: times (N,), configurations (N, nq), reference (N, nv), torques (N, nv).
+        Call :meth:`filled` as rows are complete; the stream never writes to them."""
+        self._samples.share(t, q, q_d, tau)
+
+    def filled(self, count: int) -> None:
+        """The first ``count`` rows of the arrays given to :meth:`share` are complete."""
+        self._samples.filled(count)
+
     @property
     def pace(self) -> str | None:
         """The pacing summary (None without a ``speed``)."""
         return None if self.pacer is None else self.pacer.summary()
 
-    def finish(self, result: SimulationResult | None = None, status: str = "done") -> None:
+    def finish(
+        self, result: SimulationResult | None = None, status: str = "done", wait: bool = False
+    ) -> None:
         """Stop streaming and leave a looping replay of the whole run on the page.
+
+        The publisher thread sends the replay; this returns at once (the result can be
+        saved meanwhile) unless ``wait``. :meth:`wait` waits for it.
 
         Args:
             result: The run, if there is one: the replay is built from all its samples.
                 Without it, from the published samples.
             status: What the readout says about the run (``"done"``, ``"diverged"``).
+            wait: Return only once the replay is on the server.
         """
-        self._stop_thread()
-        if self._finished:
-            return
-        self._finished = True
-        self.status = status
-        if self.error is not None:
-            return
-        if result is not None:
-            t, q, q_d, tau = result.t, result.q, np.asarray(result.q_d), result.tau
-        else:
-            n, t, q, q_d, tau = self._samples.snapshot()
-            t, q, q_d, tau = t[:n], q[:n], q_d[:n], tau[:n]
-        if len(t) == 0:
-            return
-        reference = self._configurations(q_d) if self._ghost else None
-        animation = Animation.from_trajectory(
-            self.robot, t, q, reference, trace_frame=self.trace_frame
-        )
-        keep = np.searchsorted(t, animation.times)
-        commands: list[Command] = [delete("/arsmc/traces")]
-        commands += animation.commands(view=self.view, objects=False)
-        commands.append(self._readout_command(self._timeline(t, q, q_d, tau, keep)))
-        try:
-            with self._lock:
-                self.viewer.send_batch(commands)
-        except ViewerError as exc:
-            self.error = exc
+        if self._final is None:
+            if result is not None:
+                coordinates = result.info.get("q_coordinates")
+                run = (result.t, result.q, np.asarray(result.q_d), result.tau, coordinates)
+            else:
+                n, t, q, q_d, tau = self._samples.snapshot()
+                run = (t[:n], q[:n], q_d[:n], tau[:n], None)
+            self.status = status
+            self._final = run
+            self._wake.set()
+        if wait:
+            self.wait()
+
+    def wait(self, timeout: float | None = None) -> bool:
+        """Wait until the stream is over (its replay sent, or it stopped); whether it is."""
+        return self._thread is None or self._done.wait(timeout)
 
     def close(self) -> None:
-        """Stop the publisher thread (the viewer keeps running)."""
-        self._stop_thread()
+        """Stop streaming (the viewer keeps running); a replay that :meth:`finish` asked
+        for is still sent."""
+        if self._final is None:
+            self.stop()
+
+    def stop(self) -> None:
+        """Stop the publisher thread at once, replay or not, and wait for it."""
+        self._abort = True
+        self._wake.set()
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self._thread.join()
 
     # -- the publisher thread -----------------------------------------------------------
     def _run(self) -> None:
-        period = 1.0 / self.fps
-        tick = time.perf_counter()
-        while not self._stop.is_set():
-            try:
+        try:
+            self._draw()
+            self._drawn.set()
+            period = 1.0 / self.fps
+            tick = time.perf_counter()
+            while not self._abort:
+                if self._final is not None:
+                    self._replay(*self._final)
+                    return
                 self._frame()
-            except ViewerError as exc:  # the server went away: the run goes on without it
-                self.error = exc
-                return
-            tick += period
-            now = time.perf_counter()
-            if tick < now:
-                tick = now  # a late frame is not made up for
-            self._stop.wait(tick - now)
+                tick += period
+                now = time.perf_counter()
+                if tick < now:
+                    tick = now  # a late frame is not made up for
+                self._wake.wait(tick - now)
+        except ViewerError as exc:  # the server went away: the run goes on without it
+            self.error = exc
+        except Exception as exc:  # nor does a failure here stop the run; it is reported
+            self.error = ViewerError(f"live streaming failed: {type(exc).__name__}: {exc}")
+        finally:
+            self._drawn.set()
+            self._done.set()
+
+    def _send(self, commands: list[Command]) -> None:
+        if commands and not self._abort:
+            self.viewer.send_batch(commands)
+
+    def _draw(self) -> None:
+        """The scene: the robot at q0, the ghost on the reference, the camera, the readout."""
+        robot, q0 = self.robot, self._q0
+        times, q_ref = _reference_motion(robot, self._reference, self.duration, q0)
+        # A one-frame animation of the start draws the scene; the camera sees the reference.
+        scene = Animation.from_trajectory(
+            robot,
+            times[:1],
+            q0[None],
+            q_ref[:1] if self._ghost else None,
+            trace_frame=self.trace_frame,
+        )
+        self.view = _motion_view(robot, q0, times, q_ref, self.trace_frame)
+        names = self._model.names
+        for role in self._roles():
+            joints = sorted({obj.joint for obj in scene.scene(role) if obj.joint > 0})  # type: ignore[arg-type]
+            self._nodes[role] = [(j, f"/arsmc/{role}/{node_name(names[j])}") for j in joints]
+        self._frames = self._new_frames()
+        # Whatever an earlier stream or replay left goes first: another robot's joints, a
+        # looping animation (an empty one stops it).
+        commands = [
+            set_animation([], play=False),
+            delete(ROOT),
+            *scene.commands(play=False, view=self.view),
+            self._readout_command(self._readout(None)),
+        ]
+        self._send(commands)
 
     def _frame(self) -> None:
         n, t, q, q_d, tau = self._samples.snapshot()
+        self._advance(n, t, q, q_d, final=False)
         now = time.perf_counter()
         readout = now >= self._next_readout
         if n == 0 or (n - 1 == self._shown and not readout):
@@ -390,25 +527,127 @@ class LiveStream:
             k -= 1
         commands: list[Command] = []
         if n - 1 != self._shown:
-            commands += self._poses("robot", q[k])
+            commands += self._pose_commands("robot", q[k])
             if self._ghost and np.isfinite(q_d[k]).all():
-                commands += self._poses("ghost", self._configuration(q_d[k]))
+                commands += self._pose_commands("ghost", self._configuration(q_d[k]))
         if readout:
             self._next_readout = now + 1.0 / READOUT_RATE
-            commands += self._trace_commands(n, t, q, q_d)
+            commands += self._path_commands()
             commands.append(self._readout_command(self._readout((k, t, q, q_d, tau))))
-        with self._lock:
-            if self._finished:
-                return
-            self.viewer.send_batch(commands)
+        self._send(commands)
         if n - 1 != self._shown:
             self._shown = n - 1
             self.frames += 1
 
-    def _stop_thread(self) -> None:
-        self._stop.set()
-        if self._thread is not None and self._thread is not threading.current_thread():
-            self._thread.join()
+    def _replay(self, t, q, q_d, tau, coordinates) -> None:
+        """The end: the whole run as a looping animation, and the readout's timeline."""
+        n = len(t)
+        if n == 0:
+            return
+        n_s, t_s, q_s, q_d_s, _ = self._samples.snapshot()
+        streamed = (
+            n_s == n
+            and np.array_equal(t_s[:n], t)
+            and np.array_equal(q_s[:n], q, equal_nan=True)
+            and np.array_equal(q_d_s[:n], q_d, equal_nan=True)
+        )
+        commands: list[Command] = []
+        if not streamed:  # another run than the one streamed: its frames, paths from scratch
+            commands.append(delete("/arsmc/traces"))
+            self._frames = self._new_frames()
+            self._with_ghost, self._finite, self._end = self._ghost, 0, None
+            self._segment = dict.fromkeys(self._which(), 0)
+            self._sent = dict.fromkeys(self._which(), 0)
+        self._advance(n, t, q, q_d, final=True)
+        frames = self._frames
+        assert frames is not None  # drawn before
+        keep = frames.index[: frames.count]
+        commands += self._path_commands()
+        clips = []
+        for role in self._roles() if self._with_ghost else ("robot",):
+            poses = frames.poses[role][: frames.count]  # (frames, joints, 7)
+            for m, (_, path) in enumerate(self._nodes[role]):
+                first = pin.XYZQUATToSE3(poses[0, m]).homogeneous
+                commands.append(set_transform(path, first))
+                if len(keep) > 1:
+                    clip = joint_clip(path, t[keep], REPLAY_FPS, poses[:, m, :3], poses[:, m, 3:])
+                    clips.append(clip)
+        if clips:
+            commands.append(set_animation(clips, play=True, repetitions=LOOP_FOREVER))
+        commands.append(self._readout_command(self._timeline(t, q, q_d, tau, keep, coordinates)))
+        self._send(commands)
+
+    # -- the replay's frames --------------------------------------------------------------
+    def _new_frames(self) -> _Frames:
+        joints = {role: len(self._nodes[role]) for role in self._roles()}
+        return _Frames(joints, self._which(), REPLAY_FPS)
+
+    def _advance(self, n: int, t, q, q_d, final: bool) -> None:
+        """Compute the replay frames that the first ``n`` samples decide.
+
+        The frames are :func:`~arsmc.viz.animation.frame_indices` of the finite samples
+        (a diverged run's replay ends where it diverged, as an animation of it does).
+        """
+        frames = self._frames
+        if frames is None:
+            return
+        if self._end is None and n > self._finite:
+            rows = slice(self._finite, n)
+            finite = np.isfinite(t[rows]) & np.isfinite(q[rows]).all(axis=1)
+            if self._with_ghost:
+                if self._finite == 0 and not np.isfinite(q_d[0]).all():
+                    self._with_ghost = False  # published without a reference
+                else:
+                    finite &= np.isfinite(q_d[rows]).all(axis=1)
+            if not finite.all():
+                self._end = self._finite + int(np.argmin(finite))
+            self._finite = n if self._end is None else self._end
+        end = self._finite
+        if end == 0:
+            return
+        new = frames.ticks(t, end, final or self._end is not None)
+        frames.reserve(len(new))
+        model, frame_id = self._model, self._frame_id
+        ghost = self._with_ghost
+        roles = [("robot", "actual", q)] + ([("ghost", "desired", q_d)] if ghost else [])
+        for count, i in enumerate(new):
+            k = frames.count
+            frames.index[k] = i
+            for role, which, rows in roles:
+                data, poses = self._data[role], frames.poses[role][k]
+                config = rows[i] if role == "robot" else self._configuration(rows[i])
+                pin.forwardKinematics(model, data, config)
+                for m, (j, _) in enumerate(self._nodes[role]):
+                    poses[m] = pin.SE3ToXYZQUAT(data.oMi[j])
+                frames.points[which][k] = pin.updateFramePlacement(
+                    model, data, frame_id
+                ).translation
+            frames.count = k + 1
+            if count % 16 == 15:
+                time.sleep(0)  # let the run loop have the interpreter if it waits for it
+
+    def _path_commands(self) -> list[Command]:
+        """The paths' segments that grew since they were last sent (400 points each)."""
+        commands: list[Command] = []
+        frames = self._frames
+        if frames is None:
+            return commands
+        for which in self._which() if self._with_ghost else ("actual",):
+            points = frames.points[which][: frames.count]
+            color = ACTUAL_COLOR if which == "actual" else DESIRED_COLOR
+            while True:
+                segment = self._segment[which]
+                start = segment * _SEGMENT
+                stop = min(len(points), start + _SEGMENT + 1)  # shares a point with the next
+                if stop - start < 2 or stop == self._sent[which]:
+                    break
+                line = line_object(points[start:stop], color, key=f"live:{which}:{segment}")
+                commands.append(set_object(f"/arsmc/traces/{which}/{segment}", line))
+                self._sent[which] = stop
+                if stop < start + _SEGMENT + 1:
+                    break
+                self._segment[which] += 1  # this one is full: left alone from now on
+        return commands
 
     # -- what is drawn ------------------------------------------------------------------
     def _roles(self) -> tuple[str, ...]:
@@ -417,55 +656,10 @@ class LiveStream:
     def _which(self) -> tuple[str, ...]:
         return ("actual", "desired") if self._ghost else ("actual",)
 
-    def _joint_nodes(self, role: str) -> list[tuple[int, str]]:
-        joints = sorted({obj.joint for obj in self._scene.scene(role) if obj.joint > 0})  # type: ignore[arg-type]
-        names = self._model.names
-        return [(j, f"/arsmc/{role}/{node_name(names[j])}") for j in joints]
-
-    def _poses(self, role: str, q: np.ndarray) -> list[Command]:
+    def _pose_commands(self, role: str, q: np.ndarray) -> list[Command]:
         data = self._data[role]
         pin.forwardKinematics(self._model, data, q)
         return [set_transform(path, data.oMi[j].homogeneous) for j, path in self._nodes[role]]
-
-    def _point(self, q: np.ndarray) -> np.ndarray:
-        data = self._data["robot"]
-        pin.framesForwardKinematics(self._model, data, q)
-        return data.oMf[self._frame_id].translation.copy()
-
-    def _trace_commands(self, n: int, t, q, q_d) -> list[Command]:
-        """The newest path segment of each trace, with the samples since the last call."""
-        start = self._traced
-        self._traced = n
-        if n <= start:
-            return []
-        times = t[start:n]
-        grid_start = max(self._trace_next_t, times[0])
-        grid = np.arange(grid_start, times[-1] + 1e-12, 1.0 / TRACE_RATE)
-        picked = np.unique(np.clip(np.searchsorted(times, grid), 0, len(times) - 1)) + start
-        if len(picked) == 0:
-            return []
-        self._trace_next_t = t[picked[-1]] + 1.0 / TRACE_RATE
-        sources = {"actual": q, "desired": q_d}
-        commands: list[Any] = []
-        for which, points in self._trace.items():
-            for i in picked:
-                row = sources[which][i]
-                if np.isfinite(row).all():
-                    config = row if which == "actual" else self._configuration(row)
-                    points.append(self._point(config))
-            if len(points) > _SEGMENT:  # this segment is full: start the next one with its end
-                self._send_segment(commands, which, points[: _SEGMENT + 1])
-                del points[:_SEGMENT]
-                self._segment[which] += 1
-            if len(points) > 1:
-                self._send_segment(commands, which, points)
-        return commands
-
-    def _send_segment(self, commands: list[Command], which: str, points) -> None:
-        color = ACTUAL_COLOR if which == "actual" else DESIRED_COLOR
-        segment = self._segment[which]
-        line = line_object(np.array(points), color, key=f"live:{which}:{segment}")
-        commands.append(set_object(f"/arsmc/traces/{which}/{segment}", line))
 
     # -- the readout --------------------------------------------------------------------
     def _readout(self, sample) -> dict[str, Any]:
@@ -503,13 +697,13 @@ class LiveStream:
         )
         return readout
 
-    def _timeline(self, t, q, q_d, tau, keep: np.ndarray) -> dict[str, Any]:
+    def _timeline(self, t, q, q_d, tau, keep: np.ndarray, coordinates=None) -> dict[str, Any]:
         """The readout of the replay: its values at each frame of the animation."""
         readout = self._readout(None)
         readout["status"] = self.status
         readout["pace"] = self.pace or readout["pace"]
         readout["behind"] = self.pacer is not None and not self.pacer.kept_up
-        e = self._errors(q, q_d)
+        e = self._errors(q, q_d) if coordinates is None else np.asarray(coordinates) - q_d
         tau = np.asarray(tau, dtype=float)
         e_max = _trailing_peaks(t, e, keep)
         tau_max = _trailing_peaks(t, tau, keep)
@@ -546,11 +740,6 @@ class LiveStream:
     def _configuration(self, coordinates: np.ndarray) -> np.ndarray:
         return coordinates if self._euclidean else self.robot.configuration(coordinates)
 
-    def _configurations(self, coordinates: np.ndarray) -> np.ndarray:
-        if self._euclidean:
-            return np.asarray(coordinates, dtype=float)
-        return np.array([self.robot.configuration(row) for row in coordinates])
-
 
 def reference_view(
     robot: Robot,
@@ -562,11 +751,15 @@ def reference_view(
     """The camera of a live run, chosen before it starts.
 
     It frames the start ``q0`` and the reference over ``duration`` (sampled ten times a
-    second), robot and ghost alike; without a reference, every pose the arm can reach
-    from ``q0`` (a sphere of its length about the base).
+    second, 101 times at most), robot and ghost alike; without a reference, every pose
+    the arm can reach from ``q0`` (a sphere of its length about the base).
     """
     q0 = robot.neutral() if q0 is None else np.asarray(q0, dtype=float).reshape(robot.nq)
     times, q_ref = _reference_motion(robot, reference, duration, q0)
+    return _motion_view(robot, q0, times, q_ref, trace_frame)
+
+
+def _motion_view(robot: Robot, q0, times, q_ref, trace_frame) -> CameraView:
     motion = np.vstack([q0[None], q_ref])
     around = Animation.from_trajectory(
         robot, np.arange(len(motion), dtype=float), motion, trace_frame=trace_frame
@@ -584,13 +777,14 @@ def _reference_motion(robot: Robot, reference, duration, q0) -> tuple[np.ndarray
     if reference is None:
         return np.zeros(1), q0[None]
     span = duration if duration is not None and duration > 0 else 10.0
-    times = np.linspace(0.0, span, max(2, int(span * 10) + 1))
+    times = np.linspace(0.0, span, max(2, min(int(span * 10) + 1, _VIEW_SAMPLES)))
     rows = []
     for t in times:
         value = reference(float(t))
         if isinstance(value, tuple):
             value = value[0]
-        rows.append(robot.configuration(np.asarray(value, dtype=float).reshape(robot.nv)))
+        value = np.asarray(value, dtype=float).reshape(robot.nv)
+        rows.append(value if robot.nq == robot.nv else robot.configuration(value))
     return times, np.array(rows)
 
 
@@ -645,8 +839,15 @@ class RunMonitor:
 
     It is the ``progress(step, steps)`` of :func:`arsmc.simulate`: the run loop calls it
     every :attr:`every` steps and gives it the recorder once (:meth:`attach`); each call
-    hands the rows recorded since the last one to the stream in one copy, then paces the
-    run, then calls the caller's own progress callback.
+    calls the caller's own progress callback, tells the stream how many rows are recorded
+    (the stream reads them in the recorder's arrays, no copy), then paces the run.
+
+    Paced, a chunk of steps is 1/60 s of wall time at the pace. Unpaced, :attr:`every`
+    follows the loop's speed so that a chunk lasts about 1/60 s of wall time: the
+    publisher finds a new sample at each of its frames, and a fast loop is not cut into
+    more chunks than that (the compiled loop reads ``every`` again after each call; a
+    loop in Python keeps the first value, ``min(steps / 100, 0.1 s)``, its calls being
+    cheap).
 
     Args:
         stream: The live stream.
@@ -659,27 +860,31 @@ class RunMonitor:
         self.stream = stream
         self.progress = progress
         if stream.pacer is not None:
-            # Paced: a chunk per 1/60 s of wall time, so the sleeps are short and even.
-            self.every = max(1, round(stream.pacer.speed / 60.0 / dt))
+            self.every = max(1, round(stream.pacer.speed * _CHUNK / dt))
         else:
-            # As fast as it goes: chunks of at most 0.1 s simulated (frames of a run up to
-            # ~3x faster than real time see every new sample) and at least a hundredth of
-            # the run (the chunks' own cost stays out of sight on fast runs).
             self.every = max(1, min(steps // 100, round(0.1 / dt)))
         self._recorder: Recorder | None = None
-        self._copied = 0
-        self._tau = 1
+        self._copied = 0  # rows handed to the stream
         self._next = 0.0
+        self._last = (0, 0.0)  # (step, wall time) when the loop was last handed back
 
     def finish(self, result: SimulationResult) -> None:
-        """The run is over: replay it whole on the page."""
+        """The run is over: replay it whole on the page (sent while the caller goes on)."""
         self.stream.finish(result, "diverged" if result.status == "diverged" else "done")
 
     def attach(self, recorder: Recorder) -> None:
-        """Called by the run loop before the first step with the recorder it fills."""
+        """Called by the run loop before the first step with the recorder it fills: the
+        stream reads the records where they are (run 0 of a batch)."""
         self._recorder = recorder
         self._copied = 0
-        self._tau = recorder.SIGNALS.index("tau")
+        tau = recorder.SIGNALS.index("tau")
+        self.stream.share(
+            recorder.t,
+            recorder.state[0, :, : recorder.nq],
+            recorder.reference[:, 0],
+            recorder.signals[0, :, tau],
+        )
+        self._last = (0, time.perf_counter())
         if self.stream.pacer is not None:
             self.stream.pacer.start(0.0)  # the run's t = 0 is now
 
@@ -690,22 +895,27 @@ class RunMonitor:
         if recorder is None:
             return
         paced = self.stream.pacer is not None
-        if not paced and step < steps:
+        if not paced:
             now = time.perf_counter()
-            if now < self._next:  # the publisher looks at most FPS times a second
-                return
-            self._next = now + 0.5 / self.stream.fps
-        start, stop = self._copied, recorder.i
-        if stop > start:
-            self.stream.extend(
-                recorder.t[start:stop],
-                recorder.state[0, start:stop, : recorder.nq],
-                recorder.reference[start:stop, 0],
-                recorder.signals[0, start:stop, self._tau],
-            )
-            self._copied = stop
-            if paced:
-                self.stream.pacer.wait(float(recorder.t[stop - 1]))  # type: ignore[union-attr]  # paced runs have a pacer
+            done, since = self._last
+            if step > done and now > since:  # steps per second of wall time, lately
+                self.every = int(min(max(1, (step - done) / (now - since) * _CHUNK), _MOST))
+            try:
+                if step < steps and now < self._next:  # the publisher looks FPS times a second
+                    return
+                self._next = now + 0.5 / self.stream.fps
+                self._copy(recorder)
+            finally:
+                self._last = (step, time.perf_counter())
+            return
+        self._copy(recorder)
+        if self._copied:
+            self.stream.pacer.wait(float(recorder.t[self._copied - 1]))  # type: ignore[union-attr]  # paced runs have a pacer
+
+    def _copy(self, recorder: Recorder) -> None:
+        if recorder.i > self._copied:
+            self._copied = recorder.i
+            self.stream.filled(self._copied)
 
 
 def default_error_bound(robot: Robot) -> tuple[np.ndarray | None, str]:
@@ -744,6 +954,7 @@ def watch_run(
         options.setdefault("bound_name", name)
     stream = viewer.stream(
         robot,
+        wait=False,  # the scene is drawn while the run starts
         q0=np.asarray(experiment.q0, dtype=float).reshape(-1, robot.nq)[0],
         reference=experiment.reference.sample,
         duration=experiment.settings.duration,
@@ -754,4 +965,4 @@ def watch_run(
     try:
         yield monitor
     finally:
-        stream.close()
+        stream.close()  # a replay asked for by monitor.finish is still sent

@@ -13,16 +13,19 @@ value is either the state now (during a run) or, once the run is over, a timelin
 that the page reads at the replay's current time.
 
 The page sets ``data-arsmc-time`` (the simulated time shown) and ``data-arsmc-status``
-on ``<body>``, which is what tests read. This module imports nothing but the standard
-library: the bridge process loads it.
+on ``<body>``, which is what tests read. It also names the batch command (:data:`BATCH`)
+that the Python side packs and the bridge unpacks. This module imports nothing but the
+standard library: the bridge process loads it without the rest of arsmc.
 """
 
 from __future__ import annotations
 
-__all__ = ["READOUT_PATH", "READOUT_PROPERTY", "live_page"]
+__all__ = ["BATCH", "READOUT_PATH", "READOUT_PROPERTY", "live_page"]
 
 READOUT_PATH = "/arsmc/readout"
 READOUT_PROPERTY = "arsmc"
+BATCH = "arsmc_batch"
+"""The server command (of arsmc's bridge) that carries several commands in one message."""
 
 _PAGE = """<!DOCTYPE html>
 <html>

@@ -24,6 +24,7 @@ import threading
 import time
 import weakref
 from collections.abc import Iterable
+from pathlib import Path
 from types import TracebackType
 from typing import TYPE_CHECKING, Any
 
@@ -114,18 +115,21 @@ class LiveViewer:
         self._exchange(BATCH, pack_batch(list(commands)))
 
     # -- live streaming -----------------------------------------------------------------
-    def stream(self, robot: Robot, **options: Any) -> LiveStream:
+    def stream(self, robot: Robot, *, wait: bool = True, **options: Any) -> LiveStream:
         """Draw ``robot`` and follow what :meth:`publish` hands it, live.
 
         Options are those of :class:`~arsmc.viz.live.LiveStream` (``q0``, ``reference``,
         ``duration``, ``error_bound``, ``torque_limit``, ``speed``, ...). A stream still
-        running is stopped first.
+        running is stopped first (and the replay it was sending, sent). With ``wait``
+        (the default) this returns once the scene is drawn; else at once, and the
+        stream's thread draws it while the loop starts.
         """
         from .live import LiveStream
 
         if self.live is not None:
             self.live.close()
-        self.live = LiveStream(self, robot, **options).start()
+            self.live.wait()
+        self.live = LiveStream(self, robot, **options).start(wait=wait)
         return self.live
 
     def publish(
@@ -149,10 +153,15 @@ class LiveViewer:
             raise ConfigError("publish", "nothing is streamed yet: call viewer.stream(robot) first")
         self.live.publish(t, q, q_d, tau)
 
-    def finish(self, result: SimulationResult | None = None, status: str = "done") -> None:
-        """End the live stream: the page becomes a looping replay of the whole run."""
+    def finish(
+        self, result: SimulationResult | None = None, status: str = "done", wait: bool = False
+    ) -> None:
+        """End the live stream: the page becomes a looping replay of the whole run.
+
+        The stream's thread sends it; with ``wait`` this returns once it is sent.
+        """
         if self.live is not None:
-            self.live.finish(result, status)
+            self.live.finish(result, status, wait=wait)
 
     def wait(self) -> int:
         """Block until the server exits (or Ctrl-C, raised as KeyboardInterrupt); its status."""
@@ -165,7 +174,7 @@ class LiveViewer:
     def close(self) -> None:
         """Stop the server and drop the connection; calling it again does nothing."""
         if self.live is not None:
-            self.live.close()
+            self.live.stop()
         with self._socket_lock:
             self._drop_connection()
         self._finalizer()
@@ -213,7 +222,8 @@ def start_viewer(port: int | None = None, timeout: float = 20.0) -> LiveViewer:
         raise ConfigError("port", f"expected an integer in 1..65535, got {port!r}")
     if not timeout > 0:
         raise ConfigError("timeout", f"expected a positive number of seconds, got {timeout!r}")
-    command = [sys.executable, "-u", "-m", "arsmc.viz._bridge"]
+    # By its path, not with -m: the server needs none of the arsmc package (see _bridge).
+    command = [sys.executable, "-u", str(Path(__file__).with_name("_bridge.py"))]
     if port is not None:
         command += ["--port", str(port)]
     process = subprocess.Popen(
