@@ -86,10 +86,18 @@ class Listener:
             time.sleep(0.02)
         return False
 
-    def of(self, kind: str, prefix: str = "") -> list[tuple[float, dict]]:
-        return [
-            (t, c) for t, c in self.commands if c["type"] == kind and c["path"].startswith(prefix)
-        ]
+    def of(
+        self, kind: str, prefix: str = "", since_start: bool = False
+    ) -> list[tuple[float, dict]]:
+        """The commands of ``kind`` below ``prefix``; since the start of the last stream (its
+        scene deletes everything first), else since connecting (the scene then first)."""
+        commands = self.commands
+        if since_start:
+            start = max(
+                i for i, (_, c) in enumerate(commands) if c == {"type": "delete", "path": "/arsmc"}
+            )
+            commands = commands[start:]
+        return [(t, c) for t, c in commands if c["type"] == kind and c["path"].startswith(prefix)]
 
 
 def matrix(command: dict) -> np.ndarray:
@@ -202,13 +210,37 @@ def floats(ext) -> np.ndarray:
 def live_paths(listener: Listener, which: str) -> np.ndarray:
     """The live path as the page has it at the end: its segments, latest version of each."""
     segments: dict[int, np.ndarray] = {}
-    for _, command in listener.of("set_object", f"/arsmc/traces/{which}/"):
+    for _, command in listener.of("set_object", f"/arsmc/traces/{which}/", since_start=True):
         (geometry,) = command["object"]["geometries"]
         points = floats(geometry["data"]["attributes"]["position"]["array"]).reshape(-1, 3)
         segments[int(command["path"].rsplit("/", 1)[1])] = points
     assert sorted(segments) == list(range(len(segments)))
     parts = [segments[0]] + [segments[k][1:] for k in range(1, len(segments))]  # shared ends
     return np.concatenate(parts)
+
+
+def assert_the_replay_is_the_animation(listener: Listener, result, joints) -> Animation:
+    """The page's replay (clips and paths) is the standalone animation of the result."""
+    *earlier, animation = listener.of("set_animation")
+    assert earlier[-1][1]["animations"] == []  # at the start: stops an earlier replay
+    expected = Animation.from_result(result)
+    clips = {clip["path"]: clip["clip"] for clip in animation[1]["animations"]}
+    reference = {clip["path"]: clip["clip"] for clip in expected.commands()[-1]["animations"]}
+    paths = {f"/arsmc/{role}/{joint}" for role in ("robot", "ghost") for joint in joints}
+    assert set(clips) == set(reference) == paths
+    for path, clip in clips.items():
+        position, quaternion = clip["tracks"]
+        position_ref, quaternion_ref = reference[path]["tracks"]
+        np.testing.assert_allclose(floats(position["times"]), floats(position_ref["times"]))
+        assert len(floats(position["times"])) == expected.frame_count
+        np.testing.assert_allclose(floats(position["values"]), floats(position_ref["values"]))
+        q, q_ref = (floats(x["values"]).reshape(-1, 4) for x in (quaternion, quaternion_ref))
+        sign = np.sign(q[0] @ q_ref[0])  # a quaternion and its opposite are one rotation
+        np.testing.assert_allclose(q, sign * q_ref, atol=1e-6)
+    # The live paths are the replay's: the tool's positions at its frames.
+    for which in ("actual", "desired"):
+        np.testing.assert_allclose(live_paths(listener, which), expected.trace(which), atol=1e-6)
+    return expected
 
 
 def test_simulate_live_streams_the_run_and_leaves_a_replay(viewer):
@@ -227,37 +259,91 @@ def test_simulate_live_streams_the_run_and_leaves_a_replay(viewer):
     assert viewer.live.frames >= 1 and viewer.live.error is None
     # The end: the whole run loops as an animation, the same as the standalone page's
     # (computed frame by frame while the run ran), and the readout holds its timeline.
-    *earlier, animation = listener.of("set_animation")
-    assert earlier[-1][1]["animations"] == []  # at the start: stops an earlier replay
-    expected = Animation.from_result(watched)  # 30 frames per second: 601 frames
-    clips = {clip["path"]: clip["clip"] for clip in animation[1]["animations"]}
-    reference = {clip["path"]: clip["clip"] for clip in expected.commands()[-1]["animations"]}
-    assert (
-        set(clips)
-        == set(reference)
-        == {
-            f"/arsmc/{role}/{joint}"
-            for role in ("robot", "ghost")
-            for joint in ("shoulder", "elbow")
-        }
-    )
-    for path, clip in clips.items():
-        position, quaternion = clip["tracks"]
-        position_ref, quaternion_ref = reference[path]["tracks"]
-        np.testing.assert_allclose(floats(position["times"]), floats(position_ref["times"]))
-        assert len(floats(position["times"])) == 601
-        np.testing.assert_allclose(floats(position["values"]), floats(position_ref["values"]))
-        q, q_ref = (floats(x["values"]).reshape(-1, 4) for x in (quaternion, quaternion_ref))
-        sign = np.sign(q[0] @ q_ref[0])  # a quaternion and its opposite are one rotation
-        np.testing.assert_allclose(q, sign * q_ref, atol=1e-6)
-    # The live paths are the replay's: the tool's positions at its frames.
-    for which in ("actual", "desired"):
-        np.testing.assert_allclose(live_paths(listener, which), expected.trace(which), atol=1e-6)
+    expected = assert_the_replay_is_the_animation(listener, watched, ("shoulder", "elbow"))
+    assert expected.frame_count == 601  # 30 frames per second
     assert not listener.of("delete", "/arsmc/traces")  # kept, not sent again
     final = listener.of("set_property", READOUT_PATH)[-1][1]["value"]
     times = floats(final["timeline"]["t"])
     assert len(times) == 601 and times[-1] == pytest.approx(20.0)
     assert final["status"] == "done" and final["bound_name"] == "paper"
+
+
+WHEEL_ARM = """<?xml version="1.0"?>
+<robot name="wheel_arm">
+  <link name="base"><visual><geometry><box size="0.1 0.1 0.1"/></geometry></visual></link>
+  <link name="link1">
+    <inertial><origin xyz="0.15 0 0"/><mass value="2.0"/>
+      <inertia ixx="0.01" iyy="0.02" izz="0.02" ixy="0" ixz="0" iyz="0"/></inertial>
+    <visual><origin xyz="0.15 0 0"/><geometry><box size="0.3 0.04 0.04"/></geometry></visual>
+  </link>
+  <link name="link2">
+    <inertial><origin xyz="0.1 0 0"/><mass value="1.0"/>
+      <inertia ixx="0.005" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
+    <visual><origin xyz="0.1 0 0"/><geometry><box size="0.2 0.03 0.03"/></geometry></visual>
+  </link>
+  <link name="tool"/>
+  <joint name="turn" type="continuous"><parent link="base"/><child link="link1"/>
+    <axis xyz="0 0 1"/><limit effort="50" velocity="5"/></joint>
+  <joint name="elbow" type="revolute"><parent link="link1"/><child link="link2"/>
+    <origin xyz="0.3 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-2" upper="2" effort="20" velocity="5"/></joint>
+  <joint name="tip" type="fixed"><parent link="link2"/><child link="tool"/>
+    <origin xyz="0.2 0 0"/></joint>
+</robot>
+"""
+
+
+def test_a_robot_whose_configuration_is_not_its_coordinates_streams_as_pinocchio_places_it(
+    viewer, tmp_path
+):
+    # A continuous joint: its configuration is (cos, sin), nq = 3 for nv = 2.
+    urdf = tmp_path / "wheel_arm.urdf"
+    urdf.write_text(WHEEL_ARM)
+    robot = arsmc.load_robot(str(urdf))
+    assert (robot.nq, robot.nv) == (3, 2)
+    scenario = {
+        "robot": {"source": str(urdf)},
+        "simulator": {"duration": 2.0},
+        "reference": {"kind": "sinusoid", "offset": [2.0, 0.0], "amplitude": [0.8, 0.3]},
+    }
+    listener = Listener(viewer.port)
+    try:
+        result = arsmc.simulate(scenario, live=viewer, speed=2.0)  # 1 s of wall time
+        assert viewer.live.wait(20) and listener.wait_for_replay()
+    finally:
+        listener.close()
+    assert viewer.live.error is None and viewer.live.frames >= 5
+    model, data = robot.model, robot.model.createData()
+    ids = [model.getJointId(name) for name in robot.joint_names]
+
+    def placements(q: np.ndarray) -> np.ndarray:
+        pin.forwardKinematics(model, data, q)
+        return np.array([data.oMi[j].homogeneous for j in ids])
+
+    actual = np.array([placements(q) for q in result.q])  # (N, joints, 4, 4)
+    desired = np.array([placements(robot.configuration(q_d)) for q_d in result.q_d])
+    # Each live frame: the robot's joints where Pinocchio places them at one sample, and
+    # the ghost's where it places the reference of the same sample.
+    streamed: dict[str, list[np.ndarray]] = {}
+    for _, command in listener.of("set_transform", since_start=True):
+        role, _, joint = command["path"][len("/arsmc/") :].partition("/")
+        if role in ("robot", "ghost") and joint in robot.joint_names:
+            streamed.setdefault(f"{role}/{joint}", []).append(matrix(command))
+    robot_sets = np.stack([streamed[f"robot/{name}"] for name in robot.joint_names], axis=1)
+    ghost_sets = np.stack([streamed[f"ghost/{name}"] for name in robot.joint_names], axis=1)
+    assert len(robot_sets) >= viewer.live.frames  # the scene's pose and the replay's too
+    for poses, ghost in zip(robot_sets, ghost_sets, strict=True):
+        k = int(np.argmin(np.abs(actual - poses).max(axis=(1, 2, 3))))
+        np.testing.assert_allclose(poses, actual[k], atol=1e-5)
+        np.testing.assert_allclose(ghost, desired[k], atol=1e-5)
+    # The replay: the animation of the whole run, and the readout's errors in coordinates.
+    expected = assert_the_replay_is_the_animation(listener, result, robot.joint_names)
+    final = listener.of("set_property", READOUT_PATH)[-1][1]["value"]
+    keep = np.searchsorted(result.t, expected.times)
+    coordinates = np.array([robot.coordinates(q) for q in result.q[keep]])
+    e = floats(final["timeline"]["e"]).reshape(-1, 2)
+    np.testing.assert_allclose(e, coordinates - result.q_d[keep], atol=1e-6)
+    assert np.ptp(coordinates[:, 0]) > 0.5  # the continuous joint did turn (0.8 rad)
 
 
 def test_simulate_paced_to_real_time_takes_the_wall_time(viewer):

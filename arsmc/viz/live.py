@@ -430,7 +430,9 @@ class LiveStream:
         """
         if self._final is None:
             if result is not None:
-                coordinates = result.info.get("q_coordinates")
+                coordinates = getattr(result, "q_coordinates", None)
+                if coordinates is None:
+                    coordinates = result.info.get("q_coordinates")
                 run = (result.t, result.q, np.asarray(result.q_d), result.tau, coordinates)
             else:
                 n, t, q, q_d, tau = self._samples.snapshot()
