@@ -240,7 +240,7 @@ def _plant_stage(P, K, tau_d, command, nq, nv, plant):  # pragma: no cover
             K[b, j] = P[b, nq + j]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)  # a live viewer's thread runs while a chunk does
 def _run(
     n0,
     n1,
@@ -573,6 +573,9 @@ def integrate(
             worst[:] = 0.0
         if progress is not None:
             progress(min(n_next, steps), steps)
+            # A callback may change its chunk length as it goes (the live viewer keeps a
+            # chunk near 1/60 s of wall time).
+            chunk = min(max(int(getattr(progress, "every", None) or chunk), 1), 4096)
         n = n_next
     sampled.t = (steps // per) * per * h
     return True
