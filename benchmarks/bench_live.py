@@ -41,7 +41,6 @@ import psutil
 
 import arsmc
 from arsmc.scenario import load_scenario
-from arsmc.simulation import build, to_result
 from arsmc.viz import start_viewer
 
 
