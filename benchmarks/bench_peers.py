@@ -202,9 +202,10 @@ def _time_simulate(scenario: dict, duration: float) -> tuple[float, object]:
         return time.perf_counter() - start, result
 
 
-def _check_time(scenario: dict) -> float:
-    """The wall time of the sampled loop's realizability check (part of a sampled
-    ``simulate``): building the digital controller, which is that check."""
+def _overheads(scenario: dict) -> tuple[float, float]:
+    """The wall times of building the run from its scenario (loading the URDF, the
+    plant, the law) and of the sampled loop's realizability check, both part of a
+    sampled ``simulate``; the check is what building the digital controller does."""
     import warnings
 
     from arsmc.scenario import resolve
@@ -212,10 +213,11 @@ def _check_time(scenario: dict) -> float:
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        experiment = build(resolve(json.loads(json.dumps(scenario))))
         start = time.perf_counter()
+        experiment = build(resolve(json.loads(json.dumps(scenario))))
+        middle = time.perf_counter()
         experiment.sampled_controller()
-        return time.perf_counter() - start
+        return middle - start, time.perf_counter() - middle
 
 
 def run_arsmc(mode: str, duration: float) -> dict:
@@ -224,7 +226,7 @@ def run_arsmc(mode: str, duration: float) -> dict:
     wall, result = _time_simulate(scenario, duration)
     out = {"wall": wall, "error": _error(result.t, result.q, offset)}
     if mode == "sampled":
-        out["check"] = _check_time(scenario)
+        out["build"], out["check"] = _overheads(scenario)
     return out
 
 
@@ -275,6 +277,7 @@ def main() -> None:
     engines = [e for e in chosen if e not in skipped]
     walls: dict[str, list[float]] = {e: [] for e in engines}
     checks: list[float] = []
+    builds: list[float] = []
     errors: dict[str, float | None] = {}
     for r in range(args.rounds):
         for engine in engines:
@@ -289,6 +292,7 @@ def main() -> None:
             errors[engine] = line["error"]
             if "check" in line:
                 checks.append(line["check"])
+                builds.append(line["build"])
         print(f"round {r + 1}: " + ", ".join(f"{e} {walls[e][-1]:.3f} s" for e in engines))
     rtf = {}
     for e in engines:
@@ -310,11 +314,18 @@ def main() -> None:
         print(f"{e:<18} skipped: {why}")
     if checks and "arsmc sampled" in walls:
         check, wall = statistics.median(checks), statistics.median(walls["arsmc sampled"])
-        loop = args.duration / max(wall - check, 1e-9)
-        vs = f", {loop / rtf['mujoco']:.2f}x MuJoCo" if "mujoco" in rtf else ""
+        build = statistics.median(builds)
+
+        def versus(seconds: float) -> str:
+            rate = args.duration / max(seconds, 1e-9)
+            return f"RTF {rate:.1f}" + (
+                f", {rate / rtf['mujoco']:.2f}x MuJoCo" if "mujoco" in rtf else ""
+            )
+
         print(
             f"arsmc sampled: its realizability check {check:.3f} s of {wall:.3f} s "
-            f"({check / wall:.0%}); without it RTF {loop:.1f}{vs}"
+            f"({check / wall:.0%}), building from the scenario {build:.3f} s; without the "
+            f"check {versus(wall - check)}; the run alone {versus(wall - check - build)}"
         )
 
 

@@ -205,3 +205,21 @@ def test_the_observer_on_a_build_without_the_single_regressor_call():
         np.testing.assert_allclose(
             single.step(k * 1e-3, q, dq), triple.step(k * 1e-3, q, dq), rtol=1e-12, atol=1e-12
         )
+
+
+def test_the_noise_tables_are_the_python_periods_draws():
+    """Drawn ahead by chunk, the noise is the stream of one (2, B, nv) draw per period
+    that the Python period makes, bit for bit, also across a chunk cut short."""
+    from arsmc.sampled_loop import _NoiseTable
+
+    scenario = _paper({"position_noise": 1e-3, "velocity_noise": [2e-3, 1e-3], "seed": 11})
+    sampled = arsmc.digital_controller(scenario).sampled
+    sampled.reset(np.array([[np.pi / 2, 1.0]]), np.zeros((1, 2)))
+    table = _NoiseTable(sampled)
+    first = table.rows(0, 3)
+    table.consumed(2)  # a divergence stopped the chunk after two periods
+    second = table.rows(2, 4)
+    rng = np.random.default_rng(11)
+    expected = np.array([rng.standard_normal((2, 1, 2)) * sampled._noise_scale for _ in range(6)])
+    np.testing.assert_array_equal(first, expected[:3])
+    np.testing.assert_array_equal(second, expected[2:6])
