@@ -197,7 +197,8 @@ def test_the_observer_on_a_build_without_the_single_regressor_call():
     scenario = _paper({"velocity": "difference"})
     single, triple = arsmc.digital_controller(scenario), arsmc.digital_controller(scenario)
     packs = triple.sampled.packs
-    assert packs.observer[-1] != 0  # this build has it
+    if packs.observer[-1] == 0:
+        pytest.skip("this build of the extension (interface 2) has no one-call regressor")
     packs.observer = (*packs.observer[:-1], 0)
     q, dq = np.array([np.pi / 2, 1.0]), np.array([0.3, -0.2])
     for k in range(50):
