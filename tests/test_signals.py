@@ -306,3 +306,17 @@ def test_sigterm_stops_a_sweep_on_a_local_dask_cluster(tmp_path):
     rows = read_table(out / "runs.csv")
     assert [row["run"] for row in rows] == [0, 1, 2, 3]
     assert report.ran + report.skipped == 4
+
+
+def test_a_closed_pipe_on_stdout_ends_the_command_silently():
+    """`arsmc robots | head -1`: the reader has gone; no error line, no Python message,
+    the status of a command that SIGPIPE ended (141)."""
+    read, write = os.pipe()
+    os.close(read)  # the reader is gone before anything is printed
+    try:
+        done = subprocess.run(
+            [*ARSMC, "robots"], stdout=write, stderr=subprocess.PIPE, text=True, timeout=120
+        )
+    finally:
+        os.close(write)
+    assert (done.returncode, done.stderr) == (128 + signal.SIGPIPE, "")

@@ -180,6 +180,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 128 + int(signum)
     except SystemExit as exc:  # --help, --version; or sys.exit() in user code
         return exc.code if isinstance(exc.code, int) else 2
+    except BrokenPipeError as exc:
+        if _stdout_closed():  # the reader went away (arsmc show | head): stop, say nothing
+            return 128 + int(signal.SIGPIPE)
+        print(f"arsmc {command}: error: {error_line(exc)}", file=sys.stderr)
+        return 2
     except BaseException as exc:
         if isinstance(exc, ConfigError) and args is not None:
             _locate(exc, args)
@@ -188,6 +193,27 @@ def main(argv: Sequence[str] | None = None) -> int:
         prefix = f"arsmc {command}" if command else "arsmc"
         print(f"{prefix}: error: {error_line(exc)}", file=sys.stderr)
         return 2
+
+
+def _stdout_closed() -> bool:
+    """Whether standard output is a pipe whose reader has gone (``arsmc show | head``):
+    then nothing more goes to it, as for a tool that SIGPIPE ends. The pipe's end says
+    so itself (POLLERR), whatever was or was not written to it yet."""
+    import select
+
+    try:
+        fd = sys.__stdout__.fileno() if sys.__stdout__ is not None else 1
+        poller = select.poll()
+        poller.register(fd, select.POLLOUT)
+        closed = any(events & select.POLLERR for _, events in poller.poll(0))
+    except (OSError, ValueError, AttributeError):
+        return False
+    if closed:  # what is left in the buffers is dropped, without Python's message at exit
+        with contextlib.suppress(OSError):
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, fd)
+            os.close(devnull)
+    return closed
 
 
 def console() -> None:
@@ -201,6 +227,8 @@ def console() -> None:
     import atexit
 
     status = main()
+    if status < 128 and _stdout_closed():  # what was left in the buffer found no reader
+        status = 128 + int(signal.SIGPIPE)
     if status >= 128:
         for stream in (sys.stdout, sys.stderr):
             with contextlib.suppress(Exception):
