@@ -34,7 +34,6 @@ from .laws import find_law
 from .lockstep import SimulatorSettings
 from .matching import MATCHED_KEYS, RULE, matched_gains, reference_inertia
 from .result import SimulationResult
-from .robot import load_robot
 from .scenario import (
     apply_overrides,
     controller_table,
@@ -183,8 +182,7 @@ def _with_law(
     scenario = copy.deepcopy(base)
     own = scenario.get("controller", {})
     if robot is None:
-        where = RobotConfig.from_table(base.get("robot", {}), None, source)
-        robot = load_robot(where.source, where.lock_joints)
+        robot = RobotConfig.from_table(base.get("robot", {}), None, source).load()
     law = law_class(name)
     keys = law.Config.options()
     mine, laws = law_tables(own)

@@ -340,17 +340,11 @@ def configure(
     Raises:
         ConfigError: Any key or value the sections do not take, naming it.
     """
-    from .robot import load_robot
 
     data = resolve(data, source)
     robot_config = RobotConfig.from_table(data.get("robot", {}), None, source)
     if robot is None:
-        robot = load_robot(
-            robot_config.source,
-            robot_config.lock_joints,
-            strict=robot_config.strict,
-            package_dirs=robot_config.package_dirs,
-        )
+        robot = robot_config.load()
     built: dict[str, Any] = {}
     for section in ("plant", "reference", "simulator", "metrics", "sensors", "actuators"):
         built[section] = section_class(section).from_table(data.get(section, {}), robot, source)

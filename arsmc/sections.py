@@ -85,6 +85,40 @@ class RobotConfig(Config):
     def defaults(cls, robot: Any) -> dict[str, Any]:
         return {"source": paper.ARM}
 
+    def load(self) -> Any:
+        """The arm this section names, loaded with every one of its options.
+
+        Raises:
+            ConfigError: ``robot.source`` names no file or robot (the file as joined to
+                the scenario's folder), ``robot.lock_joints`` a joint the arm lacks.
+            RobotFileError: The file cannot be simulated (naming the file and element).
+        """
+        from .errors import RobotFileError, UnknownJointError, UnknownRobotError
+        from .robot import load_robot
+
+        try:
+            return load_robot(
+                self.source,
+                self.lock_joints,
+                strict=self.strict,
+                package_dirs=self.package_dirs,
+            )
+        except UnknownRobotError as exc:
+            raise ConfigError("robot.source", str(exc)) from None
+        except UnknownJointError as exc:
+            raise ConfigError(
+                "robot.lock_joints",
+                f"no joint '{exc.joint}' in {exc.path}; its movable joints are "
+                + ", ".join(exc.known),
+            ) from None
+        except RobotFileError as exc:
+            if type(exc) is RobotFileError and exc.reason in (
+                "no such file",
+                "is a folder, not a URDF file",
+            ):
+                raise ConfigError("robot.source", str(exc)) from None
+            raise
+
 
 _STEP_OR_SINES = {"disturbance": ("step", "sines")}
 

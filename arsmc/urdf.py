@@ -125,6 +125,8 @@ def read_urdf(
     import hashlib
 
     where = str(path)
+    if path.is_dir():
+        raise RobotFileError(where, "is a folder, not a URDF file")
     if not path.is_file():
         raise RobotFileError(where, "no such file")
     try:

@@ -212,6 +212,42 @@ CASES: dict[str, tuple[dict[str, bytes | str], list[str], str]] = {
         ["sweep", "st.toml", "--out", "sw", "--quiet"],
         "sw: study.json holds a JSON list",
     ),
+    # relative paths and robot names: the key and the file they were given in
+    "robot file missing, from a scenario": (
+        {"s.toml": '[robot]\nsource = "nothere.urdf"\n'},
+        ["simulate", "s.toml", *SHORT],
+        "s.toml: robot.source: ",  # then the file, joined to the scenario's folder
+    ),
+    "robot file that is a folder": (
+        {"arm.urdf/x": ""},
+        ["simulate", "--set", "robot.source='arm.urdf'", *SHORT],
+        "--set: robot.source: arm.urdf: is a folder, not a URDF file",
+    ),
+    "unknown robot name": (
+        {},
+        ["simulate", "--set", "robot.source='nobot'", *SHORT],
+        "--set: robot.source: unknown robot 'nobot'",
+    ),
+    "joint to lock that the arm lacks": (
+        {"s.toml": '[robot]\nlock_joints = ["knee"]\n'},
+        ["simulate", "s.toml", *SHORT],
+        "s.toml: robot.lock_joints: no joint 'knee' in ",
+    ),
+    "range error in a study's base file": (
+        {
+            "base.toml": "[simulator]\nduration = -1.0\n",
+            "st.toml": STUDY.replace("[scenario.simulator]\nduration = 0.02\n", "").replace(
+                'name = "s"', 'name = "s"\nbase = "base.toml"'
+            ),
+        },
+        ["sweep", "st.toml", "--quiet"],
+        "base.toml: simulator.duration: must be positive",
+    ),
+    "range error in a study's own scenario table": (
+        {"st.toml": STUDY.replace("duration = 0.02", "duration = -1.0")},
+        ["sweep", "st.toml", "--quiet"],
+        "st.toml: scenario.simulator.duration: must be positive",
+    ),
 }
 
 
@@ -401,3 +437,19 @@ def test_a_sweep_keeps_each_runs_warnings_and_prints_each_once(tmp_path, monkeyp
         run_sweep(study, tmp_path / "sweep", executor="inline", plots=False)
     rows = read_table(tmp_path / "sweep" / "runs.csv")
     assert [row["warnings"] for row in rows] == ["the model is odd"] * 3
+
+
+def test_a_taken_port_for_the_viewer_is_refused_before_the_run(tmp_path, monkeypatch, capsys):
+    """simulate --view serves after the run: a port in use fails at once, nothing written."""
+    import socket
+
+    monkeypatch.chdir(tmp_path)
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        arguments = ["simulate", *SHORT, "--out", "o", "--view", "--port", str(port)]
+        assert main(arguments) == 2
+    [line] = capsys.readouterr().err.strip().splitlines()
+    assert line.startswith(f"arsmc simulate: error: --port: port {port} on 127.0.0.1 is not")
+    assert list(tmp_path.iterdir()) == []

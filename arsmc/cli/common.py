@@ -27,6 +27,7 @@ __all__ = [
     "describe",
     "format_gains",
     "format_metrics",
+    "free_port",
     "output_file",
     "output_folder",
     "path_argument",
@@ -101,6 +102,23 @@ def port_number(text: str) -> int:
     if value > 65535:
         raise argparse.ArgumentTypeError(f"expected a port in 1..65535, got {value}")
     return value
+
+
+def free_port(port: int | None, key: str = "--port") -> None:
+    """Refuse a web port that something already listens on, before any work starts (the
+    viewer binds it only after the run). None (the first free one) is always fine."""
+    import socket
+
+    if port is None:
+        return
+    with socket.socket() as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as the server binds
+        try:
+            probe.bind(("127.0.0.1", port))
+        except OSError as exc:
+            raise ConfigError(
+                key, f"port {port} on 127.0.0.1 is not available ({exc.strerror or exc})"
+            ) from None
 
 
 def path_argument(text: str) -> Path:

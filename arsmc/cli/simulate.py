@@ -18,6 +18,7 @@ from .common import (
     add_common_options,
     describe,
     format_metrics,
+    free_port,
     output_file,
     output_folder,
     path_argument,
@@ -111,6 +112,8 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("--view", "--live already serves the run: give one of them")
     if args.html is not None:
         output_file(args.html, "--html")
+    if args.view or args.live:
+        free_port(args.port)  # the viewer serves after the run: a taken port fails now
     if args.live:
         # Ending a watched run waits for the command to exit: skip the final collection of
         # every object (about a second after a run), which changes nothing at exit.

@@ -191,7 +191,12 @@ def _parse_study(data, source, base_dir, overrides, name) -> Study:
     scenario = _base_scenario(
         table.get("base"), scenario_data, scenario_overrides, base_dir, source
     )
-    joint_names, parameter_names, start = _inspect(scenario)
+    try:
+        joint_names, parameter_names, start = _inspect(scenario)
+    except ConfigError as exc:  # a value checked when built: name where it was given
+        if exc.source is None:
+            _attribute(exc, table.get("base"), scenario_data, scenario_overrides, base_dir, source)
+        raise
 
     axes = tuple(
         parse_axis(i, spec, joint_names, parameter_names, source, scenario)
@@ -331,6 +336,20 @@ def _base_scenario(base, inline, overrides, base_dir, source) -> dict[str, Any]:
     for section, table in inline.items():
         merged.setdefault(section, {}).update(copy.deepcopy(table))
     return resolve(apply_overrides(merged, overrides), source)
+
+
+def _attribute(exc: ConfigError, base, inline, overrides, base_dir, source) -> None:
+    """Point ``exc`` (a key of the base scenario, say ``simulator.duration``) at the input
+    that gave the value: ``--set``, the study file's ``[scenario.*]`` table (as
+    ``scenario.simulator.duration``) or the base file; else the study file."""
+    section, _, rest = exc.key.partition(".")
+    name = rest.split(".")[0]
+    if origin(exc.key, None, overrides) == "--set":
+        exc.source = "--set"
+    elif base is not None and name not in inline.get(section, {}):
+        exc.source = str(Path(base_dir) / base)
+    else:
+        exc.key, exc.source = f"scenario.{exc.key}", source
 
 
 def _inspect(

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..notices import recorded
-from ..robot import Robot, load_robot
+from ..robot import Robot
 from ..sections import RobotConfig
 from ..simulation import build, to_result
 from .plan import Batch, Run
@@ -34,9 +34,9 @@ _ROBOTS: dict[tuple, Robot] = {}
 def _robot(scenario: dict[str, Any]) -> Robot:
     """The scenario's robot, loaded once per worker process."""
     section = RobotConfig.from_table(scenario.get("robot", {}), None)
-    key = (section.source, section.lock_joints)
+    key = (section.source, section.lock_joints, section.strict, section.package_dirs)
     if key not in _ROBOTS:
-        _ROBOTS[key] = load_robot(key[0], key[1])
+        _ROBOTS[key] = section.load()
     return _ROBOTS[key]
 
 
