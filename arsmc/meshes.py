@@ -95,8 +95,15 @@ def _yourdfpy(filename: str, folder: Path) -> Path | None:
         import yourdfpy
     except ImportError:  # pragma: no cover - a dependency, but keep loading without it
         return None
+    import logging
+
+    log = logging.getLogger("yourdfpy.urdf")  # "Unable to resolve filename": ours says it
+    level = log.level
+    log.setLevel(logging.ERROR)
     try:
         candidate = Path(yourdfpy.filename_handler_magic(filename, dir=str(folder)))
     except Exception:  # its handlers raise on odd input; the mesh is then not found
         return None
+    finally:
+        log.setLevel(level)
     return candidate.resolve() if candidate.is_file() else None

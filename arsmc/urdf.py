@@ -377,7 +377,7 @@ class _Checker:
     def repair(self, element: str, reason: str, action: str) -> bool:
         """Record a repair, or refuse it in strict mode; True if it may be made."""
         if self.strict:
-            self.refuse(element, f"{reason} (robot.strict = true refuses to {action})")
+            self.refuse(element, f"{reason}; robot.strict = true refuses the repair ({action})")
             return False
         self.note(element, reason, action)
         return True

@@ -361,6 +361,34 @@ def test_warnings_are_one_line_quiet_silences_them_and_the_run_keeps_them(
     assert json.loads((out / "metrics.json").read_text())["warnings"] == metrics["warnings"]
 
 
+def test_a_librarys_log_warning_is_a_warning_of_the_run(tmp_path, capsys, monkeypatch):
+    """A dependency that logs (yourdfpy, distributed...) speaks as arsmc does: one line
+    'arsmc: warning: LOGGER: message', silenced by --quiet, saved in metrics.json."""
+    import logging
+
+    import arsmc.simulation as simulation
+
+    real = simulation.build
+
+    def build(*args, **kwargs):
+        logging.getLogger("somelib.part").warning("could not %s", "cope")
+        logging.getLogger("somelib.part").info("not shown")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(simulation, "build", build)
+    out = tmp_path / "run"
+    base = ["simulate", "--set", "simulator.duration=0.02", "--no-plots", "--out", str(out)]
+    assert main(base) == 0
+    assert capsys.readouterr().err.strip().splitlines() == [
+        "arsmc: warning: somelib.part: could not cope"
+    ]
+    assert json.loads((out / "metrics.json").read_text())["warnings"] == [
+        "somelib.part: could not cope"
+    ]
+    assert main([*base, "--quiet"]) == 0
+    assert capsys.readouterr().err == ""
+
+
 def test_a_second_run_replaces_the_output_folder_whole(tmp_path, capsys):
     out = tmp_path / "run"
     args = ["simulate", "--set", "simulator.duration=0.05", "--out", str(out), "--quiet"]

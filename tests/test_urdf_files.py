@@ -161,7 +161,10 @@ def test_almost_consistent_inertia_is_repaired_with_its_relative_change(write_ur
     assert moments[0] + moments[1] >= moments[2] - 1e-15
     # The nearest: the excess 0.01 is spread as +d, +d, -d with d = 0.01 / 3.
     np.testing.assert_allclose(np.diag(inertia), [0.1 + 0.01 / 3] * 2 + [0.21 - 0.01 / 3])
-    with pytest.raises(RobotFileError, match=r"robot\.strict = true refuses"):
+    with pytest.raises(
+        RobotFileError,
+        match=r"0\.21\); robot\.strict = true refuses the repair \(replaced by the nearest",
+    ):
         load_robot(path, strict=True)
 
 
@@ -224,7 +227,7 @@ def _stl(path):
     path.write_bytes(b"\0" * 80 + np.uint32(1).tobytes() + triangle.tobytes() + b"\0\0")
 
 
-def test_package_meshes_resolve_like_ros(tmp_path, monkeypatch):
+def test_package_meshes_resolve_like_ros(tmp_path, monkeypatch, caplog):
     # the URDF's own package, found among its parents
     _stl(tmp_path / "pkg_description" / "meshes" / "l1.stl")
     robot, caught = loads(_mesh_arm(tmp_path, "package://pkg_description/meshes/l1.stl"))
@@ -236,6 +239,7 @@ def test_package_meshes_resolve_like_ros(tmp_path, monkeypatch):
     path = _mesh_arm(tmp_path, "package://other_pkg/m.stl")
     _, caught = loads(path)
     assert caught and "not found" in caught[0]
+    assert [r.getMessage() for r in caplog.records] == []  # ours, not yourdfpy's log line too
     monkeypatch.setenv("ROS_PACKAGE_PATH", str(tmp_path / "elsewhere"))
     assert loads(path)[1] == []
     monkeypatch.delenv("ROS_PACKAGE_PATH")

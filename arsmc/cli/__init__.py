@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib
+import logging
 import os
 import signal
 import sys
@@ -117,6 +118,18 @@ def _show_warning(quiet: bool):
     return show
 
 
+class _LogAsWarning(logging.Handler):
+    """A library's log record of level WARNING and up, as a warning of the run: one line
+    ``arsmc: warning: LOGGER: message``, silenced by --quiet, saved with the run."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            message = record.getMessage()
+        except Exception:  # a record whose arguments do not fit its format
+            message = str(record.msg)
+        warnings.warn(f"{record.name}: {message}", UserWarning, stacklevel=2)
+
+
 @contextmanager
 def _policy(quiet: bool) -> Iterator[None]:
     """Warnings printed as one line (or not at all), SIGTERM raised as :class:`Interrupted`."""
@@ -131,14 +144,18 @@ def _policy(quiet: bool) -> Iterator[None]:
     for signum in (signal.SIGTERM, signal.SIGINT):
         with contextlib.suppress(ValueError):  # not the main thread: leave them alone
             previous[signum] = signal.signal(signum, terminate)
+    logs = _LogAsWarning(logging.WARNING)  # else Python prints them in its own format
+    root = logging.getLogger()
     with warnings.catch_warnings():
         warnings.simplefilter("default")
         warnings.filterwarnings("ignore", category=DeprecationWarning)
         warnings.filterwarnings("ignore", category=PendingDeprecationWarning)
         warnings.showwarning = _show_warning(quiet)
+        root.addHandler(logs)
         try:
             yield
         finally:
+            root.removeHandler(logs)
             for signum, handler in previous.items():
                 signal.signal(signum, handler)
 
