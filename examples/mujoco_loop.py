@@ -202,6 +202,8 @@ def main() -> None:
     with start_viewer(port=args.port) as viewer:
         print(f"live viewer: open {viewer.url} in a browser", flush=True)
         report(run(args.scenario, overrides, live=viewer, speed=speed), args.out)
+        if viewer.live is not None:
+            viewer.live.wait()  # the replay, sent while the report was written
         if viewer.live is not None and viewer.live.pace is not None:
             print(f"live: {viewer.live.pace}")
         print(f"replaying the whole run at {viewer.url}; Ctrl-C to stop", flush=True)

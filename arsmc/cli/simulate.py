@@ -180,6 +180,8 @@ def _run(args, scenario, out: Path, viewer, speed, bound) -> int:
 def _replay(viewer, status: int) -> int:
     """After a live run: say how the pacing went, then keep the replay up until Ctrl-C."""
     stream = viewer.live
+    if stream is not None:
+        stream.wait()  # the replay, sent while the result was saved
     if stream is not None and stream.error is not None:
         print(
             f"arsmc simulate: the live viewer stopped during the run: {stream.error}",
