@@ -220,10 +220,11 @@ def live_paths(listener: Listener, which: str) -> np.ndarray:
 
 
 def assert_the_replay_is_the_animation(listener: Listener, result, joints) -> Animation:
-    """The page's replay (clips and paths) is the standalone animation of the result."""
+    """The page's replay (clips and paths) is the standalone animation of the result (a
+    SimulationResult, or the Animation itself)."""
     *earlier, animation = listener.of("set_animation")
     assert earlier[-1][1]["animations"] == []  # at the start: stops an earlier replay
-    expected = Animation.from_result(result)
+    expected = result if isinstance(result, Animation) else Animation.from_result(result)
     clips = {clip["path"]: clip["clip"] for clip in animation[1]["animations"]}
     reference = {clip["path"]: clip["clip"] for clip in expected.commands()[-1]["animations"]}
     paths = {f"/arsmc/{role}/{joint}" for role in ("robot", "ghost") for joint in joints}
@@ -266,6 +267,30 @@ def test_simulate_live_streams_the_run_and_leaves_a_replay(viewer):
     times = floats(final["timeline"]["t"])
     assert len(times) == 601 and times[-1] == pytest.approx(20.0)
     assert final["status"] == "done" and final["bound_name"] == "paper"
+
+
+def test_a_diverged_run_replays_up_to_where_it_diverged(viewer, robots):
+    robot = robots.get("kelly_2dof")
+    t = np.arange(1001) * 1e-3
+    q = np.column_stack([np.sin(2 * t), 0.5 * np.cos(3 * t)])
+    q[600:] = np.nan  # diverged at t = 0.6 s
+    q_d = np.column_stack([np.sin(2 * t), 0.5 * np.cos(3 * t) + 0.1])
+    listener = Listener(viewer.port)
+    try:
+        viewer.stream(robot, duration=1.0)
+        for k in range(len(t)):
+            viewer.publish(t[k], q[k], q_d=q_d[k], tau=np.zeros(2))
+        viewer.finish(status="diverged", wait=True)
+        assert listener.wait_for_replay()
+    finally:
+        listener.close()
+    assert viewer.live.error is None
+    with pytest.warns(UserWarning, match="animating the first 600 samples"):
+        expected = Animation.from_trajectory(robot, t, q, q_d)
+    assert_the_replay_is_the_animation(listener, expected, robot.joint_names)
+    assert expected.times[-1] == pytest.approx(0.599)
+    final = listener.of("set_property", READOUT_PATH)[-1][1]["value"]
+    assert final["status"] == "diverged"
 
 
 WHEEL_ARM = """<?xml version="1.0"?>
