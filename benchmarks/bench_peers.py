@@ -187,6 +187,15 @@ def _arsmc_scenario(mode: str, duration: float) -> dict:
     }
 
 
+def _forget_checks() -> None:
+    """Empty the realizability check's in-process store: a timed run pays its check."""
+    from arsmc import realizability
+
+    clear = getattr(realizability, "clear_cache", None)
+    if clear is not None:
+        clear()
+
+
 def _time_simulate(scenario: dict, duration: float) -> tuple[float, object]:
     import warnings
 
@@ -197,6 +206,7 @@ def _time_simulate(scenario: dict, duration: float) -> tuple[float, object]:
         short = json.loads(json.dumps(scenario))
         short["simulator"]["duration"] = min(0.05, duration)
         simulate(short)  # imports, loading, the first compiled calls
+        _forget_checks()
         start = time.perf_counter()
         result = simulate(scenario)
         return time.perf_counter() - start, result
@@ -215,6 +225,7 @@ def _overheads(scenario: dict) -> tuple[float, float]:
         warnings.simplefilter("ignore")
         start = time.perf_counter()
         experiment = build(resolve(json.loads(json.dumps(scenario))))
+        _forget_checks()
         middle = time.perf_counter()
         experiment.sampled_controller()
         return middle - start, time.perf_counter() - middle
