@@ -3,6 +3,7 @@ when a reference leaves them."""
 
 from __future__ import annotations
 
+import json
 import warnings
 
 import numpy as np
@@ -81,3 +82,39 @@ def test_a_reference_that_leaves_the_limits_is_warned_about(arm):
     scenario["reference"] = {"kind": "sinusoid", "amplitude": [0.1, 0.01], "offset": [0.0, 0.035]}
     with pytest.warns(UserWarning, match=r"joint 'slide': it spans \[0\.025, 0\.045\] m"):
         build(scenario)
+
+
+def test_the_live_readout_labels_a_prismatic_joint_in_m_and_n(arm, tmp_path):
+    """The live viewer's readout: per-joint units from the arm (rad or m, N m or N), each
+    row named with its unit when the joints differ; drawn by the page's own script."""
+    browser = pytest.importorskip("browser")
+    from arsmc.viz.live import _units
+    from arsmc.viz.page import READOUT_PATH, READOUT_PROPERTY, live_page
+
+    units = _units(load_robot(arm).units)
+    assert units == {
+        "error_unit": "rad or m",
+        "error_units": ["rad", "m"],
+        "torque_unit": "N m or N",
+        "torque_units": ["N m", "N"],
+    }
+    assert _units(("rad", "rad"))["error_unit"] == "rad" and _units(("m",))["torque_unit"] == "N"
+    if browser.chromium() is None:
+        pytest.skip("chromium is not installed")
+    readout = {
+        "joints": ["j1", "slide"], "t": 0.5, "duration": 1.0, "status": "running",
+        "e": [0.001, 0.002], "tau": [1.0, 2.0], **units,
+    }  # fmt: skip
+    stub = (  # meshcat's viewer, as far as the page uses it; then one readout command
+        "<script>window.MeshCat = {Viewer: function () { this.handle_command = function () {};"
+        " this.connect = function () {}; this.animator = {time: 0}; }};</script>"
+    )
+    page = live_page().replace('<script type="text/javascript" src="main.min.js"></script>', stub)
+    command = {"type": "set_property", "path": READOUT_PATH, "property": READOUT_PROPERTY}
+    call = f"<script>viewer.handle_command({json.dumps({**command, 'value': readout})});</script>"
+    (tmp_path / "live.html").write_text(page.replace("</body>", call + "</body>"))
+    dom = browser.dump_dom((tmp_path / "live.html").as_uri())
+    assert "error |e| [rad or m]" in dom and "torque [N m or N]" in dom
+    assert (
+        "<td>j1 [rad]</td>" in dom and "<td>slide [m]</td>" in dom and "<td>slide [N]</td>" in dom
+    )

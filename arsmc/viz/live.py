@@ -263,6 +263,21 @@ class _Frames:
                 table[key] = grown
 
 
+def _units(units: Sequence[str]) -> dict[str, Any]:
+    """The readout's units: per joint (rad or m; N m or N) and for a table's title."""
+    efforts = ["N" if unit == "m" else "N m" for unit in units]
+
+    def title(names: list[str]) -> str:
+        return " or ".join(dict.fromkeys(names)) or "rad"
+
+    return {
+        "error_unit": title(list(units)),
+        "error_units": list(units),
+        "torque_unit": title(efforts),
+        "torque_units": efforts,
+    }
+
+
 class LiveStream:
     """One robot in a live viewer, following the samples of a running loop.
 
@@ -669,7 +684,7 @@ class LiveStream:
             "joints": [html.escape(name) for name in self.robot.joint_names],
             "duration": self.duration,
             "status": self.status,
-            "error_unit": "rad",
+            **_units(self.robot.units),
             "e_bound": _listed(self.error_bound),
             "bound_name": self.bound_name,
             "tau_limit": _listed(self.torque_limit),

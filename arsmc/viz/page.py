@@ -73,14 +73,17 @@ body { margin: 0; }
     const width = Math.min(Math.abs(value) / limit, 1) * 100;
     return '<div class="bar"><div style="width:' + width.toFixed(0) + '%"></div></div>';
   }
-  function rows(title, unit, names, values, peaks, limits, digits, limitName) {
+  function rows(title, unit, names, values, peaks, limits, digits, limitName, units) {
+    // units: per joint (rad or m, N m or N); named on each row when the joints differ
+    const mixed = Array.isArray(units) && units.some((u) => u !== units[0]);
     let html = '<tr class="head"><td>' + title + ' [' + unit + ']</td><td class="num">now</td>' +
       '<td class="num">max</td><td class="num">' + limitName + '</td><td></td></tr>';
     for (let i = 0; i < names.length; i++) {
       const limit = limits ? limits[i] : null;
       const peak = peaks ? peaks[i] : null;
       const over = limit !== null && limit !== undefined && peak !== null && Math.abs(peak) > limit;
-      html += '<tr' + (over ? ' class="over"' : '') + '><td>' + names[i] + '</td>' +
+      const name = names[i] + (mixed ? ' [' + units[i] + ']' : '');
+      html += '<tr' + (over ? ' class="over"' : '') + '><td>' + name + '</td>' +
         '<td class="num">' + fmt(values[i], digits) + '</td>' +
         '<td class="num">' + fmt(peak, digits) + '</td>' +
         '<td class="num">' + fmt(limit, digits) + '</td>' +
@@ -100,10 +103,10 @@ body { margin: 0; }
     if (r.pace) html += '<div' + (r.behind ? ' class="over"' : '') + '>' + r.pace + '</div>';
     html += '<table>';
     html += rows("error |e|", r.error_unit || "rad", r.joints, r.e, r.e_max, r.e_bound, 4,
-      r.bound_name || "bound");
+      r.bound_name || "bound", r.error_units);
     if (r.tau) {
       html += rows("torque", r.torque_unit || "N m", r.joints, r.tau, r.tau_max, r.tau_limit, 1,
-        "limit");
+        "limit", r.torque_units);
     }
     html += '</table>';
     document.getElementById("arsmc-readout").innerHTML = html;
