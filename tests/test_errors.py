@@ -481,3 +481,24 @@ def test_a_taken_port_for_the_viewer_is_refused_before_the_run(tmp_path, monkeyp
     [line] = capsys.readouterr().err.strip().splitlines()
     assert line.startswith(f"arsmc simulate: error: --port: port {port} on 127.0.0.1 is not")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_an_unwritable_place_for_html_is_refused_before_the_run(tmp_path, monkeypatch, capsys):
+    """simulate --html into a folder that cannot be written fails at once (as root every
+    folder is writable: the check's answer is what the test sets)."""
+    import arsmc.cli.common as common
+
+    (tmp_path / "ro").mkdir()
+    readonly = str(tmp_path / "ro")
+    real = os.access
+    monkeypatch.setattr(
+        common.os, "access", lambda p, mode: False if str(p) == readonly else real(p, mode)
+    )
+    monkeypatch.chdir(tmp_path)
+    assert main(["simulate", *SHORT, "--out", "o", "--html", "ro/page.html"]) == 2
+    [line] = capsys.readouterr().err.strip().splitlines()
+    assert line == (
+        f"arsmc simulate: error: ro/page.html: --html: cannot be created: {readonly} is not "
+        "writable"
+    )
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ro"]  # no run, no output folder
