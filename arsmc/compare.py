@@ -44,7 +44,7 @@ from .scenario import (
 )
 from .sections import RobotConfig
 from .simulation import Experiment, build, simulate
-from .step_size import STIFF_STEPS, choose_step, velocity_rate
+from .step_size import choose_step, velocity_rate
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -53,7 +53,6 @@ else:  # pragma: no cover
 
 __all__ = [
     "GAIN_MODES",
-    "STIFF_STEPS",
     "Comparison",
     "PlannedRun",
     "gain_rule",

@@ -28,6 +28,7 @@ import numpy as np
 
 from .catalog import known_robots
 from .errors import ArsmcError
+from .paper import is_paper_arm
 from .robot import load_robot
 
 __all__ = [
@@ -107,7 +108,7 @@ def corpus_scenario(name: str, law: str, mode: str, duration: float = DURATION) 
         scenario["simulator"]["control_dt"] = 1e-3
         if law == "arsmc":  # a digital controller has no oracle: its estimate is observed
             scenario["controller"]["estimator"] = "observer"
-    if name == "kelly_2dof":
+    if is_paper_arm(name):
         scenario["reference"] = {"kind": "sinusoid"}
         scenario["plant"] = {"disturbance": "none", "coulomb": 0.0}
         if mode == "sampled":

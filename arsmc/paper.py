@@ -22,6 +22,8 @@ from .parameters import ParameterBasis, base_parameters, change_basis
 
 __all__ = [
     "ARM",
+    "BOUND",
+    "BOUND_TEXT",
     "CONTROLLER",
     "COULOMB",
     "GAINS",
@@ -30,6 +32,7 @@ __all__ = [
     "REFERENCE",
     "SIMULATOR",
     "STEP_DISTURBANCE",
+    "STIFF_STEPS",
     "THETA",
     "THETA0",
     "closed_form_coriolis",
@@ -37,7 +40,9 @@ __all__ = [
     "closed_form_mass",
     "closed_form_regressor",
     "disturbance",
+    "error_bound",
     "is_paper_arm",
+    "is_paper_task",
     "paper_basis",
     "paper_scenario",
     "reference",
@@ -91,6 +96,12 @@ SIMULATOR: dict[str, Any] = {
     "duration": 20.0,
 }
 """Fixed-step RK4 at 1 ms for the 20 s of the paper's figures (decisions §12)."""
+STIFF_STEPS: dict[str, float] = {"compared": 1e-4}
+"""Integration step [s] of the laws that need a smaller one than the scenario's: the
+compared method with the paper's Γ diverges at 1 ms (decisions §12)."""
+BOUND = (0.06, 0.03)
+"""The ultimate bound the paper reads off its figure 4: |e1| <= 0.06, |e2| <= 0.03 rad."""
+BOUND_TEXT = f"|e1| <= {BOUND[0]}, |e2| <= {BOUND[1]} rad"
 
 
 def disturbance(nv: int) -> Any:
@@ -129,6 +140,20 @@ def is_paper_arm(robot: Any) -> bool:
     return name == ARM
 
 
+def is_paper_task(scenario: dict[str, Any]) -> bool:
+    """True for a scenario on the paper's arm tracking the paper's reference, eq. (20):
+    the task the published bound :data:`BOUND` is about."""
+    robot = scenario.get("robot", {}).get("source", ARM)
+    return is_paper_arm(str(robot)) and scenario.get("reference", {}).get("kind") == "paper"
+
+
+def error_bound(robot: Any) -> np.ndarray | None:
+    """The published bound [rad] per joint on the paper's arm (two joints), else None."""
+    if is_paper_arm(robot) and getattr(robot, "nv", 2) == 2:
+        return np.asarray(BOUND, dtype=float)
+    return None
+
+
 def paper_scenario(case: str = "a") -> dict[str, Any]:
     """The paper's §5 worst condition on its arm, for case (a), (b) or (c) (decisions §9).
 
@@ -162,7 +187,7 @@ def paper_scenario(case: str = "a") -> dict[str, Any]:
         for key in ("estimator", "lambda_min", "KD"):
             del law[key]
         law["name"] = "compared"
-        scenario["simulator"]["dt"] = 1e-4
+        scenario["simulator"]["dt"] = STIFF_STEPS["compared"]
         scenario["simulator"]["output_dt"] = 1e-3
     return scenario
 

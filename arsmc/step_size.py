@@ -7,7 +7,7 @@ light link (a 1e-4 kg m² wrist with 2 N m s/rad of URDF damping decays at 2e4 1
 :func:`friction_rate`). The compared method with the paper's Γ also needs 1e-4 s
 (docs/decisions.md §12). Unless ``simulator.dt`` is set (in the file or with
 ``--set``), :func:`choose_step` takes the smallest of the scenario's step,
-:data:`STIFF_STEPS` for the law, and 1.4 / λ, rounded down to 1, 2 or 5 times a power
+:data:`arsmc.paper.STIFF_STEPS` for the law, and 1.4 / λ, rounded down to 1, 2 or 5 times a power
 of ten (1.4 / λ for a law's rate, 2 / λ for the plant's friction) that divides the
 output (and controller) period, so the samples stay where
 they would have been. Both ``arsmc simulate`` and ``arsmc compare`` use it and say
@@ -20,10 +20,9 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["STIFF_STEPS", "choose_step", "friction_rate", "ladder", "velocity_rate"]
+from .paper import STIFF_STEPS
 
-STIFF_STEPS: dict[str, float] = {"compared": 1e-4}
-"""Integration step [s] of the controllers that need a smaller one than the scenario's."""
+__all__ = ["choose_step", "friction_rate", "ladder", "velocity_rate"]
 
 RK4_MARGIN = 1.4
 """dt <= this / λ for a law's feedback: half of RK4's real-axis stability limit 2.79 / λ."""

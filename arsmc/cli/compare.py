@@ -5,10 +5,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from .. import paper
 from ..compare import Comparison, gain_rule, plan_comparison, run_comparison
-from ..paper import ARM, is_paper_arm
+from ..paper import ARM
 from ..plots import plot_comparison
-from ..reproduction.claims import PAPER_BOUND
 from ..scenario import load_scenario
 from ..tables import metrics_table
 from .common import add_common_options, output_folder, progress_bar, staged_output, write_text
@@ -21,8 +21,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         description=(
             "Run each SCENARIO under each controller of --controllers (or, without it, each "
             "SCENARIO as written), then write DIR/metrics.csv, DIR/metrics.md and overlaid "
-            "plots in the layout of the paper's figures 2-4. Unless simulator.dt is set, "
-            "a stiff law gets a smaller step: the compared method 1e-4 s "
+            "plots in the layout of the paper's figures 2-4. Unless simulator.dt is set, a "
+            "stiff law gets a smaller step: the compared method "
+            f"{paper.STIFF_STEPS['compared']:g} s "
             "(docs/decisions.md §12), a sliding law whose K_p is large against the arm's "
             "inertia 1.4 / max |eig((M + K_D)^-1 K_p)|; the output says so. A run that "
             "diverges is a row saying so. By default every law's feedback gains that the "
@@ -100,13 +101,9 @@ def _what(run) -> str:
 
 def _bounds(comparison: Comparison) -> tuple[float, ...] | None:
     """The paper's bound on the zoomed view when every run is the paper's task."""
-    for run in comparison.runs:
-        scenario = run.scenario
-        if not is_paper_arm(scenario["robot"].get("source")):
-            return None
-        if scenario["reference"].get("kind") != "paper":
-            return None
-    return PAPER_BOUND
+    if all(paper.is_paper_task(run.scenario) for run in comparison.runs):
+        return paper.BOUND
+    return None
 
 
 def _file_name(label: str) -> str:

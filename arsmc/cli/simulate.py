@@ -10,6 +10,7 @@ import signal
 import sys
 from pathlib import Path
 
+from .. import paper
 from ..errors import ConfigError
 from ..plots import plot_result
 from ..scenario import load_scenario
@@ -97,7 +98,7 @@ def default_output(scenario: str | None, overrides: list[str]) -> Path:
     if not overrides:
         return Path("out") / "paper_case_a"
     given = load_scenario(None, overrides)
-    robot = Path(str(given.get("robot", {}).get("source", "kelly_2dof"))).stem
+    robot = Path(str(given.get("robot", {}).get("source", paper.ARM))).stem
     law = given.get("controller", {}).get("name", "arsmc")
     return Path("out") / f"{robot}_{law}"
 
@@ -157,7 +158,7 @@ def _run(args, scenario, out: Path, viewer, speed, bound) -> int:
             print(
                 "the paper's case (a): eq. (21) disturbance plus Coulomb 50 / 30 N m; "
                 "lambda_min = 1 is the value that reproduces the published bound "
-                "|e1| <= 0.06, |e2| <= 0.03 rad (docs/decisions.md §2)"
+                f"{paper.BOUND_TEXT} (docs/decisions.md §2)"
             )
         print(format_metrics(result))
         written = ", ".join(p.name for p in plots)

@@ -12,6 +12,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from .. import paper
 from .beyond import tradeoff_claims
 from .digital_rows import digital_claims
 from .verdicts import (
@@ -25,8 +26,8 @@ from .verdicts import (
 
 __all__ = ["CLAIMS", "PAPER_BOUND", "Claim", "ClaimResult", "evaluate_claims"]
 
-PAPER_BOUND = (0.06, 0.03)
-"""The ultimate bound the paper reads off its figure 4: |e1| <= 0.06, |e2| <= 0.03 rad."""
+PAPER_BOUND = paper.BOUND
+"""The ultimate bound the paper reads off its figure 4 (:data:`arsmc.paper.BOUND`)."""
 
 Metrics = Mapping[str, Any]
 
@@ -125,7 +126,7 @@ def _better(a: Metrics, b: Metrics) -> Verdict:
     )
 
 
-_BOUND_TEXT = f"|e1| <= {PAPER_BOUND[0]}, |e2| <= {PAPER_BOUND[1]} rad"
+_BOUND_TEXT = paper.BOUND_TEXT
 _LIMITS_TEXT = "within 200 / 15 N m"
 
 CLAIMS: tuple[Claim, ...] = (

@@ -941,13 +941,10 @@ def default_error_bound(robot: Robot) -> tuple[np.ndarray | None, str]:
     The paper's arm has the paper's published ultimate bound (|e1| <= 0.06 rad,
     |e2| <= 0.03 rad); no other arm has a bound by default.
     """
-    from ..paper import is_paper_arm
+    from ..paper import error_bound
 
-    if is_paper_arm(robot) and robot.nv == 2:
-        from ..reproduction.claims import PAPER_BOUND
-
-        return np.asarray(PAPER_BOUND, dtype=float), "paper"
-    return None, "bound"
+    bound = error_bound(robot)
+    return (bound, "paper") if bound is not None else (None, "bound")
 
 
 @contextmanager

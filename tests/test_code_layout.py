@@ -1,0 +1,73 @@
+"""How the code is laid out: what only one module may know, and what every module must say.
+
+These read the package's source (``ast``), not its behaviour: a paper-specific number
+outside :mod:`arsmc.paper` would silently make another arm inherit the paper's choices.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+PACKAGE = Path(__file__).resolve().parents[1] / "arsmc"
+PAPER = PACKAGE / "paper.py"
+
+
+def _modules() -> list[Path]:
+    return sorted(p for p in PACKAGE.rglob("*.py") if "_native" not in p.parts)
+
+
+def _docstrings(tree: ast.AST) -> set[int]:
+    """ids of the string nodes that are docstrings (of modules, classes, functions, data)."""
+    ids = set()
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if not isinstance(body, list):
+            continue
+        for stmt in body:
+            if isinstance(stmt, ast.Expr) and isinstance(stmt.value, ast.Constant):
+                ids.add(id(stmt.value))
+    return ids
+
+
+def _compares_nv_with(node: ast.AST, number: int) -> bool:
+    if not isinstance(node, ast.Compare) or len(node.comparators) != 1:
+        return False
+    sides = [node.left, node.comparators[0]]
+    names = [s.attr if isinstance(s, ast.Attribute) else getattr(s, "id", None) for s in sides]
+    return "nv" in names and any(isinstance(s, ast.Constant) and s.value == number for s in sides)
+
+
+def test_the_paper_s_arm_bound_and_joint_count_are_known_to_paper_py_alone():
+    """No module but paper.py names the paper's arm in code, writes its published bound
+    (0.06, 0.03) or checks nv against its two joints. The shipped-robot catalog lists
+    the arm's file by name (that is what a catalog does); docstrings may mention it."""
+    found = []
+    for path in _modules():
+        if path == PAPER:
+            continue
+        tree = ast.parse(path.read_text(), str(path))
+        docs = _docstrings(tree)
+        where = path.relative_to(PACKAGE.parent)
+        for node in ast.walk(tree):
+            line = getattr(node, "lineno", 0)
+            if (
+                isinstance(node, ast.Constant)
+                and node.value == "kelly_2dof"
+                and id(node) not in docs
+                and path.name != "catalog.py"
+            ):
+                found.append(f"{where}:{line}: 'kelly_2dof'")
+            if isinstance(node, ast.Tuple | ast.List) and [
+                getattr(e, "value", None) for e in node.elts
+            ] == [0.06, 0.03]:
+                found.append(f"{where}:{line}: the published bound")
+            if _compares_nv_with(node, 2):
+                found.append(f"{where}:{line}: nv compared with 2")
+            if isinstance(node, ast.Dict) and any(
+                getattr(k, "value", None) == "compared" for k in node.keys
+            ):
+                values = [getattr(v, "value", None) for v in node.values]
+                if 1e-4 in values:
+                    found.append(f"{where}:{line}: the compared method's step")
+    assert not found, "\n".join(found)
