@@ -114,6 +114,23 @@ class RealizabilityError(ConfigError):
         super().__init__(key, reason, source)
 
 
+class ResultError(ArsmcError, ValueError):
+    """A :class:`~arsmc.result.SimulationResult` whose arrays do not fit together.
+
+    Attributes:
+        field: The field that does not fit (``tau``, ``joint_units``, ...).
+        reason: How it does not.
+    """
+
+    def __init__(self, field: str, reason: str) -> None:
+        self.field = field
+        self.reason = reason
+        super().__init__(field, reason)  # args that rebuild it (pickled by sweep workers)
+
+    def __str__(self) -> str:
+        return f"SimulationResult.{self.field} {self.reason}"
+
+
 class SimulationDivergedError(ArsmcError, RuntimeError):
     """A run whose state left the finite range or exceeded the divergence bound.
 

@@ -312,8 +312,6 @@ def build(
 
     info: dict[str, Any] = {
         "controller": controller.name,
-        "joint_names": list(robot.joint_names),
-        "joint_units": list(robot.units),
         "robot_path": str(robot.path),
         "robot_hash": robot.content_hash,
         "gains": _gains_used(controller, config.controller),
@@ -393,8 +391,7 @@ def to_result(experiment: Experiment, trajectory: Trajectory, run: int = 0) -> S
     z = tr.z[run]
     parts = controller.parts(z)
     info = dict(experiment.info)
-    if robot.nq != robot.nv:
-        info["q_coordinates"] = coords
+    diverged = bool(np.isfinite(tr.diverged_at[run]))
     result = SimulationResult(
         t=tr.t,
         q=q,
@@ -410,12 +407,18 @@ def to_result(experiment: Experiment, trajectory: Trajectory, run: int = 0) -> S
         perturbation=tr.perturbation[run],
         disturbance=tr.disturbance[run],
         controller_state=z,
+        q_coordinates=coords,
+        joint_names=list(robot.joint_names),
+        joint_units=list(robot.units),
         scenario=experiment.scenario,
         info=info,
+        status="diverged" if diverged else "ok",
+        message=(
+            f"diverged at t = {tr.diverged_at[run]:.4f} s: {tr.diverged_reason[run]}"
+            if diverged
+            else ""
+        ),
     )
-    if np.isfinite(tr.diverged_at[run]):
-        result.status = "diverged"
-        result.message = f"diverged at t = {tr.diverged_at[run]:.4f} s: {tr.diverged_reason[run]}"
     result.metrics = compute_metrics(
         result.t,
         coords - result.q_d,
@@ -427,7 +430,7 @@ def to_result(experiment: Experiment, trajectory: Trajectory, run: int = 0) -> S
         theta_true=info.get("theta_true"),
     )
     result.metrics["status"] = result.status
-    result.metrics["joint_units"] = info.get("joint_units", [])
+    result.metrics["joint_units"] = list(result.joint_units)
     result.metrics["gains"] = info.get("gains", {})
     return result
 

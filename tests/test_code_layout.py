@@ -71,3 +71,69 @@ def test_the_paper_s_arm_bound_and_joint_count_are_known_to_paper_py_alone():
                 if 1e-4 in values:
                     found.append(f"{where}:{line}: the compared method's step")
     assert not found, "\n".join(found)
+
+
+# -- typed public arguments ---------------------------------------------------------------
+def _public_functions(tree: ast.Module):
+    """(qualified name, function) of a module's public functions and public classes'
+    public methods (``__init__`` and ``__call__`` count: they are how a class is used)."""
+    for node in tree.body:
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+            if not node.name.startswith("_"):
+                yield node.name, node
+        elif isinstance(node, ast.ClassDef) and not node.name.startswith("_"):
+            for item in node.body:
+                if isinstance(item, ast.FunctionDef | ast.AsyncFunctionDef) and (
+                    not item.name.startswith("_") or item.name in ("__init__", "__call__")
+                ):
+                    yield f"{node.name}.{item.name}", item
+
+
+def _is_method(function: ast.FunctionDef | ast.AsyncFunctionDef, qualified: str) -> bool:
+    static = any(getattr(d, "id", None) == "staticmethod" for d in function.decorator_list)
+    return "." in qualified and not static
+
+
+def untyped_arguments(path: Path) -> list[str]:
+    """``module:function(argument)`` for every parameter without an annotation of a
+    public function or method of a public module (self and cls excepted)."""
+    relative = path.relative_to(PACKAGE.parent).with_suffix("")
+    if any(part.startswith("_") and part != "__init__" for part in relative.parts):
+        return []  # a private module: arsmc/plots/_figure.py, arsmc/viz/_bridge.py
+    module = ".".join(relative.parts).removesuffix(".__init__")
+    tree = ast.parse(path.read_text(), str(path))
+    missing = []
+    for qualified, function in _public_functions(tree):
+        arguments = function.args
+        every = [*arguments.posonlyargs, *arguments.args, *arguments.kwonlyargs]
+        every += [a for a in (arguments.vararg, arguments.kwarg) if a is not None]
+        if _is_method(function, qualified) and every and every[0].arg in ("self", "cls"):
+            every = every[1:]
+        missing += [f"{module}:{qualified}({a.arg})" for a in every if a.annotation is None]
+    return missing
+
+
+def count_public_arguments() -> tuple[int, int]:
+    """(all, untyped) parameters of the public functions and methods of arsmc."""
+    total = untyped = 0
+    for path in _modules():
+        tree = ast.parse(path.read_text(), str(path))
+        for qualified, function in _public_functions(tree):
+            a = function.args
+            every = [*a.posonlyargs, *a.args, *a.kwonlyargs]
+            every += [x for x in (a.vararg, a.kwarg) if x is not None]
+            if _is_method(function, qualified) and every and every[0].arg in ("self", "cls"):
+                every = every[1:]
+            total += len(every)
+        untyped += len(untyped_arguments(path))
+    return total, untyped
+
+
+if __name__ == "__main__":  # python tests/test_code_layout.py: the untyped ones, by module
+    import collections
+
+    rows = [m for p in _modules() for m in untyped_arguments(p)]
+    for module, n in collections.Counter(r.split(":")[0] for r in rows).most_common():
+        print(f"{n:4d}  {module}")
+    total, untyped = count_public_arguments()
+    print(f"{untyped} of {total} public arguments untyped")

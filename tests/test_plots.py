@@ -51,8 +51,10 @@ def synthetic(nv: int, samples: int = 400, status: str = "ok", scale: float = 1.
         perturbation=zeros,
         disturbance=zeros,
         controller_state=np.zeros((samples, 0)),
+        q_coordinates=q_d + error,
+        joint_names=[f"j{i}" for i in joints],
+        joint_units=["rad"] * nv,
         info={
-            "joint_names": [f"j{i}" for i in joints],
             "controller": "test",
             "effort_limit": [30.0] * nv,
         },

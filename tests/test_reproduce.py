@@ -302,6 +302,9 @@ def test_extra_metrics_count_jumps_and_the_disturbance_peak():
         perturbation=zeros,
         disturbance=disturbance,
         controller_state=np.zeros((11, 0)),
+        q_coordinates=zeros,
+        joint_names=["shoulder", "elbow"],
+        joint_units=["rad", "rad"],
     )
     extra = extra_metrics(result)
     assert extra["max_torque_step"] == pytest.approx([50.0, 0.5])

@@ -70,6 +70,9 @@ def result_of(robot_name: str, robot) -> SimulationResult:
         perturbation=zeros,
         disturbance=zeros,
         controller_state=np.zeros((n, 0)),
+        q_coordinates=coords,
+        joint_names=list(robot.joint_names),
+        joint_units=list(robot.units),
         scenario={"robot": {"source": robot_name}},
     )
 
