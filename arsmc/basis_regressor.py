@@ -32,6 +32,7 @@ from .polarization import (
 )
 
 if TYPE_CHECKING:
+    from .arrays import FloatArray
     from .parameters import ParameterBasis
 
 __all__ = ["BasisRegressor", "kinematic_model"]
@@ -78,7 +79,7 @@ class BasisRegressor:
         model: pin.Model,
         basis: ParameterBasis,
         batch: int = 1,
-        smoothing=0.0,
+        smoothing: float = 0.0,
         native: bool = True,
     ):
         self.model = kinematic_model(model)
@@ -131,7 +132,15 @@ class BasisRegressor:
         """A (B, nv, p) buffer for Y."""
         return np.zeros((self.batch, self.nv, self.size))
 
-    def bind(self, q, dq, v_plus, v_minus, ddq_r, Y):
+    def bind(
+        self,
+        q: FloatArray,
+        dq: FloatArray,
+        v_plus: FloatArray,
+        v_minus: FloatArray,
+        ddq_r: FloatArray,
+        Y: FloatArray,
+    ):
         """``regress()``: Y (B, nv, p) into ``Y`` for the buffers' current contents.
 
         ``v_plus``, ``v_minus`` are (dq ± dq_r)/2 (the sliding surface computes them in
@@ -162,7 +171,9 @@ class BasisRegressor:
         combine(raw, dq, self.spec, self.options, self.transform, self._selected, out)
         return out
 
-    def __call__(self, q, dq, dq_r, ddq_r) -> np.ndarray:
+    def __call__(
+        self, q: FloatArray, dq: FloatArray, dq_r: FloatArray, ddq_r: FloatArray
+    ) -> np.ndarray:
         """Y for (B, n) arrays, a new (B, nv, p) array. Binds on every call: for tests and
         one-off use; loops bind once."""
         dq = np.asarray(dq, float)

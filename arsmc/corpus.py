@@ -136,7 +136,11 @@ def _generic_sliding(name: str) -> dict[str, Any]:
     }
 
 
-def check_arm(name: str, duration: float = DURATION, runs=RUNS) -> ArmCheck:
+def check_arm(
+    name: str,
+    duration: float = DURATION,
+    runs: tuple[tuple[str, str, str, bool], ...] = RUNS,
+) -> ArmCheck:
     """Load the arm ``name`` and make its runs (see the module docstring)."""
     from .simulation import simulate
 

@@ -9,11 +9,15 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .errors import ConfigError
 from .references import _sines
+
+if TYPE_CHECKING:
+    from .arrays import ArrayLike
 
 __all__ = [
     "Disturbance",
@@ -69,7 +73,7 @@ class NoDisturbance(Disturbance):
 class Step(Disturbance):
     """A constant torque switched on at ``onset`` [s] (figure 1: (400, 200) N m from t = 0)."""
 
-    def __init__(self, amplitude, onset: float = 0.0) -> None:
+    def __init__(self, amplitude: ArrayLike, onset: float = 0.0) -> None:
         amplitude = np.asarray(amplitude, dtype=float)
         super().__init__(amplitude.shape[0])
         self.amplitude = amplitude
@@ -96,7 +100,13 @@ class SumOfSines(Disturbance):
         offset: [N m], (nv,); zero by default.
     """
 
-    def __init__(self, amplitude, omega, phase, offset=None) -> None:
+    def __init__(
+        self,
+        amplitude: ArrayLike,
+        omega: ArrayLike,
+        phase: ArrayLike,
+        offset: ArrayLike | None = None,
+    ) -> None:
         amplitude = np.atleast_2d(np.asarray(amplitude, dtype=float))
         super().__init__(amplitude.shape[0])
         self.amplitude = amplitude

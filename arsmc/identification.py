@@ -33,13 +33,18 @@ import csv
 import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import scipy.signal
 
 from .errors import ConfigError
 from .references import Excitation
+
+if TYPE_CHECKING:
+    from .parameters import ParameterBasis
+    from .result import SimulationResult
+    from .robot import Robot
 
 __all__ = [
     "Identification",
@@ -91,8 +96,8 @@ def _lowpass(x: np.ndarray, dt: float, cutoff: float) -> np.ndarray:
 
 
 def identify(
-    robot,
-    basis,
+    robot: Robot,
+    basis: ParameterBasis,
     t: np.ndarray,
     q: np.ndarray,
     dq: np.ndarray,
@@ -173,7 +178,7 @@ def identify(
     )
 
 
-def measured_signals(result, sensors: dict[str, Any] | None = None):
+def measured_signals(result: SimulationResult, sensors: dict[str, Any] | None = None):
     """(q, dq) of a run as the scenario's ``[sensors]`` would measure them.
 
     Encoder quantization (``counts_per_revolution`` / ``metres_per_count``) and seeded
@@ -210,7 +215,9 @@ def _basis_for(result, robot):
     return parameter_basis(robot, name)
 
 
-def identify_result(result, *, cutoff: float = 5.0, sensors: bool = True) -> Identification:
+def identify_result(
+    result: SimulationResult, *, cutoff: float = 5.0, sensors: bool = True
+) -> Identification:
     """:func:`identify` on a simulated run, in the controller's basis (or the URDF's base
     set for a law without one), against the plant's true parameters; the scenario's
     ``[sensors]`` applied to the logged q and dq unless ``sensors`` is False."""
@@ -262,8 +269,8 @@ def write_identification(identification: Identification, out: str | Path) -> Pat
 
 # -- the excitation trajectory --------------------------------------------------------
 def excitation(
-    robot,
-    basis,
+    robot: Robot,
+    basis: ParameterBasis,
     *,
     offset: np.ndarray,
     amplitude: np.ndarray,

@@ -11,7 +11,14 @@ note. :func:`leaves_limits` names the joints a reference leaves the limits of.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    from .arrays import ArrayLike
+    from .references import Reference
+    from .robot import Robot
 
 __all__ = ["DEFAULT_AMPLITUDE", "fit_sinusoid", "leaves_limits"]
 
@@ -21,7 +28,9 @@ DEFAULT_AMPLITUDE = {"revolute": 0.3, "continuous": 0.3, "prismatic": 0.02}
 _MARGIN = {"revolute": 0.1, "continuous": 0.1, "prismatic": 0.005}
 
 
-def fit_sinusoid(robot, amplitude=None, offset=None) -> tuple[np.ndarray, np.ndarray, list[str]]:
+def fit_sinusoid(
+    robot: Robot, amplitude: ArrayLike | None = None, offset: ArrayLike | None = None
+) -> tuple[np.ndarray, np.ndarray, list[str]]:
     """Amplitude and offset per joint of the default sinusoid, and notes on what was fitted.
 
     Args:
@@ -66,7 +75,9 @@ def fit_sinusoid(robot, amplitude=None, offset=None) -> tuple[np.ndarray, np.nda
     return A, (np.asarray(offset, dtype=float) if centre is None else centre), notes
 
 
-def leaves_limits(robot, reference, duration: float, samples: int = 400) -> list[str]:
+def leaves_limits(
+    robot: Robot, reference: Reference, duration: float, samples: int = 400
+) -> list[str]:
     """One line per joint whose reference position leaves its limits within ``duration``."""
     times = np.linspace(0.0, duration, samples)
     positions = np.array([reference.sample(t)[0] for t in times])

@@ -25,10 +25,14 @@ at their defaults; anything the scenario or ``--set`` gives is kept as given.
 from __future__ import annotations
 
 from collections.abc import Iterable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .errors import ConfigError
+
+if TYPE_CHECKING:
+    from .robot import Robot
 
 __all__ = ["MATCHED_KEYS", "RULE", "matched_gains", "reference_inertia"]
 
@@ -50,7 +54,7 @@ MATCHED_KEYS: dict[str, tuple[str, ...]] = {
 """The gains each law's matching sets."""
 
 
-def reference_inertia(robot, postures: Iterable[np.ndarray]) -> np.ndarray:
+def reference_inertia(robot: Robot, postures: Iterable[np.ndarray]) -> np.ndarray:
     """m_j: the diagonal of the URDF's M(q), averaged over configurations q (nq,) [kg m²]."""
     diagonals = [np.diag(robot.mass_matrix(q)) for q in postures]
     if not diagonals:

@@ -24,9 +24,13 @@ import warnings
 from collections.abc import Iterator
 from functools import lru_cache
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
+
+if TYPE_CHECKING:
+    from .arrays import FloatArray
 
 __all__ = [
     "NativeDynamics",
@@ -174,7 +178,9 @@ class NativeTriples:
     :meth:`create`, which returns None where the extension cannot serve.
     """
 
-    def __init__(self, lib, plus: pin.Model, free: pin.Model, gravity: pin.Model | None):
+    def __init__(
+        self, lib: ctypes.CDLL, plus: pin.Model, free: pin.Model, gravity: pin.Model | None
+    ):
         self._lib = lib
         self._arms: list[_Arm | None] = [_Arm(lib, m) for m in (plus, free)]
         self._arms.append(_Arm(lib, gravity) if gravity is not None else None)
@@ -200,11 +206,25 @@ class NativeTriples:
             return None
         return triples if triples._agrees(plus, free, gravity) else None
 
-    def __call__(self, q, v_plus, v_minus, a, raw) -> None:
+    def __call__(
+        self,
+        q: FloatArray,
+        v_plus: FloatArray,
+        v_minus: FloatArray,
+        a: FloatArray,
+        raw: FloatArray,
+    ) -> None:
         """Fill ``raw`` from C-contiguous float64 arrays (B, nq) and (B, nv)."""
         self.bind(q, v_plus, v_minus, a, raw)()
 
-    def bind(self, q, v_plus, v_minus, a, raw):
+    def bind(
+        self,
+        q: FloatArray,
+        v_plus: FloatArray,
+        v_minus: FloatArray,
+        a: FloatArray,
+        raw: FloatArray,
+    ):
         """``fill()``: the triples into ``raw`` from fixed C-contiguous buffers, with the
         pointers taken once."""
         for x in (q, v_plus, v_minus, a, raw):
@@ -278,7 +298,7 @@ class NativeDynamics:
     run by address. Build it with :meth:`create`, which checks both against Pinocchio's
     in Python and returns None where the extension cannot serve."""
 
-    def __init__(self, lib, model: pin.Model) -> None:
+    def __init__(self, lib: ctypes.CDLL, model: pin.Model) -> None:
         self._arm = _Arm(lib, model)
         parameters = np.concatenate(
             [model.inertias[i].toDynamicParameters() for i in range(1, model.njoints)]

@@ -14,11 +14,14 @@ adaptive law needs.
 from __future__ import annotations
 
 import copy
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .parameters import ParameterBasis, base_parameters, change_basis
+
+if TYPE_CHECKING:
+    from .robot import Robot
 
 __all__ = [
     "ARM",
@@ -229,7 +232,7 @@ def closed_form_regressor(
     )
 
 
-def paper_basis(robot, samples: int = 50, seed: int = 0) -> ParameterBasis:
+def paper_basis(robot: Robot, samples: int = 50, seed: int = 0) -> ParameterBasis:
     """θ in the paper's coordinates for an arm with the paper's structure (decisions §10).
 
     The split-gravity base set of the URDF (5 inertial/gravity parameters plus two

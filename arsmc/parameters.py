@@ -26,11 +26,15 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.linalg
 
 from .regressor import standard_parameter_names, standard_parameters
+
+if TYPE_CHECKING:
+    from .robot import Robot
 
 __all__ = ["ParameterBasis", "base_parameters", "change_basis"]
 
@@ -93,7 +97,7 @@ def _fingerprint(robot) -> bytes:
 
 
 def base_parameters(
-    robot,
+    robot: Robot,
     *,
     split_gravity: bool = False,
     known_zeros: bool = True,

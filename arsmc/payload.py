@@ -31,12 +31,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
 
 from .errors import ConfigError
+
+if TYPE_CHECKING:
+    from .parameters import ParameterBasis
+    from .robot import Robot
 
 __all__ = [
     "PAYLOAD_KEYS",
@@ -231,7 +235,9 @@ def plant_model(model: pin.Model, difference: PlantDifference | None) -> pin.Mod
     return copy
 
 
-def true_base_parameters(robot, basis, model: pin.Model) -> tuple[np.ndarray, float]:
+def true_base_parameters(
+    robot: Robot, basis: ParameterBasis, model: pin.Model
+) -> tuple[np.ndarray, float]:
     """The plant's true parameters in the controller's basis, and how well they fit.
 
     θ = K π_plant (:class:`~arsmc.parameters.ParameterBasis`). The basis leaves out

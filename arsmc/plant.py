@@ -21,6 +21,8 @@ outputs (ddq, the applied torque, the force rows) go into buffers the caller own
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numba
 import numpy as np
 import pinocchio as pin
@@ -28,6 +30,10 @@ import pinocchio as pin
 from .disturbances import Disturbance, NoDisturbance
 from .errors import ConfigError
 from .references import TimeTable
+
+if TYPE_CHECKING:
+    from .arrays import ArrayLike, FloatArray
+    from .robot import Robot
 
 __all__ = ["DISTURBANCE", "EXTERNAL", "FRICTION", "PERTURBATION", "Plant"]
 
@@ -78,14 +84,14 @@ class Plant:
 
     def __init__(
         self,
-        robot,
+        robot: Robot,
         *,
         batch: int = 1,
-        damping=None,
-        coulomb=None,
+        damping: ArrayLike | None = None,
+        coulomb: ArrayLike | None = None,
         coulomb_smoothing: float = 0.0,
         disturbance: Disturbance | None = None,
-        disturbance_scale=None,
+        disturbance_scale: ArrayLike | None = None,
         saturate: bool = False,
         perturbation: str = "lumped",
         model: pin.Model | None = None,
@@ -131,7 +137,7 @@ class Plant:
         self._pool = None
 
     # -- the acceleration feedback loop ------------------------------------------------
-    def close_loop(self, feedback_gain) -> None:
+    def close_loop(self, feedback_gain: ArrayLike) -> None:
         """Solve u = w - diag(feedback_gain) ddq exactly from now on (continuous mode)."""
         gain = _per_joint(feedback_gain, self.nv)
         self.feedback_gain = gain
@@ -156,7 +162,7 @@ class Plant:
         reports), EXTERNAL (τ_d - friction) and DISTURBANCE (τ_d)."""
         return np.zeros((4, self.batch, self.nv))
 
-    def bind(self, q, dq, ddq, forces):
+    def bind(self, q: FloatArray, dq: FloatArray, ddq: FloatArray, forces: FloatArray):
         """``(apply_forces(t, k), accelerate(command, tau))`` for fixed state buffers.
 
         ``apply_forces`` writes the force rows at (t, dq) into ``forces`` (k: the index

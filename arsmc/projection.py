@@ -36,6 +36,7 @@ part of the controller's integrated state.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numba
 import numpy as np
@@ -44,6 +45,12 @@ import scipy.optimize
 
 from .errors import ConfigError
 from .regressor import standard_parameters
+
+if TYPE_CHECKING:
+    from .arrays import ArrayLike, FloatArray
+    from .parameters import ParameterBasis
+    from .regressor import SlotineLiRegressor
+    from .robot import Robot
 
 _I3 = ((0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2))
 """(row, column) of Ixx, Ixy, Iyy, Ixz, Iyz, Izz in the 3 x 3 inertia."""
@@ -201,7 +208,7 @@ class PhysicalProjection:
             log-Cholesky link cannot keep zero.
     """
 
-    def __init__(self, robot, basis, gamma) -> None:
+    def __init__(self, robot: Robot, basis: ParameterBasis, gamma: ArrayLike) -> None:
         model = robot.model
         self.basis = basis
         self.links = model.njoints - 1
@@ -307,7 +314,14 @@ class PhysicalProjection:
         return np.maximum(values, 1e-9)
 
     # -- the projected derivative --------------------------------------------------------
-    def derivative(self, theta: np.ndarray, phi: np.ndarray, d: np.ndarray, dtheta, dphi) -> None:
+    def derivative(
+        self,
+        theta: np.ndarray,
+        phi: np.ndarray,
+        d: np.ndarray,
+        dtheta: FloatArray,
+        dphi: FloatArray,
+    ) -> None:
         """dθ̂/dt and dφ/dt (B rows) from the law's own derivative d (B, p)."""
         mu = self._mu if self._mu is not None else np.zeros(self.size)
         _project(
@@ -341,7 +355,9 @@ class PhysicalProjection:
                 )
 
 
-def estimated_mass_matrix(regressor, basis, q: np.ndarray, theta: np.ndarray) -> np.ndarray:
+def estimated_mass_matrix(
+    regressor: SlotineLiRegressor, basis: ParameterBasis, q: np.ndarray, theta: np.ndarray
+) -> np.ndarray:
     """M̂(q, θ̂) (nv, nv): columns Y(q, 0, 0, e_k) θ̂ - Y(q, 0, 0, 0) θ̂ in the basis."""
     nv = regressor.model.nv
     zero = np.zeros(nv)
@@ -354,7 +370,7 @@ def estimated_mass_matrix(regressor, basis, q: np.ndarray, theta: np.ndarray) ->
 
 
 def smallest_mass_eigenvalue(
-    robot, basis, q: np.ndarray, theta: np.ndarray, every: int = 10
+    robot: Robot, basis: ParameterBasis, q: np.ndarray, theta: np.ndarray, every: int = 10
 ) -> np.ndarray:
     """The smallest eigenvalue of M̂(q_k, θ̂_k) at every ``every``-th sample (K,) [kg m²]."""
     regressor = robot.regressor_function(split_gravity=basis.split_gravity)

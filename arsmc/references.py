@@ -9,13 +9,18 @@ from __future__ import annotations
 import csv
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numba
 import numpy as np
 import scipy.interpolate
 
 from .errors import ConfigError
+
+if TYPE_CHECKING:
+    from .arrays import ArrayLike
 
 __all__ = [
     "Excitation",
@@ -82,7 +87,9 @@ class Sinusoid(Reference):
         phase: Phases [rad], same shape or scalar.
     """
 
-    def __init__(self, offset, amplitude, omega, phase=0.0) -> None:
+    def __init__(
+        self, offset: ArrayLike, amplitude: ArrayLike, omega: ArrayLike, phase: ArrayLike = 0.0
+    ) -> None:
         offset = np.asarray(offset, dtype=float)
         super().__init__(offset.shape[0])
         amplitude = np.asarray(amplitude, dtype=float).reshape(self.nv, -1)
@@ -118,7 +125,9 @@ class Excitation(Sinusoid):
         base_frequency: ω_f [rad/s].
     """
 
-    def __init__(self, offset, sine, cosine, base_frequency: float) -> None:
+    def __init__(
+        self, offset: ArrayLike, sine: ArrayLike, cosine: ArrayLike, base_frequency: float
+    ) -> None:
         sine = np.atleast_2d(np.asarray(sine, dtype=float))
         cosine = np.atleast_2d(np.asarray(cosine, dtype=float))
         harmonics = np.arange(1, sine.shape[1] + 1, dtype=float)
@@ -152,7 +161,7 @@ def paper_reference(omega: float = 1.0) -> Sinusoid:
 class Hold(Reference):
     """A constant reference q_d = q_hold (regulation)."""
 
-    def __init__(self, position) -> None:
+    def __init__(self, position: ArrayLike) -> None:
         position = np.asarray(position, dtype=float)
         super().__init__(position.shape[0])
         self.position = position
@@ -173,7 +182,7 @@ class Quintic(Reference):
         t0: Start time [s].
     """
 
-    def __init__(self, start, goal, duration: float, t0: float = 0.0) -> None:
+    def __init__(self, start: ArrayLike, goal: ArrayLike, duration: float, t0: float = 0.0) -> None:
         start = np.asarray(start, dtype=float)
         super().__init__(start.shape[0])
         if not duration > 0:
@@ -203,7 +212,7 @@ class Waypoints(Reference):
         positions: Waypoints in joint coordinates [rad], (K, nv).
     """
 
-    def __init__(self, times, positions) -> None:
+    def __init__(self, times: ArrayLike, positions: ArrayLike) -> None:
         times = np.asarray(times, dtype=float)
         positions = np.asarray(positions, dtype=float)
         if positions.ndim != 2 or positions.shape[0] != times.shape[0] or len(times) < 2:
@@ -288,7 +297,9 @@ class TimeTable:
         block: Grid points per block.
     """
 
-    def __init__(self, fill, h: float, block: int = 8192) -> None:
+    def __init__(
+        self, fill: Callable[[np.ndarray], np.ndarray], h: float, block: int = 8192
+    ) -> None:
         self.fill = fill
         self.half = 0.5 * float(h)
         self.block = int(block)

@@ -16,11 +16,14 @@ what they chose.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .paper import STIFF_STEPS
+
+if TYPE_CHECKING:
+    from .simulation import Experiment
 
 __all__ = ["choose_step", "friction_rate", "ladder", "velocity_rate"]
 
@@ -41,7 +44,7 @@ def _postures(experiment, samples: int) -> list[np.ndarray]:
     ]
 
 
-def velocity_rate(experiment, samples: int = 16) -> float | None:
+def velocity_rate(experiment: Experiment, samples: int = 16) -> float | None:
     """Fastest rate of a sliding law's velocity feedback, max |eig((M + K_a)⁻¹ K)| [1/s].
 
     K is the gain on S (``Kp``), K_a the acceleration feedback (K_D of the proposed law,
@@ -65,7 +68,7 @@ def velocity_rate(experiment, samples: int = 16) -> float | None:
     return rate
 
 
-def friction_rate(experiment, samples: int = 16) -> float:
+def friction_rate(experiment: Experiment, samples: int = 16) -> float:
     """Fastest decay of the plant's viscous friction, max |eig(M⁻¹ diag(b))| [1/s]."""
     damping = np.asarray(experiment.plant.damping, dtype=float)
     if not np.any(damping):
@@ -89,7 +92,7 @@ def ladder(bound: float, *periods: float) -> float:
     return bound
 
 
-def choose_step(experiment, user_set_dt: bool) -> tuple[dict[str, Any], str]:
+def choose_step(experiment: Experiment, user_set_dt: bool) -> tuple[dict[str, Any], str]:
     """The simulator section to run with, and a note if its step was made smaller.
 
     Args:

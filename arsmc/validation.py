@@ -13,8 +13,12 @@ from __future__ import annotations
 import math
 import os
 import warnings
+from typing import TYPE_CHECKING
 
 from .errors import ConfigError
+
+if TYPE_CHECKING:
+    from .lockstep import SimulatorSettings
 
 __all__ = ["STEPS_PER_SECOND", "STEPS_WARNING", "check_run"]
 
@@ -33,7 +37,9 @@ def _memory() -> float:
         return math.inf
 
 
-def check_run(settings, nv: int, batch: int = 1, source: str | None = None) -> None:
+def check_run(
+    settings: SimulatorSettings, nv: int, batch: int = 1, source: str | None = None
+) -> None:
     """Refuse a run whose record would not fit in memory; announce a very long one.
 
     Args:

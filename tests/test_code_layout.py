@@ -94,39 +94,68 @@ def _is_method(function: ast.FunctionDef | ast.AsyncFunctionDef, qualified: str)
     return "." in qualified and not static
 
 
-def untyped_arguments(path: Path) -> list[str]:
-    """``module:function(argument)`` for every parameter without an annotation of a
-    public function or method of a public module (self and cls excepted)."""
+def _module_name(path: Path) -> str | None:
+    """``arsmc.x.y`` of a public module's file; None for a private one
+    (arsmc/plots/_figure.py, arsmc/viz/_bridge.py)."""
     relative = path.relative_to(PACKAGE.parent).with_suffix("")
     if any(part.startswith("_") and part != "__init__" for part in relative.parts):
-        return []  # a private module: arsmc/plots/_figure.py, arsmc/viz/_bridge.py
-    module = ".".join(relative.parts).removesuffix(".__init__")
-    tree = ast.parse(path.read_text(), str(path))
-    missing = []
-    for qualified, function in _public_functions(tree):
-        arguments = function.args
-        every = [*arguments.posonlyargs, *arguments.args, *arguments.kwonlyargs]
-        every += [a for a in (arguments.vararg, arguments.kwarg) if a is not None]
+        return None
+    return ".".join(relative.parts).removesuffix(".__init__")
+
+
+def public_arguments(path: Path) -> list[tuple[str, ast.arg]]:
+    """(``module:function``, parameter) of every public function and method of a public
+    module, self and cls excepted."""
+    module = _module_name(path)
+    if module is None:
+        return []
+    found = []
+    for qualified, function in _public_functions(ast.parse(path.read_text(), str(path))):
+        a = function.args
+        every = [*a.posonlyargs, *a.args, *a.kwonlyargs]
+        every += [x for x in (a.vararg, a.kwarg) if x is not None]
         if _is_method(function, qualified) and every and every[0].arg in ("self", "cls"):
             every = every[1:]
-        missing += [f"{module}:{qualified}({a.arg})" for a in every if a.annotation is None]
-    return missing
+        found += [(f"{module}:{qualified}", argument) for argument in every]
+    return found
 
 
-def count_public_arguments() -> tuple[int, int]:
-    """(all, untyped) parameters of the public functions and methods of arsmc."""
-    total = untyped = 0
+def untyped_arguments(path: Path) -> list[str]:
+    """``module:function(argument)`` for every public parameter without an annotation."""
+    return [f"{where}({a.arg})" for where, a in public_arguments(path) if a.annotation is None]
+
+
+UNTYPED_LEFT = {
+    "arsmc.compiled": 6,
+    "arsmc.controllers.observer": 10,
+    "arsmc.digital": 5,
+    "arsmc.integrators": 20,
+    "arsmc.lockstep": 2,
+    "arsmc.polarization": 21,
+    "arsmc.realizability": 10,
+    "arsmc.recording": 18,
+    "arsmc.sampled_loop": 17,
+    "arsmc.sensors": 14,
+    "arsmc.sweep.axes": 6,
+    "arsmc.sweep.executors": 6,
+    "arsmc.viz.live": 6,
+}
+"""Modules other engineers were changing when the rest were typed: they may keep at most
+this many untyped public arguments (the number can only go down). Every other module
+has none."""
+
+
+def test_every_public_argument_is_typed_but_in_the_modules_left():
+    """Public functions and methods of arsmc annotate every parameter (numpy arrays as
+    arsmc.arrays.FloatArray or ArrayLike); ``python tests/test_code_layout.py`` lists
+    the ones left."""
+    over = []
     for path in _modules():
-        tree = ast.parse(path.read_text(), str(path))
-        for qualified, function in _public_functions(tree):
-            a = function.args
-            every = [*a.posonlyargs, *a.args, *a.kwonlyargs]
-            every += [x for x in (a.vararg, a.kwarg) if x is not None]
-            if _is_method(function, qualified) and every and every[0].arg in ("self", "cls"):
-                every = every[1:]
-            total += len(every)
-        untyped += len(untyped_arguments(path))
-    return total, untyped
+        missing = untyped_arguments(path)
+        module = _module_name(path)
+        if module is not None and len(missing) > UNTYPED_LEFT.get(module, 0):
+            over.append(f"{module}: {len(missing)} untyped ({', '.join(missing[:4])} ...)")
+    assert not over, "\n".join(over)
 
 
 if __name__ == "__main__":  # python tests/test_code_layout.py: the untyped ones, by module
@@ -135,5 +164,5 @@ if __name__ == "__main__":  # python tests/test_code_layout.py: the untyped ones
     rows = [m for p in _modules() for m in untyped_arguments(p)]
     for module, n in collections.Counter(r.split(":")[0] for r in rows).most_common():
         print(f"{n:4d}  {module}")
-    total, untyped = count_public_arguments()
-    print(f"{untyped} of {total} public arguments untyped")
+    total = sum(len(public_arguments(p)) for p in _modules())
+    print(f"{len(rows)} of {total} public arguments untyped")

@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .common import output_file, path_argument, port_number, positive_number
+
+if TYPE_CHECKING:
+    from ..result import SimulationResult
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -70,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def present(
-    result,
+    result: SimulationResult,
     *,
     html: Path | None = None,
     serve: bool = False,

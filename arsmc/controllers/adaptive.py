@@ -18,6 +18,7 @@ from .sliding import SlidingSurface
 
 if TYPE_CHECKING:
     from ..projection import PhysicalProjection
+    from ..robot import Robot
 
 __all__ = ["AdaptiveSliding", "SlidingConfig", "parameter_basis"]
 
@@ -87,7 +88,7 @@ class SlidingConfig(LawConfig):
         return cls.mine(generic)
 
 
-def parameter_basis(robot, name: str) -> ParameterBasis:
+def parameter_basis(robot: Robot, name: str) -> ParameterBasis:
     """The coordinates θ̂ is adapted in (``controller.basis``, decisions §10)."""
     if name == "auto":
         name = "paper" if paper.is_paper_arm(robot) else "base"
@@ -154,7 +155,7 @@ class AdaptiveSliding(Controller):
 
     def __init__(
         self,
-        robot,
+        robot: Robot,
         config: SlidingConfig | None = None,
         *,
         batch: int = 1,

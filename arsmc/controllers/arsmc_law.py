@@ -18,7 +18,7 @@ only with λ_min near 1 (decisions §2); the default is 1.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numba
 import numpy as np
@@ -29,13 +29,31 @@ from .adaptive import AdaptiveSliding, SlidingConfig
 from .gains import adaptation_rates, diagonal
 from .observer import MomentumObserver
 
+if TYPE_CHECKING:
+    import numpy.typing as npt
+
+    from ..arrays import FloatArray
+    from ..robot import Robot
+
 __all__ = ["ArsmcConfig", "ArsmcController"]
 
 ESTIMATORS = ("oracle", "observer")
 
 
 @numba.njit(cache=True)
-def arsmc_law(Y, z, dz, at, e, S, ddq_r, target, joint, rate_theta, w):  # pragma: no cover
+def arsmc_law(  # pragma: no cover
+    Y: FloatArray,
+    z: FloatArray,
+    dz: FloatArray,
+    at: npt.NDArray[np.int64],
+    e: FloatArray,
+    S: FloatArray,
+    ddq_r: FloatArray,
+    target: FloatArray,
+    joint: FloatArray,
+    rate_theta: FloatArray,
+    w: FloatArray,
+) -> None:
     """w and dz of eqs. (10)-(11); ``at`` = offsets of ∫e, θ̂, F_est in z; ``joint`` =
     rows K_p, K_D, Γ/λ_min; ``rate_theta`` γ/λ_min (the laws' common kernel signature,
     see :mod:`arsmc.compiled`)."""
@@ -135,7 +153,7 @@ class ArsmcController(AdaptiveSliding):
 
     def __init__(
         self,
-        robot,
+        robot: Robot,
         config: ArsmcConfig | None = None,
         *,
         batch: int = 1,

@@ -27,11 +27,14 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
 from ..config import LawConfig
+
+if TYPE_CHECKING:
+    from ..arrays import FloatArray
 
 __all__ = ["ControlIO", "Controller", "StateLayout"]
 
@@ -99,7 +102,14 @@ class ControlIO:
     S: np.ndarray
 
     @classmethod
-    def around(cls, q, x, dq, z, perturbation=None) -> ControlIO:
+    def around(
+        cls,
+        q: FloatArray,
+        x: FloatArray,
+        dq: FloatArray,
+        z: FloatArray,
+        perturbation: FloatArray | None = None,
+    ) -> ControlIO:
         """Inputs as given, outputs newly allocated."""
         B, nv = np.shape(dq)
         w, S, dz = np.zeros((B, nv)), np.zeros((B, nv)), np.zeros(np.shape(z))
@@ -154,7 +164,15 @@ class Controller(ABC):
         return dz[:, self.layout.slices[self.torque_input]]
 
     def evaluate(
-        self, t, q, x, dq, reference, z, perturbation=None, applied_torque=None
+        self,
+        t: float,
+        q: FloatArray,
+        x: FloatArray,
+        dq: FloatArray,
+        reference: FloatArray,
+        z: FloatArray,
+        perturbation: FloatArray | None = None,
+        applied_torque: FloatArray | None = None,
     ) -> ControlIO:
         """One evaluation on fresh buffers, returned as a :class:`ControlIO`.
 

@@ -9,7 +9,7 @@ closed loop is stiff: fixed-step RK4 needs dt = 1e-4 s (decisions §12).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numba
 import numpy as np
@@ -19,11 +19,29 @@ from ..parameters import ParameterBasis
 from .adaptive import AdaptiveSliding, SlidingConfig
 from .gains import adaptation_rates, diagonal
 
+if TYPE_CHECKING:
+    import numpy.typing as npt
+
+    from ..arrays import FloatArray
+    from ..robot import Robot
+
 __all__ = ["ComparedConfig", "ComparedController"]
 
 
 @numba.njit(cache=True)
-def compared_law(Y, z, dz, at, e, S, ddq_r, target, gains, rates, w):  # pragma: no cover
+def compared_law(  # pragma: no cover
+    Y: FloatArray,
+    z: FloatArray,
+    dz: FloatArray,
+    at: npt.NDArray[np.int64],
+    e: FloatArray,
+    S: FloatArray,
+    ddq_r: FloatArray,
+    target: FloatArray,
+    gains: FloatArray,
+    rates: FloatArray,
+    w: FloatArray,
+) -> None:
     """w and dz; ``gains`` rows K_p, Γ; ``rates`` γ (the laws' common kernel signature,
     see :mod:`arsmc.compiled`)."""
     B, n, p = Y.shape
@@ -90,7 +108,7 @@ class ComparedController(AdaptiveSliding):
 
     def __init__(
         self,
-        robot,
+        robot: Robot,
         config: ComparedConfig | None = None,
         *,
         batch: int = 1,
@@ -109,7 +127,7 @@ class ComparedController(AdaptiveSliding):
         self.kernel = compared_law
         self.kernel_gains = (np.stack([self.Kp, self.Gamma]), self.gamma)
 
-    def initial_state(self, q0, dq0):
+    def initial_state(self, q0: FloatArray, dq0: FloatArray) -> FloatArray:
         z = self._zero_state_with_theta0()
         z[:, self.layout.slices["F_est"]] = self.F0
         return z

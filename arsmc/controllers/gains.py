@@ -48,9 +48,16 @@ torque diverged on pybullet's kuka_iiwa at t = 0.11 s (its 0.5 N m s/rad on a
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 
 from ..errors import ConfigError
+
+if TYPE_CHECKING:
+    from ..arrays import ArrayLike, FloatArray
+    from ..robot import Robot
 
 __all__ = [
     "adaptation_rates",
@@ -67,7 +74,7 @@ __all__ = [
 ]
 
 
-def diagonal(key: str, value, size: int, *, allow_zero: bool = False) -> np.ndarray:
+def diagonal(key: str, value: ArrayLike, size: int, *, allow_zero: bool = False) -> np.ndarray:
     """A validated diagonal: ``size`` finite values, positive (or non-negative).
 
     A scalar is repeated on every joint.
@@ -92,7 +99,7 @@ def diagonal(key: str, value, size: int, *, allow_zero: bool = False) -> np.ndar
     return array
 
 
-def positive_scalar(key: str, value) -> float:
+def positive_scalar(key: str, value: Any) -> float:
     """A validated positive finite number."""
     try:
         number = float(value)
@@ -103,7 +110,7 @@ def positive_scalar(key: str, value) -> float:
     return number
 
 
-def reference_postures(robot, samples: int = 16) -> list[np.ndarray]:
+def reference_postures(robot: Robot, samples: int = 16) -> list[np.ndarray]:
     """Configurations the default reference visits: each joint at its fitted offset,
     the amplitude swept with the joints in and out of phase (:mod:`arsmc.joint_ranges`)."""
     from ..joint_ranges import fit_sinusoid
@@ -116,7 +123,7 @@ def reference_postures(robot, samples: int = 16) -> list[np.ndarray]:
     return postures
 
 
-def joint_inertia(robot, postures=None) -> np.ndarray:
+def joint_inertia(robot: Robot, postures: Sequence[FloatArray] | None = None) -> np.ndarray:
     """m_j: the largest M(q)_jj over the postures (the default reference's if None),
     floored at 1e-3 max_j m_j [kg m² or kg]."""
     postures = reference_postures(robot) if postures is None else postures
@@ -125,13 +132,13 @@ def joint_inertia(robot, postures=None) -> np.ndarray:
     return np.maximum(m, 1e-3 * m.max())
 
 
-def smallest_inertia(robot, postures=None) -> float:
+def smallest_inertia(robot: Robot, postures: Sequence[FloatArray] | None = None) -> float:
     """μ: the smallest eigenvalue of M(q) over the postures [kg m²]."""
     postures = reference_postures(robot) if postures is None else postures
     return min(float(np.linalg.eigvalsh(robot.mass_matrix(q))[0]) for q in postures)
 
 
-def friction_gain(robot) -> np.ndarray:
+def friction_gain(robot: Robot) -> np.ndarray:
     """The part of K_p that dominates the viscous estimate's error: b_j [N m s/rad]."""
     return np.asarray(robot.damping, dtype=float).copy()
 
@@ -141,7 +148,7 @@ def estimate_factors(factor: float) -> tuple[float, float]:
     return factor, min(factor, 1.0 / factor)
 
 
-def sliding_gains(robot) -> dict[str, float | np.ndarray]:
+def sliding_gains(robot: Robot) -> dict[str, float | np.ndarray]:
     """Λ, β, K_p, K_D and Γ of a sliding law on an arm (see the module docstring)."""
     postures = reference_postures(robot)
     m = joint_inertia(robot, postures)
@@ -156,19 +163,19 @@ def sliding_gains(robot) -> dict[str, float | np.ndarray]:
     }
 
 
-def adaptation_rates(theta0) -> np.ndarray:
+def adaptation_rates(theta0: ArrayLike) -> np.ndarray:
     """γ from θ̂(0), (p,) or (B, p): 0.02 max(|θ̂_i(0)|, 1e-3 max_k |θ̂_k(0)|)."""
     theta = np.abs(np.atleast_2d(np.asarray(theta0, dtype=float))).max(axis=0)
     floor = 1e-3 * theta.max() if theta.size else 0.0
     return 0.02 * np.maximum(theta, floor)
 
 
-def computed_torque_gains(robot) -> dict[str, float]:
+def computed_torque_gains(robot: Robot) -> dict[str, float]:
     """K_p = 100 1/s², K_d = 20 1/s on every joint: ω_n = 10 rad/s, critically damped."""
     return {"Kp": 100.0, "Kd": 20.0}
 
 
-def pd_gravity_gains(robot) -> dict[str, np.ndarray]:
+def pd_gravity_gains(robot: Robot) -> dict[str, np.ndarray]:
     """K_p,j = ω_n² m_j, K_d,j = 2 ω_n m_j with ω_n = 15 rad/s."""
     m = joint_inertia(robot)
     return {"Kp": 225.0 * m, "Kd": 30.0 * m}

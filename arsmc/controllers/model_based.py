@@ -8,7 +8,7 @@ never see the plant's own model.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numba
 import numpy as np
@@ -17,6 +17,11 @@ import pinocchio as pin
 from ..config import JOINTS, NUMBER, LawConfig, joints, number, option
 from .base import Controller
 from .gains import computed_torque_gains, estimate_factors, pd_gravity_gains
+
+if TYPE_CHECKING:
+    from ..arrays import FloatArray
+    from ..controllers.base import ControlIO
+    from ..robot import Robot
 
 __all__ = [
     "ComputedTorque",
@@ -130,7 +135,7 @@ class _ModelBased(Controller):
         self.data = nominal.createData()
         self.damping = np.asarray(nominal.damping, dtype=float).copy()
 
-    def initial_state(self, q0, dq0):
+    def initial_state(self, q0: FloatArray, dq0: FloatArray) -> FloatArray:
         return np.zeros((self.batch, 0))
 
     def _bind_rows(self, io, model_term):
@@ -166,14 +171,14 @@ class ComputedTorque(_ModelBased):
     Config: ClassVar[type[ComputedTorqueConfig]] = ComputedTorqueConfig
 
     def __init__(
-        self, robot, config: ComputedTorqueConfig | None = None, *, batch: int = 1
+        self, robot: Robot, config: ComputedTorqueConfig | None = None, *, batch: int = 1
     ) -> None:
         super().__init__(robot, config, batch=batch)
         self.Kp = self.config.Kp
         self.Kd = self.config.Kd
         self._gains = np.stack([self.Kp, self.Kd, self.damping])
 
-    def bind(self, io):
+    def bind(self, io: ControlIO):
         nominal, data, rnea = self.nominal, self.data, pin.rnea
 
         def model_term(q, dq, acceleration, feedback):
@@ -188,13 +193,15 @@ class PdGravity(_ModelBased):
     name: ClassVar[str] = "pd-gravity"
     Config: ClassVar[type[PdGravityConfig]] = PdGravityConfig
 
-    def __init__(self, robot, config: PdGravityConfig | None = None, *, batch: int = 1) -> None:
+    def __init__(
+        self, robot: Robot, config: PdGravityConfig | None = None, *, batch: int = 1
+    ) -> None:
         super().__init__(robot, config, batch=batch)
         self.Kp = self.config.Kp
         self.Kd = self.config.Kd
         self._gains = np.stack([self.Kp, self.Kd, np.zeros(robot.nv)])
 
-    def bind(self, io):
+    def bind(self, io: ControlIO):
         nominal, data, gravity, add = self.nominal, self.data, pin.computeGeneralizedGravity, np.add
 
         def model_term(q, dq, acceleration, feedback):
@@ -209,14 +216,16 @@ class PassiveController(Controller):
     name: ClassVar[str] = "none"
     Config: ClassVar[type[PassiveConfig]] = PassiveConfig
 
-    def __init__(self, robot, config: PassiveConfig | None = None, *, batch: int = 1) -> None:
+    def __init__(
+        self, robot: Robot, config: PassiveConfig | None = None, *, batch: int = 1
+    ) -> None:
         super().__init__(robot.nq, robot.nv, batch)
         self.config = PassiveConfig() if config is None else config
 
-    def initial_state(self, q0, dq0):
+    def initial_state(self, q0: FloatArray, dq0: FloatArray) -> FloatArray:
         return np.zeros((self.batch, 0))
 
-    def bind(self, io):
+    def bind(self, io: ControlIO):
         w = io.w
 
         def step(t, reference):

@@ -6,14 +6,27 @@ dq_r = dq_d - Λ e - β ∫e,     ddq_r = ddq_d - Λ de - β e,     S = dq - dq_
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numba
 import numpy as np
+
+if TYPE_CHECKING:
+    from ..arrays import FloatArray
 
 __all__ = ["SlidingSurface"]
 
 
 @numba.njit(cache=True)
-def sliding_kernel(x, dq, integral, ref, gains, S, out):  # pragma: no cover
+def sliding_kernel(  # pragma: no cover
+    x: FloatArray,
+    dq: FloatArray,
+    integral: FloatArray,
+    ref: FloatArray,
+    gains: FloatArray,
+    S: FloatArray,
+    out: FloatArray,
+) -> None:
     """S (B, nv), and out rows e, dq_r, ddq_r, (dq + dq_r)/2, (dq - dq_r)/2 (each (B, nv)).
 
     ``gains`` rows: Λ, β; ``ref`` rows: q_d, dq_d, ddq_d.
@@ -52,7 +65,7 @@ class SlidingSurface:
         self.out = np.zeros((5, batch, nv))
         self.e, self.dq_r, self.ddq_r, self.v_plus, self.v_minus = self.out
 
-    def bind(self, x, dq, integral, S):
+    def bind(self, x: FloatArray, dq: FloatArray, integral: FloatArray, S: FloatArray):
         """``slide(reference)``: S into ``S`` and the other rows into this object's
         buffers, from the current contents of x, dq and ∫e (B, nv)."""
         gains, out = self.gains, self.out

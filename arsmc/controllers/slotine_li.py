@@ -9,7 +9,7 @@ constant parameters; it has no term for a perturbation.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numba
 import numpy as np
@@ -19,11 +19,29 @@ from ..parameters import ParameterBasis
 from .adaptive import AdaptiveSliding, SlidingConfig
 from .gains import adaptation_rates, diagonal
 
+if TYPE_CHECKING:
+    import numpy.typing as npt
+
+    from ..arrays import FloatArray
+    from ..robot import Robot
+
 __all__ = ["SlotineLiConfig", "SlotineLiController"]
 
 
 @numba.njit(cache=True)
-def slotine_li_law(Y, z, dz, at, e, S, ddq_r, target, gains, rates, w):  # pragma: no cover
+def slotine_li_law(  # pragma: no cover
+    Y: FloatArray,
+    z: FloatArray,
+    dz: FloatArray,
+    at: npt.NDArray[np.int64],
+    e: FloatArray,
+    S: FloatArray,
+    ddq_r: FloatArray,
+    target: FloatArray,
+    gains: FloatArray,
+    rates: FloatArray,
+    w: FloatArray,
+) -> None:
     """w and dz; ``gains`` row K; ``rates`` γ (the laws' common kernel signature, see
     :mod:`arsmc.compiled`)."""
     B, n, p = Y.shape
@@ -74,7 +92,7 @@ class SlotineLiController(AdaptiveSliding):
 
     def __init__(
         self,
-        robot,
+        robot: Robot,
         config: SlotineLiConfig | None = None,
         *,
         batch: int = 1,
@@ -91,7 +109,7 @@ class SlotineLiController(AdaptiveSliding):
         self.kernel = slotine_li_law
         self.kernel_gains = (self.K[None].copy(), self.gamma)
 
-    def initial_state(self, q0, dq0):
+    def initial_state(self, q0: FloatArray, dq0: FloatArray) -> FloatArray:
         return self._zero_state_with_theta0()
 
     def _bind_law(self, Y, io, target):

@@ -17,7 +17,7 @@ The rows and sections of the report that go beyond checking each claim once:
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -26,6 +26,9 @@ from ..result import SimulationResult
 from ..simulation import simulate
 from .run import ReproductionRun
 from .verdicts import CAVEAT, NOT_REPRODUCED, REPRODUCED, Verdict, numbers
+
+if TYPE_CHECKING:
+    from ..reproduction.claims import Claim
 
 __all__ = [
     "BEYOND_RUNS",
@@ -184,7 +187,7 @@ def _steady(c: Mapping[str, Any], a: Mapping[str, Any]) -> Verdict:
     return Verdict(verdict.status, verdict.measured, note)
 
 
-def tradeoff_claims(claim_type):
+def tradeoff_claims(claim_type: type[Claim]) -> tuple[Claim, ...]:
     """Claim 9 as two claims, on the first instants and on the steady state."""
     statement = "The compared method must trade torque for ultimate bound: its torques are larger"
     return (
@@ -340,7 +343,9 @@ def lambda_section(
     return lines
 
 
-def figure_lambda_sweep(sweep: Mapping[float, Mapping[str, SimulationResult]], bound):
+def figure_lambda_sweep(
+    sweep: Mapping[float, Mapping[str, SimulationResult]], bound: Sequence[float]
+):
     """Tail max |e| of every proposed-law run against λ_min, one panel per joint."""
     values = list(sweep)
     names = [n for n in LAMBDA_RUNS if all(n in sweep[v] for v in values)]

@@ -15,11 +15,18 @@ by the rule of the others.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ..plots._figure import finish, new_figure
 from .run import ReproductionRun
 from .verdicts import Verdict, within_bound
+
+if TYPE_CHECKING:
+    from ..reproduction.claims import Claim
+    from ..result import SimulationResult
 
 __all__ = ["DIGITAL_RUNS", "digital_claims", "digital_figure"]
 
@@ -74,7 +81,9 @@ def _check(bound):
     return check
 
 
-def digital_claims(claim_type, bound, bound_text):
+def digital_claims(
+    claim_type: type[Claim], bound: Sequence[float], bound_text: str
+) -> tuple[Claim, ...]:
     """The two rows: the paper's bound on its arm, its looser joint-1 bound on every
     joint of panda."""
     return (
@@ -102,7 +111,7 @@ def digital_claims(claim_type, bound, bound_text):
     )
 
 
-def digital_figure(paper, panda, bound):
+def digital_figure(paper: SimulationResult, panda: SimulationResult, bound: Sequence[float]):
     """Error and torque of the two digital-controller runs, one row each."""
     fig, grid = new_figure(2, 2, width=9.0, row_height=2.4)
     for row, (result, limits) in enumerate(((paper, bound), (panda, (bound[0],)))):
