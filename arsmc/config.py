@@ -174,17 +174,29 @@ def _sign(key: str, array: np.ndarray, sign: str | None) -> None:
         raise ConfigError(key, f"values must be non-negative, got {np.ravel(array).tolist()}")
 
 
+def vector(
+    key: str, value: Any, size: int, sign: str | None = None, each: str = "joint"
+) -> np.ndarray:
+    """``size`` finite numbers, one per ``each`` (a scalar is repeated), optionally
+    ``"positive"`` or ``"non-negative"``: the check of every per-joint value.
+
+    Raises:
+        ConfigError: Not numbers, not finite, the wrong count or the wrong sign.
+    """
+    array = _array(key, value)
+    if array.ndim == 0:
+        array = np.full(size, float(array))
+    if array.shape != (size,):
+        raise ConfigError(key, f"expected {size} values (one per {each}), got {array.size}")
+    _sign(key, array, sign)
+    return array
+
+
 def joints(sign: str | None = None) -> Converter:
     """One value per joint (a scalar is repeated), finite, optionally signed."""
 
     def convert(key: str, value: Any, context: Context) -> np.ndarray:
-        array = _array(key, value)
-        nv = context.nv
-        if array.ndim == 0:
-            array = np.full(nv, float(array))
-        if array.shape != (nv,):
-            raise ConfigError(key, f"expected {nv} values (one per joint), got {array.size}")
-        _sign(key, array, sign)
+        array = vector(key, value, context.nv, sign)
         array.setflags(write=False)
         return array
 

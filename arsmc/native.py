@@ -207,23 +207,13 @@ class NativeTriples:
         return triples if triples._agrees(plus, free, gravity) else None
 
     def __call__(
-        self,
-        q: FloatArray,
-        v_plus: FloatArray,
-        v_minus: FloatArray,
-        a: FloatArray,
-        raw: FloatArray,
+        self, q: FloatArray, v_plus: FloatArray, v_minus: FloatArray, a: FloatArray, raw: FloatArray
     ) -> None:
         """Fill ``raw`` from C-contiguous float64 arrays (B, nq) and (B, nv)."""
         self.bind(q, v_plus, v_minus, a, raw)()
 
     def bind(
-        self,
-        q: FloatArray,
-        v_plus: FloatArray,
-        v_minus: FloatArray,
-        a: FloatArray,
-        raw: FloatArray,
+        self, q: FloatArray, v_plus: FloatArray, v_minus: FloatArray, a: FloatArray, raw: FloatArray
     ):
         """``fill()``: the triples into ``raw`` from fixed C-contiguous buffers, with the
         pointers taken once."""

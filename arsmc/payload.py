@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
+from .config import vector
 from .errors import ConfigError
 
 if TYPE_CHECKING:
@@ -116,20 +117,8 @@ def last_moving_link(model: pin.Model) -> str:
     raise ConfigError("plant.payload.link", "the model has no link moved by its last joint")
 
 
-def _factors(key: str, value, size: int) -> np.ndarray:
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ConfigError(key, f"expected a number or a list of numbers, got {value!r}") from None
-    if array.ndim == 0:
-        array = np.full(size, float(array))
-    if array.shape != (size,):
-        raise ConfigError(
-            key, f"expected one value or {size} (one per moving link), got {array.size}"
-        )
-    if not np.all(np.isfinite(array)) or np.any(array <= 0):
-        raise ConfigError(key, f"factors must be positive and finite, got {array.tolist()}")
-    return array
+def _factors(key: str, value: Any, size: int) -> np.ndarray:
+    return vector(key, value, size, "positive", "moving link")
 
 
 def _inertia(value) -> np.ndarray:

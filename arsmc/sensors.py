@@ -24,6 +24,7 @@ from typing import Any
 import numba
 import numpy as np
 
+from .config import vector
 from .errors import ConfigError
 
 __all__ = [
@@ -62,18 +63,8 @@ ACTUATOR_KEYS: dict[str, tuple[tuple[type, ...], str]] = {
 """The ``[actuators]`` keys: accepted types and description [unit]."""
 
 
-def _per_joint(key: str, value, nv: int) -> np.ndarray:
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ConfigError(key, f"expected numbers, got {value!r}") from None
-    if array.ndim == 0:
-        array = np.full(nv, float(array))
-    if array.shape != (nv,):
-        raise ConfigError(key, f"expected {nv} values (one per joint), got {array.size}")
-    if not np.all(np.isfinite(array)) or np.any(array < 0):
-        raise ConfigError(key, f"values must be finite and non-negative, got {array.tolist()}")
-    return array
+def _per_joint(key: str, value: Any, nv: int) -> np.ndarray:
+    return vector(key, value, nv, "non-negative")
 
 
 @dataclass(frozen=True)

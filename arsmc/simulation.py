@@ -73,13 +73,7 @@ class Experiment:
     def run(self, progress: Callable[[int, int], None] | None = None) -> Trajectory:
         """Integrate the batch (:func:`~arsmc.lockstep.run_batch`)."""
         return run_batch(
-            self.robot,
-            self.plant,
-            self.controller,
-            self.reference,
-            self.settings,
-            self.q0,
-            self.dq0,
+            *self._loop(),
             progress,
             sensors=self.sensors,
             actuators=self.actuators,
@@ -111,6 +105,13 @@ class Experiment:
         from .lockstep import sampled_controller
 
         return sampled_controller(
+            *self._loop(), self.sensors, self.actuators, self.rescaled_controller
+        )
+
+    def _loop(self) -> tuple[Robot, Plant, Controller, refs.Reference, SimulatorSettings, Any, Any]:
+        """What a loop over this batch is made of, in the order run_batch and
+        sampled_controller take it: robot, plant, law, reference, settings, q0, dq0."""
+        return (
             self.robot,
             self.plant,
             self.controller,
@@ -118,9 +119,6 @@ class Experiment:
             self.settings,
             self.q0,
             self.dq0,
-            self.sensors,
-            self.actuators,
-            self.rescaled_controller,
         )
 
 

@@ -35,7 +35,6 @@ import statistics
 import subprocess
 import sys
 import time
-import xml.etree.ElementTree as ET
 
 import numpy as np
 
@@ -73,34 +72,10 @@ def run_mujoco(duration: float) -> dict:
     import mujoco
     import pinocchio as pin
 
+    from arsmc.mujoco import mujoco_model
+
     robot, offset = _panda()
-    root = ET.parse(robot.path).getroot()
-    for link in root.iter("link"):
-        for tag in ("visual", "collision"):
-            for element in link.findall(tag):
-                link.remove(element)
-    for joint in root.iter("joint"):
-        if joint.get("type") != "fixed" and joint.get("name") not in robot.joint_names:
-            joint.set("type", "fixed")
-        for mimic in joint.findall("mimic"):
-            joint.remove(mimic)
-    extension = ET.SubElement(root, "mujoco")
-    ET.SubElement(
-        extension,
-        "compiler",
-        {"discardvisual": "true", "balanceinertia": "false", "fusestatic": "false"},
-    )
-    model = mujoco.MjModel.from_xml_string(ET.tostring(root, encoding="unicode"))
-    model.opt.timestep = DT
-    model.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
-    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
-    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_LIMIT)
-    dofs = np.array([model.joint(n).dofadr[0] for n in robot.joint_names])
-    qpos = np.array([model.joint(n).qposadr[0] for n in robot.joint_names])
-    model.dof_damping[:] = 0.0
-    model.dof_damping[dofs] = robot.damping
-    model.dof_frictionloss[:] = 0.0
-    model.dof_armature[:] = 0.0
+    model, dofs, qpos = mujoco_model(robot, DT)
     data = mujoco.MjData(model)
     pmodel = robot.model
     pdata = pmodel.createData()

@@ -25,52 +25,15 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
 
 from arsmc.digital import DigitalController
+from arsmc.mujoco import mujoco_model
 from arsmc.recording import Trajectory
 from arsmc.scenario import load_scenario
 from arsmc.simulation import build, realizable_defaults, to_result
-
-
-def mujoco_model(robot, damping, dt: float):
-    """A MuJoCo model of ``robot``'s URDF: its movable joints only, no geometry."""
-    import mujoco
-
-    tree = ET.parse(robot.path)
-    root = tree.getroot()
-    for link in root.iter("link"):
-        for tag in ("visual", "collision"):
-            for element in link.findall(tag):
-                link.remove(element)
-    for joint in root.iter("joint"):
-        if joint.get("type") != "fixed" and joint.get("name") not in robot.joint_names:
-            joint.set("type", "fixed")  # locked in arsmc: locked here
-        for mimic in joint.findall("mimic"):
-            joint.remove(mimic)
-    for old in root.findall("mujoco"):
-        root.remove(old)
-    extension = ET.SubElement(root, "mujoco")
-    ET.SubElement(
-        extension,
-        "compiler",
-        {"discardvisual": "true", "balanceinertia": "false", "fusestatic": "false"},
-    )
-    model = mujoco.MjModel.from_xml_string(ET.tostring(root, encoding="unicode"))
-    model.opt.timestep = dt
-    model.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
-    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
-    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_LIMIT)
-    order = [model.joint(name).dofadr[0] for name in robot.joint_names]
-    addresses = [model.joint(name).qposadr[0] for name in robot.joint_names]
-    model.dof_damping[:] = 0.0
-    model.dof_damping[order] = damping
-    model.dof_frictionloss[:] = 0.0
-    model.dof_armature[:] = 0.0
-    return model, np.array(order), np.array(addresses)
 
 
 def run(scenario=None, overrides=(), duration: float | None = None, live=None, speed=None):
@@ -87,7 +50,7 @@ def run(scenario=None, overrides=(), duration: float | None = None, live=None, s
     if robot.nq != robot.nv:
         raise SystemExit("this example maps joint angles one to one (no continuous joints)")
     digital = DigitalController(experiment.sampled_controller())
-    model, dofs, positions = mujoco_model(robot, plant.damping, settings.dt)
+    model, dofs, positions = mujoco_model(robot, settings.dt, plant.damping)
     data = mujoco.MjData(model)
     data.qpos[positions] = experiment.q0[0]
     data.qvel[dofs] = experiment.dq0[0]

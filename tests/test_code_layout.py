@@ -74,12 +74,19 @@ def test_the_paper_s_arm_bound_and_joint_count_are_known_to_paper_py_alone():
 
 
 # -- typed public arguments ---------------------------------------------------------------
+def _compiled(function: ast.FunctionDef | ast.AsyncFunctionDef) -> bool:
+    """A numba kernel (``@numba.njit``): numba types its arguments when it compiles, and
+    the laws' kernels share one signature (arsmc.compiled), documented there once."""
+    return any("njit" in ast.unparse(d) for d in function.decorator_list)
+
+
 def _public_functions(tree: ast.Module):
     """(qualified name, function) of a module's public functions and public classes'
-    public methods (``__init__`` and ``__call__`` count: they are how a class is used)."""
+    public methods (``__init__`` and ``__call__`` count: they are how a class is used),
+    numba kernels excepted."""
     for node in tree.body:
         if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
-            if not node.name.startswith("_"):
+            if not node.name.startswith("_") and not _compiled(node):
                 yield node.name, node
         elif isinstance(node, ast.ClassDef) and not node.name.startswith("_"):
             for item in node.body:
@@ -131,11 +138,11 @@ UNTYPED_LEFT = {
     "arsmc.digital": 5,
     "arsmc.integrators": 20,
     "arsmc.lockstep": 2,
-    "arsmc.polarization": 21,
+    "arsmc.polarization": 5,
     "arsmc.realizability": 10,
     "arsmc.recording": 18,
-    "arsmc.sampled_loop": 17,
-    "arsmc.sensors": 14,
+    "arsmc.sampled_loop": 7,
+    "arsmc.sensors": 3,
     "arsmc.sweep.axes": 6,
     "arsmc.sweep.executors": 6,
     "arsmc.viz.live": 6,

@@ -34,20 +34,6 @@ def _toml(value) -> str:
     return repr(value)
 
 
-def _type_name(types: tuple[type, ...]) -> str:
-    words = {
-        "str": "string",
-        "list": "list",
-        "int": "number",
-        "float": "number",
-        "bool": "boolean",
-        "dict": "table",
-    }
-    order = ["number", "string", "boolean", "list", "table"]
-    names = {words[t.__name__] for t in types}
-    return " or ".join(sorted(names, key=order.index))
-
-
 # -- scenario.md --------------------------------------------------------------------------
 def _scenario_tables() -> dict[str, list[list[str]]]:
     """Rows of docs/scenario.md's key tables, by section (``controller:LAW`` per law)."""

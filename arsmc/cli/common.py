@@ -50,15 +50,8 @@ def add_common_options(
 ) -> None:
     """``--set``, ``--out``, ``--no-plots`` and ``--quiet``, worded alike everywhere."""
     if overrides:
-        parser.add_argument(
-            "--set",
-            dest="overrides",
-            action="append",
-            default=[],
-            metavar="KEY=VALUE",
-            help="override one scenario key, e.g. controller.lambda_min=70 (repeatable)",
-        )
-    parser.add_argument("--out", type=path_argument, default=None, metavar="DIR", help=out_help)
+        add_overrides(parser)
+    add_out(parser, out_help)
     if plots:
         parser.add_argument(
             "--no-plots", dest="plots", action="store_false", help="write no PNG plots"
@@ -66,6 +59,21 @@ def add_common_options(
     parser.add_argument(
         "--quiet", action="store_true", help="print nothing but errors, no progress bar"
     )
+
+
+def add_overrides(
+    parser: argparse.ArgumentParser,
+    help: str = "override one scenario key, e.g. controller.lambda_min=70 (repeatable)",
+) -> None:
+    """``--set KEY=VALUE`` (repeatable), into ``args.overrides``."""
+    parser.add_argument(
+        "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help=help
+    )
+
+
+def add_out(parser: argparse.ArgumentParser, help: str = "output folder") -> None:
+    """``--out DIR`` (a non-empty path; None when not given), into ``args.out``."""
+    parser.add_argument("--out", type=path_argument, default=None, metavar="DIR", help=help)
 
 
 # -- the command line's values, checked by argparse before anything runs ----------------

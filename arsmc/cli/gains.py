@@ -8,6 +8,7 @@ import argparse
 import numpy as np
 
 from ..realizability import assess_defaults
+from .common import add_overrides
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -36,14 +37,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--no-run", action="store_true", help="propose by the linearized loop alone, run nothing"
     )
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override one scenario key, e.g. actuators.delay=1 (repeatable)",
-    )
+    add_overrides(parser, "override one scenario key, e.g. actuators.delay=1 (repeatable)")
     parser.set_defaults(func=run)
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from ..errors import ConfigError
 from ..identification import identify, identify_result, read_log, write_identification
-from .common import output_folder
+from .common import add_out, output_folder
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -25,13 +25,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         ),
     )
     parser.add_argument("input", type=Path, metavar="INPUT", help="RESULT.npz or LOG.csv")
-    parser.add_argument(
-        "--out",
-        type=Path,
-        default=None,
-        metavar="DIR",
-        help="output folder (default: the input's folder)",
-    )
+    add_out(parser, "output folder (default: the input's folder)")
     parser.add_argument(
         "--robot",
         default=None,

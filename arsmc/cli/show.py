@@ -6,7 +6,7 @@ import argparse
 
 from ..plots import plot_result
 from ..result import SimulationResult
-from .common import describe, format_metrics, output_folder, path_argument, staged_output
+from .common import add_out, describe, format_metrics, output_folder, path_argument, staged_output
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -19,13 +19,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         ),
     )
     parser.add_argument("result", type=path_argument, metavar="RESULT.npz", help="a saved result")
-    parser.add_argument(
-        "--out",
-        type=path_argument,
-        default=None,
-        metavar="DIR",
-        help="folder of the plots (default: the result's folder)",
-    )
+    add_out(parser, "folder of the plots (default: the result's folder)")
     parser.add_argument(
         "--no-plots", dest="plots", action="store_false", help="print the metrics only"
     )

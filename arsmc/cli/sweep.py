@@ -9,7 +9,7 @@ from pathlib import Path
 
 from ..sweep import EXECUTORS, load_study, run_sweep
 from ..sweep.executors import check_executor
-from .common import add_common_options, at_least, output_folder, path_argument
+from .common import add_common_options, add_overrides, at_least, output_folder, path_argument
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -23,13 +23,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         ),
     )
     parser.add_argument("study", type=path_argument, help="study TOML file")
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a base-scenario key (SECTION.KEY=VALUE), a study key (study.KEY=VALUE) "
+    add_overrides(
+        parser,
+        "override a base-scenario key (SECTION.KEY=VALUE), a study key (study.KEY=VALUE) "
         "or an axis key (axis.N.KEY=VALUE, N from 1); repeatable; changes the study's hash",
     )
     parser.add_argument(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, cast
 
@@ -13,10 +14,11 @@ from ..config import JOINTS, NUMBER, TEXT, LawConfig, choice, joints, number, op
 from ..errors import ConfigError
 from ..parameters import ParameterBasis, base_parameters
 from .base import ControlIO, Controller, StateLayout
-from .gains import sliding_gains
+from .gains import adaptation_rates, diagonal, sliding_gains
 from .sliding import SlidingSurface
 
 if TYPE_CHECKING:
+    from ..arrays import ArrayLike, FloatArray
     from ..projection import PhysicalProjection
     from ..robot import Robot
 
@@ -152,6 +154,12 @@ class AdaptiveSliding(Controller):
     """
 
     config: SlidingConfig
+    kernel: Callable[..., None]
+    """The law's compiled kernel (the common signature of :mod:`arsmc.compiled`)."""
+    kernel_gains: tuple[np.ndarray, np.ndarray]
+    """Its per-joint gain rows and per-parameter rates."""
+    F0: np.ndarray
+    """F_est(0) (B, nv), for a law with an ``F_est`` part."""
 
     def __init__(
         self,
@@ -191,6 +199,17 @@ class AdaptiveSliding(Controller):
         self._integral = slice(0, robot.nv)  # every layout starts with ∫e
         self._robot = robot  # for keep_physical (kinematics and the URDF's start only)
         self.projection: PhysicalProjection | None = None  # set by keep_physical()
+        self._setup_law(robot)
+
+    def _setup_law(self, robot: Robot) -> None:
+        """The law's own part of the constructor, from ``self.config``: its gains, its
+        state layout (:meth:`_set_layout`), ``kernel`` and ``kernel_gains``."""
+        raise NotImplementedError
+
+    def _adaptation_rates(self, gamma: ArrayLike | None) -> np.ndarray:
+        """γ (p,): ``gamma`` as given, or 0.02 |θ̂(0)| per parameter when None."""
+        rates = adaptation_rates(self.theta0) if gamma is None else gamma
+        return diagonal("controller.gamma", rates, self.basis.size, allow_zero=True)
 
     def _set_layout(self, *extra: tuple[str, int]) -> None:
         """State ∫e, θ̂, then ``extra`` parts; ``_offsets``: where each part starts (the
@@ -242,10 +261,22 @@ class AdaptiveSliding(Controller):
         observer's residual), or None: the target is the oracle's F̃, ``io.perturbation``."""
         return None
 
-    def _bind_law(self, Y, io: ControlIO, target):
+    def _bind_law(self, Y: np.ndarray, io: ControlIO, target: np.ndarray | None):
         """``law()``: the law's compiled kernel with its arguments bound: Y, the surface's
         buffers, ``target`` (see :meth:`_bind_estimate`) and the outputs of ``io``."""
-        raise NotImplementedError
+        s, kernel = self.surface, self.kernel
+        e, S, ddq_r, offsets = s.e, io.S, s.ddq_r, self._offsets
+        gains, rates = self.kernel_gains
+        z, dz, w = io.z, io.dz, io.w
+
+        def law():
+            kernel(Y, z, dz, offsets, e, S, ddq_r, target, gains, rates, w)
+
+        return law
+
+    def initial_state(self, q0: FloatArray, dq0: FloatArray) -> FloatArray:
+        """z(0): ∫e = 0, θ̂ = θ̂(0), F_est = F0 (laws with an estimate), the rest zero."""
+        return self._zero_state_with_theta0()
 
     def bind(self, io: ControlIO):
         """The step of every regressor law: the surface, then Y, then the law's kernel."""
@@ -279,6 +310,8 @@ class AdaptiveSliding(Controller):
         """z(0) with ∫e = 0, θ̂ = θ̂(0) and every other part zero."""
         z = np.zeros((self.batch, self.state_size))
         z[:, self.layout.slices["theta_hat"]] = self.theta0
+        if "F_est" in self.layout:
+            z[:, self.layout.slices["F_est"]] = self.F0
         if self.projection is not None:
             z[:, self.layout.slices["physical_witness"]] = self.witness0
         return z

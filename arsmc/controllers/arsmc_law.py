@@ -24,14 +24,10 @@ import numba
 import numpy as np
 
 from ..config import JOINTS, NUMBER, TEXT, choice, joints, number, option, parameters
-from ..parameters import ParameterBasis
 from .adaptive import AdaptiveSliding, SlidingConfig
-from .gains import adaptation_rates, diagonal
 from .observer import MomentumObserver
 
 if TYPE_CHECKING:
-    import numpy.typing as npt
-
     from ..arrays import FloatArray
     from ..robot import Robot
 
@@ -41,19 +37,7 @@ ESTIMATORS = ("oracle", "observer")
 
 
 @numba.njit(cache=True)
-def arsmc_law(  # pragma: no cover
-    Y: FloatArray,
-    z: FloatArray,
-    dz: FloatArray,
-    at: npt.NDArray[np.int64],
-    e: FloatArray,
-    S: FloatArray,
-    ddq_r: FloatArray,
-    target: FloatArray,
-    joint: FloatArray,
-    rate_theta: FloatArray,
-    w: FloatArray,
-) -> None:
+def arsmc_law(Y, z, dz, at, e, S, ddq_r, target, joint, rate_theta, w):  # pragma: no cover
     """w and dz of eqs. (10)-(11); ``at`` = offsets of ∫e, θ̂, F_est in z; ``joint`` =
     rows K_p, K_D, Γ/λ_min; ``rate_theta`` γ/λ_min (the laws' common kernel signature,
     see :mod:`arsmc.compiled`)."""
@@ -151,23 +135,12 @@ class ArsmcController(AdaptiveSliding):
     Config: ClassVar[type[ArsmcConfig]] = ArsmcConfig
     config: ArsmcConfig
 
-    def __init__(
-        self,
-        robot: Robot,
-        config: ArsmcConfig | None = None,
-        *,
-        batch: int = 1,
-        theta0: np.ndarray | None = None,
-        basis: ParameterBasis | None = None,
-    ) -> None:
-        super().__init__(robot, config, batch=batch, theta0=theta0, basis=basis)
-        config = self.config
-        nv, p = robot.nv, self.basis.size
+    def _setup_law(self, robot: Robot) -> None:
+        config, nv = self.config, robot.nv
         self.Kp = config.Kp
         self.KD = config.KD
         self.Gamma = config.Gamma
-        gamma = adaptation_rates(self.theta0) if config.gamma is None else config.gamma
-        self.gamma = diagonal("controller.gamma", gamma, p, allow_zero=True)
+        self.gamma = self._adaptation_rates(config.gamma)
         self.lambda_min = config.lambda_min
         estimator = config.estimator
         self.estimator = estimator
@@ -187,9 +160,8 @@ class ArsmcController(AdaptiveSliding):
         self.kernel = arsmc_law
         self.kernel_gains = (np.stack([self.Kp, self.KD, self._rate_F]), self._rate_theta)
 
-    def initial_state(self, q0: np.ndarray, dq0: np.ndarray) -> np.ndarray:
+    def initial_state(self, q0: FloatArray, dq0: FloatArray) -> FloatArray:
         z = self._zero_state_with_theta0()
-        z[:, self.layout.slices["F_est"]] = self.F0
         if self.observer is not None:
             z[:, self.layout.slices["observer_p0"]] = self.observer.initial_momentum(
                 q0, dq0, self.theta0
@@ -210,14 +182,3 @@ class ArsmcController(AdaptiveSliding):
             target,
             dz[:, sl["observer_integral"]],
         )
-
-    def _bind_law(self, Y, io, target):
-        s = self.surface
-        e, S, ddq_r = s.e, io.S, s.ddq_r
-        z, dz, w = io.z, io.dz, io.w
-        offsets, (joint, rate) = self._offsets, self.kernel_gains
-
-        def law():
-            arsmc_law(Y, z, dz, offsets, e, S, ddq_r, target, joint, rate, w)
-
-        return law

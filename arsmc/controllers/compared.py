@@ -15,33 +15,16 @@ import numba
 import numpy as np
 
 from ..config import JOINTS, joints, option, parameters
-from ..parameters import ParameterBasis
 from .adaptive import AdaptiveSliding, SlidingConfig
-from .gains import adaptation_rates, diagonal
 
 if TYPE_CHECKING:
-    import numpy.typing as npt
-
-    from ..arrays import FloatArray
     from ..robot import Robot
 
 __all__ = ["ComparedConfig", "ComparedController"]
 
 
 @numba.njit(cache=True)
-def compared_law(  # pragma: no cover
-    Y: FloatArray,
-    z: FloatArray,
-    dz: FloatArray,
-    at: npt.NDArray[np.int64],
-    e: FloatArray,
-    S: FloatArray,
-    ddq_r: FloatArray,
-    target: FloatArray,
-    gains: FloatArray,
-    rates: FloatArray,
-    w: FloatArray,
-) -> None:
+def compared_law(Y, z, dz, at, e, S, ddq_r, target, gains, rates, w):  # pragma: no cover
     """w and dz; ``gains`` rows K_p, Γ; ``rates`` γ (the laws' common kernel signature,
     see :mod:`arsmc.compiled`)."""
     B, n, p = Y.shape
@@ -106,39 +89,12 @@ class ComparedController(AdaptiveSliding):
     Config: ClassVar[type[ComparedConfig]] = ComparedConfig
     config: ComparedConfig
 
-    def __init__(
-        self,
-        robot: Robot,
-        config: ComparedConfig | None = None,
-        *,
-        batch: int = 1,
-        theta0: np.ndarray | None = None,
-        basis: ParameterBasis | None = None,
-    ) -> None:
-        super().__init__(robot, config, batch=batch, theta0=theta0, basis=basis)
+    def _setup_law(self, robot: Robot) -> None:
         config = self.config
-        nv, p = robot.nv, self.basis.size
         self.Kp = config.Kp
         self.Gamma = config.Gamma
-        gamma = adaptation_rates(self.theta0) if config.gamma is None else config.gamma
-        self.gamma = diagonal("controller.gamma", gamma, p, allow_zero=True)
-        self.F0 = np.broadcast_to(config.F0, (self.batch, nv)).copy()
-        self._set_layout(("F_est", nv))
+        self.gamma = self._adaptation_rates(config.gamma)
+        self.F0 = np.broadcast_to(config.F0, (self.batch, robot.nv)).copy()
+        self._set_layout(("F_est", robot.nv))
         self.kernel = compared_law
         self.kernel_gains = (np.stack([self.Kp, self.Gamma]), self.gamma)
-
-    def initial_state(self, q0: FloatArray, dq0: FloatArray) -> FloatArray:
-        z = self._zero_state_with_theta0()
-        z[:, self.layout.slices["F_est"]] = self.F0
-        return z
-
-    def _bind_law(self, Y, io, target):
-        s = self.surface
-        e, S, ddq_r, offsets = s.e, io.S, s.ddq_r, self._offsets
-        gains, rates = self.kernel_gains
-        z, dz, w = io.z, io.dz, io.w
-
-        def law():
-            compared_law(Y, z, dz, offsets, e, S, ddq_r, target, gains, rates, w)
-
-        return law

@@ -53,6 +53,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..config import vector
 from ..errors import ConfigError
 
 if TYPE_CHECKING:
@@ -75,28 +76,13 @@ __all__ = [
 
 
 def diagonal(key: str, value: ArrayLike, size: int, *, allow_zero: bool = False) -> np.ndarray:
-    """A validated diagonal: ``size`` finite values, positive (or non-negative).
-
-    A scalar is repeated on every joint.
+    """A validated diagonal, one value per parameter: ``size`` finite values, positive
+    (or non-negative); a scalar is repeated.
 
     Raises:
-        ConfigError: Wrong size, not finite, or not positive definite.
+        ConfigError: Wrong size, not finite, or not positive (non-negative).
     """
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ConfigError(key, f"expected numbers, got {value!r}") from None
-    if array.ndim == 0:
-        array = np.full(size, float(array))
-    if array.shape != (size,):
-        raise ConfigError(key, f"expected {size} values, got {array.size}")
-    if not np.all(np.isfinite(array)):
-        raise ConfigError(key, f"values must be finite, got {array.tolist()}")
-    bad = array < 0 if allow_zero else array <= 0
-    if np.any(bad):
-        kind = "non-negative" if allow_zero else "positive (the matrix must be positive definite)"
-        raise ConfigError(key, f"values must be {kind}, got {array.tolist()}")
-    return array
+    return vector(key, value, size, "non-negative" if allow_zero else "positive", "parameter")
 
 
 def positive_scalar(key: str, value: Any) -> float:

@@ -15,33 +15,16 @@ import numba
 import numpy as np
 
 from ..config import JOINTS, joints, option, parameters
-from ..parameters import ParameterBasis
 from .adaptive import AdaptiveSliding, SlidingConfig
-from .gains import adaptation_rates, diagonal
 
 if TYPE_CHECKING:
-    import numpy.typing as npt
-
-    from ..arrays import FloatArray
     from ..robot import Robot
 
 __all__ = ["SlotineLiConfig", "SlotineLiController"]
 
 
 @numba.njit(cache=True)
-def slotine_li_law(  # pragma: no cover
-    Y: FloatArray,
-    z: FloatArray,
-    dz: FloatArray,
-    at: npt.NDArray[np.int64],
-    e: FloatArray,
-    S: FloatArray,
-    ddq_r: FloatArray,
-    target: FloatArray,
-    gains: FloatArray,
-    rates: FloatArray,
-    w: FloatArray,
-) -> None:
+def slotine_li_law(Y, z, dz, at, e, S, ddq_r, target, gains, rates, w):  # pragma: no cover
     """w and dz; ``gains`` row K; ``rates`` γ (the laws' common kernel signature, see
     :mod:`arsmc.compiled`)."""
     B, n, p = Y.shape
@@ -90,35 +73,9 @@ class SlotineLiController(AdaptiveSliding):
     Config: ClassVar[type[SlotineLiConfig]] = SlotineLiConfig
     config: SlotineLiConfig
 
-    def __init__(
-        self,
-        robot: Robot,
-        config: SlotineLiConfig | None = None,
-        *,
-        batch: int = 1,
-        theta0: np.ndarray | None = None,
-        basis: ParameterBasis | None = None,
-    ) -> None:
-        super().__init__(robot, config, batch=batch, theta0=theta0, basis=basis)
-        config = self.config
-        p = self.basis.size
-        self.K = config.Kp
-        gamma = adaptation_rates(self.theta0) if config.gamma is None else config.gamma
-        self.gamma = diagonal("controller.gamma", gamma, p, allow_zero=True)
+    def _setup_law(self, robot: Robot) -> None:
+        self.K = self.config.Kp
+        self.gamma = self._adaptation_rates(self.config.gamma)
         self._set_layout()
         self.kernel = slotine_li_law
         self.kernel_gains = (self.K[None].copy(), self.gamma)
-
-    def initial_state(self, q0: FloatArray, dq0: FloatArray) -> FloatArray:
-        return self._zero_state_with_theta0()
-
-    def _bind_law(self, Y, io, target):
-        s = self.surface
-        e, S, ddq_r, offsets = s.e, io.S, s.ddq_r, self._offsets
-        gains, rates = self.kernel_gains
-        z, dz, w = io.z, io.dz, io.w
-
-        def law():
-            slotine_li_law(Y, z, dz, offsets, e, S, ddq_r, target, gains, rates, w)
-
-        return law

@@ -8,7 +8,7 @@ works on a machine without a display.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -118,6 +118,42 @@ def shown(runs: Runs) -> tuple[dict[str, SimulationResult], list[str]]:
         else:
             kept[label] = result
     return kept, notes
+
+
+def per_joint(
+    results: SimulationResult | Runs,
+    *,
+    row_height: float = 2.2,
+    sharex: bool = True,
+    xlabel: str | None = "t [s]",
+) -> tuple[dict[str, SimulationResult], list[str], SimulationResult, Figure, list[Axes]]:
+    """What every per-joint figure starts from: the runs to draw and the notes on those
+    left out (:func:`shown`), the run that names the joints (:func:`template`), and one
+    axis per joint (:func:`joint_axes`)."""
+    every = as_runs(results)
+    runs, notes = shown(every)
+    first = template(every)
+    fig, axes = joint_axes(
+        len(first.joint_names), row_height=row_height, sharex=sharex, xlabel=xlabel
+    )
+    return runs, notes, first, fig, axes
+
+
+def draw_series(
+    axes: Sequence[Axes],
+    runs: Mapping[str, SimulationResult],
+    series: Callable[[SimulationResult], np.ndarray],
+    colors: Sequence[str] | None,
+) -> list[np.ndarray]:
+    """Draw ``series(result)`` (N, nv) of every run against t, joint j on axis j; return
+    each run's tail window of it (for :func:`zoom_limits`)."""
+    tails = []
+    for index, (label, result) in enumerate(runs.items()):
+        values = series(result)
+        tails.append(values[result.t >= tail_start(result)])
+        for j, ax in enumerate(axes):
+            ax.plot(result.t, values[:, j], color=color_of(index, colors), lw=0.9, label=label)
+    return tails
 
 
 def template(runs: Runs) -> SimulationResult:

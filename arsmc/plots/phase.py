@@ -8,7 +8,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from ..result import SimulationResult
-from ._figure import Runs, as_runs, color_of, finish, joint_axes, legend, shown, template
+from ._figure import Runs, color_of, finish, legend, per_joint
 
 __all__ = ["draw_phase", "plot_phase_portrait"]
 
@@ -36,11 +36,8 @@ def plot_phase_portrait(
         colors: Colours of the runs, in order.
         title: Figure title.
     """
-    every = as_runs(results)
-    runs, notes = shown(every)
-    first = template(every)
+    runs, notes, first, fig, axes = per_joint(results, sharex=False, row_height=2.8, xlabel=None)
     names = first.joint_names
-    fig, axes = joint_axes(len(names), sharex=False, row_height=2.8, xlabel=None)
     for index, (label, result) in enumerate(runs.items()):
         for j, ax in enumerate(axes):
             draw_phase(ax, result, j, color_of(index, colors), label)

@@ -7,18 +7,7 @@ from collections.abc import Sequence
 from matplotlib.figure import Figure
 
 from ..result import SimulationResult
-from ._figure import (
-    Runs,
-    as_runs,
-    color_of,
-    finish,
-    joint_axes,
-    legend,
-    shown,
-    tail_start,
-    template,
-    zoom_limits,
-)
+from ._figure import Runs, draw_series, finish, legend, per_joint, zoom_limits
 
 __all__ = ["plot_sliding"]
 
@@ -38,16 +27,9 @@ def plot_sliding(
         colors: Colours of the runs, in order.
         title: Figure title.
     """
-    every = as_runs(results)
-    runs, notes = shown(every)
-    first = template(every)
+    runs, notes, first, fig, axes = per_joint(results)
     names = first.joint_names
-    fig, axes = joint_axes(len(names))
-    tails = []
-    for index, (label, result) in enumerate(runs.items()):
-        tails.append(result.S[result.t >= tail_start(result)])
-        for j, ax in enumerate(axes):
-            ax.plot(result.t, result.S[:, j], color=color_of(index, colors), lw=0.9, label=label)
+    tails = draw_series(axes, runs, lambda result: result.S, colors)
     for j, ax in enumerate(axes):
         if zoom and tails:
             ax.set_ylim(*zoom_limits([tail[:, j] for tail in tails]))

@@ -8,7 +8,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ..result import SimulationResult
-from ._figure import Runs, as_runs, color_of, finish, joint_axes, legend, shown, template
+from ._figure import Runs, color_of, finish, legend, per_joint
 
 __all__ = ["plot_torques"]
 
@@ -28,12 +28,9 @@ def plot_torques(
         colors: Colours of the runs, in order.
         title: Figure title.
     """
-    every = as_runs(results)
-    runs, notes = shown(every)
-    first = template(every)
+    runs, notes, first, fig, axes = per_joint(results)
     names = first.joint_names
     limits = first.info.get("effort_limit") or [np.inf] * len(names)
-    fig, axes = joint_axes(len(names))
     for index, (label, result) in enumerate(runs.items()):
         keep = np.ones(len(result.t), dtype=bool)
         if window is not None:

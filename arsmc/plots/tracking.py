@@ -8,18 +8,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ..result import SimulationResult
-from ._figure import (
-    Runs,
-    as_runs,
-    color_of,
-    finish,
-    joint_axes,
-    legend,
-    shown,
-    tail_start,
-    template,
-    zoom_limits,
-)
+from ._figure import Runs, draw_series, finish, legend, per_joint, zoom_limits
 
 __all__ = ["plot_tracking_errors"]
 
@@ -43,17 +32,9 @@ def plot_tracking_errors(
         colors: Colours of the runs, in order.
         title: Figure title.
     """
-    every = as_runs(results)
-    runs, notes = shown(every)
-    first = template(every)
+    runs, notes, first, fig, axes = per_joint(results)
     names = first.joint_names
-    fig, axes = joint_axes(len(names))
-    tails = []
-    for index, (label, result) in enumerate(runs.items()):
-        error = result.error
-        tails.append(error[result.t >= tail_start(result)])
-        for j, ax in enumerate(axes):
-            ax.plot(result.t, error[:, j], color=color_of(index, colors), lw=0.9, label=label)
+    tails = draw_series(axes, runs, lambda result: result.error, colors)
     for j, ax in enumerate(axes):
         if bounds is not None:
             for sign in (-1, 1):
