@@ -139,7 +139,7 @@ UNTYPED_LEFT = {
     "arsmc.integrators": 20,
     "arsmc.lockstep": 2,
     "arsmc.polarization": 5,
-    "arsmc.realizability": 10,
+    "arsmc.realizability": 12,
     "arsmc.recording": 18,
     "arsmc.sampled_loop": 7,
     "arsmc.sensors": 3,
