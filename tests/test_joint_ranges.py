@@ -59,7 +59,7 @@ def test_the_default_reference_is_fitted_inside_each_joints_range(arm):
         high <= robot.position_upper + 1e-12
     )
     assert high - low == pytest.approx([0.6, 0.032], rel=1e-3)  # the full swing is used
-    assert experiment.info["joint_units"] == ["rad", "m"]
+    assert list(experiment.robot.units) == ["rad", "m"]  # a result carries them as joint_units
     assert leaves_limits(robot, experiment.reference, 7.0) == []
 
 
