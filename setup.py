@@ -74,7 +74,9 @@ def _extensions() -> list[Extension]:
             sources=["arsmc/_native/batch_regressor.cpp"],
             include_dirs=include,
             define_macros=_DEFINES,
-            extra_compile_args=["-std=c++17", "-O3", "-g0"],
+            # No fused multiply-add contraction, whatever CFLAGS add (-march=native):
+            # the results must be Pinocchio's own to the last bit (arsmc/native.py).
+            extra_compile_args=["-std=c++17", "-O3", "-g0", "-ffp-contract=off"],
             language="c++",
             optional=True,
         )

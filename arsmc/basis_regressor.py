@@ -87,7 +87,9 @@ class BasisRegressor:
         self.batch = int(batch)
         nv = self.model.nv
         self.nv = nv
-        self.polarization = Polarization(self.model, self.batch, basis.split_gravity, native)
+        self.polarization = Polarization(
+            self.model, self.batch, basis.split_gravity, native, difference=True
+        )
         n_inertial = self.polarization.columns
         n_rigid = n_inertial * (2 if basis.split_gravity else 1)
         kind = np.empty(len(basis.selection), dtype=np.int64)

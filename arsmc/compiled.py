@@ -334,7 +334,7 @@ def control_pack(controller) -> tuple | None:
     options, transform, selected, Y = np.zeros(2), dummy2, dummy3, np.zeros((B, nv, 1))
     at, gains, rates = np.zeros(3, dtype=np.int64), dummy2, np.zeros(1)
     nominal, pd_gains, terms = 0, np.zeros((3, nv)), np.zeros((3, B, nv))
-    law = 0
+    law, regress = 0, calls["triple"]
     if isinstance(controller, (ArsmcController, ComparedController, SlotineLiController)):
         index = _law_index(controller)
         regressor = controller.regressor
@@ -355,6 +355,7 @@ def control_pack(controller) -> tuple | None:
         Y, at = regressor.new_output(), controller._offsets
         gains, rates = controller.kernel_gains
         arms = triples.handles
+        regress = calls["polarized" if triples.polarized else "triple"]
         keep.append(triples)
     elif type(controller) in (ComputedTorque, PdGravity):
         model_arm = native.NativeDynamics.create(controller.nominal)
@@ -380,7 +381,7 @@ def control_pack(controller) -> tuple | None:
         surface_gains,
         surface,
         S,
-        calls["triple"],
+        regress,
         arms,
         raw,
         spec,

@@ -57,8 +57,12 @@ _TYPES = {
     "JointModelRevoluteUnboundedUnaligned": (11, True),
 }
 _P, _INT = ctypes.c_void_p, ctypes.POINTER(ctypes.c_int)
-_ABI = (1, 2, 3)  # arsmc_abi_version() of the C++ sides this module speaks to
-_DYNAMICS_ABI = 2  # from this version on: ABA, RNEA and one-run triples (arsmc.compiled)
+_ABI = (1, 2, 3, 4)  # arsmc_abi_version() of the C++ sides this module speaks to
+# From this version on: ABA (in the plant's convention, WORLD), RNEA, one-run triples and
+# the polarized pass, for the compiled loops; the arm's inertias cross as Pinocchio stores
+# them. Versions 2 and 3 had the ABA in another convention: their batch regressor still
+# serves, their dynamics do not.
+_DYNAMICS_ABI = 4
 _REGRESSOR_ABI = 3  # from this version on: one regressor call (arsmc.sampled_loop)
 
 
@@ -116,6 +120,10 @@ def _load() -> ctypes.CDLL | None:
                     getattr(lib, name).restype = None
                 lib.arsmc_triple.argtypes = [_P] * 8
                 lib.arsmc_triple.restype = None
+                lib.arsmc_polarized.argtypes = [_P] * 8
+                lib.arsmc_polarized.restype = None
+                lib.arsmc_polarized_batch.restype = None
+                lib.arsmc_polarized_batch.argtypes = [_P, _P, _P, ctypes.c_int, *[_P] * 5]
             lib.single = version() >= _REGRESSOR_ABI  # type: ignore[attr-defined]  # our flag
             if lib.single:
                 lib.arsmc_regressor.argtypes = [_P] * 5
@@ -176,12 +184,23 @@ class NativeTriples:
     the gravity model otherwise), slot 1 R(q, v_minus, 0) on ``free``, slot 2
     R(q, 0, 0) on ``gravity`` (split only; left untouched otherwise). Build it with
     :meth:`create`, which returns None where the extension cannot serve.
+
+    ``polarized``: slot 0 holds the difference R(q, v_plus, a) - R(q, v_minus, 0) and
+    slot 1 zeros (the same A - B to round-off), made in one pass that shares the joint
+    placements of the three evaluations and carries the first two up the tree
+    together (``arsmc_polarized``): for a caller that needs only A - B and C.
     """
 
     def __init__(
-        self, lib: ctypes.CDLL, plus: pin.Model, free: pin.Model, gravity: pin.Model | None
+        self,
+        lib: ctypes.CDLL,
+        plus: pin.Model,
+        free: pin.Model,
+        gravity: pin.Model | None,
+        polarized: bool = False,
     ):
         self._lib = lib
+        self.polarized = bool(polarized) and getattr(lib, "dynamics", False)
         self._arms: list[_Arm | None] = [_Arm(lib, m) for m in (plus, free)]
         self._arms.append(_Arm(lib, gravity) if gravity is not None else None)
         self._handles = [a.handle if a is not None else None for a in self._arms]
@@ -193,15 +212,20 @@ class NativeTriples:
 
     @classmethod
     def create(
-        cls, plus: pin.Model, free: pin.Model, gravity: pin.Model | None
+        cls,
+        plus: pin.Model,
+        free: pin.Model,
+        gravity: pin.Model | None,
+        polarized: bool = False,
     ) -> NativeTriples | None:
         """The native triples for these models, or None (no extension, an arm it cannot
-        rebuild, or results that differ from Pinocchio's in Python by more than 1e-12)."""
+        rebuild, or results that disagree with Pinocchio's calls in Python: the triples
+        must be theirs to the last bit, a polarized difference to 1e-12 of the terms)."""
         lib = _library()
         if lib is None:
             return None
         try:
-            triples = cls(lib, plus, free, gravity)
+            triples = cls(lib, plus, free, gravity, polarized)
         except ValueError:
             return None
         return triples if triples._agrees(plus, free, gravity) else None
@@ -220,7 +244,7 @@ class NativeTriples:
         for x in (q, v_plus, v_minus, a, raw):
             if not (x.flags.c_contiguous and x.dtype == np.float64):
                 raise ValueError("native triples need C-contiguous float64 buffers")
-        call = self._lib.arsmc_regressor_triples
+        call = self._lib.arsmc_polarized_batch if self.polarized else self._lib.arsmc_regressor_triples
         args = (
             *self._handles,
             raw.shape[0],
@@ -252,13 +276,22 @@ class NativeTriples:
                 expected.append(
                     pin.computeJointTorqueRegressor(gravity, gravity.createData(), q[b], zero, zero)
                 )
-            for slot, value in enumerate(expected):
-                if not np.allclose(raw[b, slot], value, rtol=1e-12, atol=1e-12):
-                    warnings.warn(
-                        "the compiled batch regressor disagrees with Pinocchio; it is not used",
-                        stacklevel=3,
-                    )
-                    return False
+            if self.polarized:  # A - B to round-off of the terms, zeros, and C
+                scale = np.maximum(np.abs(expected[0]), np.abs(expected[1])) + 1.0
+                difference = expected[0] - expected[1]
+                expected[0], expected[1] = difference, np.zeros_like(difference)
+                agree = np.all(np.abs(raw[b, 0] - difference) <= 1e-12 * scale)
+                agree = agree and not np.any(raw[b, 1])
+                if gravity is not None:
+                    agree = agree and np.allclose(raw[b, 2], expected[2], rtol=1e-12, atol=1e-12)
+            else:
+                agree = all(np.array_equal(raw[b, k], value) for k, value in enumerate(expected))
+            if not agree:
+                warnings.warn(
+                    "the compiled batch regressor disagrees with Pinocchio; it is not used",
+                    stacklevel=3,
+                )
+                return False
         return True
 
 
@@ -269,13 +302,13 @@ def dynamics_available() -> bool:
 
 
 def addresses() -> dict[str, int]:
-    """The C addresses of ``aba``, ``rnea``, ``triple`` and ``regressor`` (one run
-    each), for the compiled loops, which call them directly (:mod:`arsmc.compiled`,
-    :mod:`arsmc.sampled_loop`); ``regressor`` is 0 in a build of interface 2."""
+    """The C addresses of ``aba``, ``rnea``, ``triple``, ``polarized`` and ``regressor``
+    (one run each), for the compiled loops, which call them directly
+    (:mod:`arsmc.compiled`, :mod:`arsmc.sampled_loop`)."""
     lib = _library()
     if lib is None or not lib.dynamics:
         raise RuntimeError("the compiled run loop's entry points are not built")
-    names = ("aba", "rnea", "triple", "regressor") if lib.single else ("aba", "rnea", "triple")
+    names = ("aba", "rnea", "triple", "polarized", "regressor")
     found = {
         name: ctypes.cast(getattr(lib, f"arsmc_{name}"), ctypes.c_void_p).value or 0
         for name in names
@@ -290,11 +323,17 @@ class NativeDynamics:
 
     def __init__(self, lib: ctypes.CDLL, model: pin.Model) -> None:
         self._arm = _Arm(lib, model)
-        parameters = np.concatenate(
-            [model.inertias[i].toDynamicParameters() for i in range(1, model.njoints)]
+        # As Pinocchio stores an inertia (mass, centre of mass, rotational inertia about
+        # it): its dynamic parameters would come back with other last bits.
+        inertias = np.array(
+            [
+                [inertia.mass, *inertia.lever, *np.asarray(inertia.inertia).ravel()]
+                for inertia in (model.inertias[i] for i in range(1, model.njoints))
+            ],
+            dtype=float,
         )
         armature = np.ascontiguousarray(model.armature, dtype=float)
-        lib.arsmc_arm_set_dynamics(self._arm.handle, parameters.ctypes.data, armature.ctypes.data)
+        lib.arsmc_arm_set_dynamics(self._arm.handle, inertias.ctypes.data, armature.ctypes.data)
         self.handle: int = self._arm.handle  # type: ignore[assignment]  # a live handle
 
     @classmethod
@@ -309,19 +348,28 @@ class NativeDynamics:
         return arm if arm._agrees(lib, model) else None
 
     def _agrees(self, lib, model: pin.Model) -> bool:
+        """ABA and RNEA give Pinocchio's results in Python to the last bit: a run gives
+        the same numbers through the compiled loop as through the Python path, so a
+        sweep's table does not depend on which of its processes has the extension."""
+        from .plant import ABA_CONVENTION
+
         rng = np.random.default_rng(1)
         data = model.createData()
         neutral = pin.neutral(model)
         out = np.zeros(model.nv)
+        calls = (
+            ("aba", lambda q, v, a: pin.aba(model, data, q, v, a, ABA_CONVENTION)),
+            ("rnea", lambda q, v, a: pin.rnea(model, data, q, v, a)),
+        )
         for _ in range(3):
             q = pin.integrate(model, neutral, rng.uniform(-3, 3, model.nv))
             v, a = rng.uniform(-2, 2, model.nv), rng.uniform(-2, 2, model.nv)
-            for name, call in (("aba", pin.aba), ("rnea", pin.rnea)):
+            for name, call in calls:
                 getattr(lib, f"arsmc_{name}")(self.handle, *(x.ctypes.data for x in (q, v, a, out)))
-                expected = call(model, data, q, v, a)
-                if not np.allclose(out, expected, rtol=1e-10, atol=1e-10):
+                if not np.array_equal(out, call(q, v, a)):
                     warnings.warn(
-                        f"the compiled {name} disagrees with Pinocchio; the run loop stays in "
+                        f"the compiled {name} disagrees with Pinocchio in its last bits (a "
+                        "compiler or flags unlike Pinocchio's build); the run loop stays in "
                         "Python",
                         stacklevel=3,
                     )

@@ -42,6 +42,13 @@ FRICTION, PERTURBATION, EXTERNAL, DISTURBANCE = 0, 1, 2, 3
 
 _PERTURBATIONS = ("lumped", "disturbance")
 
+# Every ABA of the plant, one run or a batch, Python or compiled (arsmc/_native), takes
+# Pinocchio's WORLD convention: the batch's abaInParallel has no other, and one
+# convention gives one result to the last bit whichever path computes a run (the
+# LOCAL one, pin.aba's default, differs from it by round-off: a sweep's table would
+# depend on which path its workers took).
+ABA_CONVENTION = pin.Convention.WORLD
+
 
 @numba.njit(cache=True)
 def _forces(dq, tau_d, scale, coefficients, smoothing, lumped, out):  # pragma: no cover
@@ -197,7 +204,7 @@ class Plant:
 
             def solve(command):
                 add(command[0], external0, out=drive0)
-                ddq0[:] = aba(model, data, q0, dq0, drive0)
+                ddq0[:] = aba(model, data, q0, dq0, drive0, ABA_CONVENTION)
 
         else:
             pool, drive, aba_batch = self._pool, np.zeros((self.batch, self.nv)), pin.abaInParallel
@@ -234,7 +241,7 @@ class Plant:
             model.armature = self.model.armature + np.where(fixed, 0.0, gain)
             u_fixed = np.clip(tau, -limit, limit)
             drive = np.where(fixed, u_fixed, command)
-            ddq[:] = pin.aba(model, data, q, dq, drive + external)
+            ddq[:] = pin.aba(model, data, q, dq, drive + external, ABA_CONVENTION)
             tau[:] = np.where(fixed, u_fixed, command - gain * ddq)
             over = np.abs(tau) > limit * (1 + 1e-12)
             if not np.any(over & ~fixed):

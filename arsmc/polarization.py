@@ -131,10 +131,21 @@ class Polarization:
         native: Use the compiled loop of :mod:`arsmc.native` if it is built and agrees.
         gravity: False: P = F (both gravity-free) and no third call, whatever ``split``
             (velocity terms alone, as the momentum observer's differences need).
+        difference: The caller needs only A - B (and C), as :func:`combine_run` takes
+            them: the native backend then writes A - B into slot 0 and zeros into slot 1,
+            from one pass over the arm that shares the three evaluations' joint
+            placements and carries A and B up the tree together (the same to round-off;
+            about half the cost of three calls).
     """
 
     def __init__(
-        self, model: pin.Model, batch: int, split: bool, native: bool = True, gravity: bool = True
+        self,
+        model: pin.Model,
+        batch: int,
+        split: bool,
+        native: bool = True,
+        gravity: bool = True,
+        difference: bool = False,
     ) -> None:
         self.model = model
         self.free = gravity_free(model)
@@ -144,7 +155,9 @@ class Polarization:
         self.columns = 10 * (model.njoints - 1)
         plus = self.free if self.split or velocity_only else self.model
         self._native = (
-            NativeTriples.create(plus, self.free, self.model if self.split else None)
+            NativeTriples.create(
+                plus, self.free, self.model if self.split else None, polarized=difference
+            )
             if native
             else None
         )

@@ -1,5 +1,7 @@
-"""The compiled run loop against the Python path: the same runs to round-off, the same
-records, the runs it leaves to the Python path, and the callback between its chunks."""
+"""The compiled run loop against the Python path: the same runs to the last bit (both
+call the same C functions and kernels), a batch's rows its runs alone, the path without
+the extension to round-off; the runs it leaves to the Python path, and the callback
+between its chunks."""
 
 from __future__ import annotations
 
@@ -50,28 +52,41 @@ def _served(scenario) -> bool:
     ids=["paper", "compared", "slotine-li", "pd-gravity", "none", "computed-torque", "ur5"],
 )
 def test_compiled_run_is_the_python_run(scenario, monkeypatch):
+    """Bit for bit: a sweep's table must not depend on which path a process took."""
     assert _served(scenario)
     fast, slow = _both(scenario, monkeypatch)
     np.testing.assert_array_equal(fast.t, slow.t)
     for field in FIELDS:
-        a, b = getattr(fast, field), getattr(slow, field)
-        scale = max(1.0, float(np.max(np.abs(b)))) if b.size else 1.0
-        np.testing.assert_allclose(a, b, rtol=0, atol=1e-10 * scale, err_msg=field)
+        np.testing.assert_array_equal(getattr(fast, field), getattr(slow, field), err_msg=field)
+
+
+def _batch(scenario, q0, monkeypatch, compiled_loop="1", extension="1"):
+    monkeypatch.setenv("ARSMC_COMPILED", compiled_loop)
+    monkeypatch.setenv("ARSMC_NATIVE", extension)
+    ex = build(scenario, batch=len(q0))
+    ex.q0 = q0
+    return ex.run()
 
 
 def test_a_compiled_batch_is_its_runs(monkeypatch):
-    """Three runs of a sweep-like batch, compiled, against the same batch in Python."""
+    """Three runs of a sweep-like batch: compiled, in Python, and each run alone give
+    the same numbers to the last bit; without the extension (Pinocchio's calls from
+    Python, the regressor's difference taken after the tree sweep), to round-off."""
     scenario = resolve({"simulator": {"duration": 0.2}})
     q0 = np.array([[0.1, 0.2], [1.0, -0.5], [-1.0, 2.0]])
-    runs = []
-    for setting in ("1", "0"):
-        monkeypatch.setenv("ARSMC_COMPILED", setting)
-        ex = build(scenario, batch=3)
-        ex.q0 = q0
-        runs.append(ex.run())
-    for field in ("q", "dq", "tau", "S", "z"):
+    batch = _batch(scenario, q0, monkeypatch)
+    assert _served({"simulator": {"duration": 0.2}})
+    python = _batch(scenario, q0, monkeypatch, compiled_loop="0")
+    alone = [_batch(scenario, q0[b : b + 1], monkeypatch) for b in range(3)]
+    without = _batch(scenario, q0, monkeypatch, compiled_loop="0", extension="0")
+    for field in ("q", "dq", "ddq", "tau", "S", "z"):
+        runs = getattr(batch, field)
+        np.testing.assert_array_equal(runs, getattr(python, field), err_msg=field)
+        for b in range(3):
+            np.testing.assert_array_equal(runs[b], getattr(alone[b], field)[0], err_msg=field)
+        scale = max(1.0, float(np.max(np.abs(runs))))
         np.testing.assert_allclose(
-            getattr(runs[0], field), getattr(runs[1], field), rtol=0, atol=1e-9, err_msg=field
+            runs, getattr(without, field), rtol=0, atol=1e-9 * scale, err_msg=field
         )
 
 

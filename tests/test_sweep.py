@@ -32,25 +32,6 @@ from arsmc.sweep.storage import format_cell, parse_cell
 from arsmc.sweep.task import per_run_arrays
 
 
-def assert_same_table(got: str, expected: str) -> None:
-    """Two runs.csv texts hold the same runs: every cell equal, numbers to 1e-12 relative.
-
-    Worker processes and the parent may differ in the last bits of a number when the
-    compiled run loop serves them (an open finding); everything else must match exactly.
-    """
-    rows_got, rows_expected = got.splitlines(), expected.splitlines()
-    assert len(rows_got) == len(rows_expected)
-    assert rows_got[0] == rows_expected[0]  # the header
-    for line_got, line_expected in zip(rows_got[1:], rows_expected[1:], strict=True):
-        cells_got, cells_expected = line_got.split(","), line_expected.split(",")
-        assert len(cells_got) == len(cells_expected), (line_got, line_expected)
-        for a, b in zip(cells_got, cells_expected, strict=True):
-            if a == b:
-                continue
-            close = pytest.approx(float(b), rel=1e-12, abs=1e-300)
-            assert float(a) == close, (line_got, line_expected)
-
-
 DURATION = 0.3
 
 GRID = {
@@ -240,10 +221,9 @@ def test_a_short_sweep_uses_every_worker(tmp_path):
     assert report.batches == 2
     inline = run_sweep(study, tmp_path / "inline", executor="inline", limit=8, plots=False)
     assert inline.batches == 2  # batch 4 in the study: 4 + 4
-    assert_same_table(
-        (tmp_path / "local" / "runs.csv").read_text(),
-        (tmp_path / "inline" / "runs.csv").read_text(),
-    )
+    assert (tmp_path / "local" / "runs.csv").read_text() == (
+        tmp_path / "inline" / "runs.csv"
+    ).read_text()
 
 
 def test_per_run_arrays_apply_factors_to_the_base():
@@ -408,8 +388,45 @@ def test_executors_give_the_same_table(tmp_path, grid_table):
     study = parse_study(tiny())
     run_sweep(study, tmp_path / "local", executor="local", workers=2, plots=False)
     run_sweep(study, tmp_path / "dask", executor="dask", workers=2, plots=False)
-    assert_same_table((tmp_path / "local" / "runs.csv").read_text(), inline)
-    assert_same_table((tmp_path / "dask" / "runs.csv").read_text(), inline)
+    assert (tmp_path / "local" / "runs.csv").read_text() == inline  # byte for byte
+    assert (tmp_path / "dask" / "runs.csv").read_text() == inline
+
+
+_PROBE = """
+import arsmc
+from arsmc.sweep import LocalExecutor
+
+if __name__ == "__main__":
+    with LocalExecutor(1) as local:
+        [(_, found, error)] = list(local.run(eval, [("__import__('arsmc').__file__",)]))
+    print(repr((arsmc.__file__, found, None if error is None else repr(error))))
+"""
+
+
+def test_local_workers_run_the_arsmc_of_the_sweep(tmp_path):
+    """A sweep started in a folder holding another ``arsmc`` (the source checkout of an
+    installed package) runs this process's arsmc in its workers. (The forkserver is a
+    ``python -c`` with the current folder first on its path: it preloaded the
+    checkout's arsmc, without its built extension, and the tables differed.)"""
+    import ast
+    import subprocess
+    import sys
+
+    checkout = tmp_path / "checkout"
+    (checkout / "arsmc").mkdir(parents=True)
+    (checkout / "arsmc" / "__init__.py").write_text("CHECKOUT = True\n")
+    (tmp_path / "probe.py").write_text(_PROBE)
+    done = subprocess.run(
+        [sys.executable, str(tmp_path / "probe.py")],
+        cwd=checkout,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
+    ours, found, error = ast.literal_eval(done.stdout.strip().splitlines()[-1])
+    assert error is None
+    assert found == ours != str(checkout / "arsmc" / "__init__.py")
 
 
 def test_dask_scheduler_unreachable(tmp_path):

@@ -87,11 +87,21 @@ class InlineExecutor(Executor):
                 yield index, result, None
 
 
+# What the forkserver imports before it forks workers: the heavy third-party modules,
+# not arsmc. The forkserver is a ``python -c`` whose sys.path starts with the current
+# directory, so in a source checkout with the package installed from it (pip install .)
+# it would import the checkout's arsmc, not the one this process runs: its workers then
+# ran without the built extension, on the Python path, and a sweep's table differed from
+# an inline one in the last bits. A worker imports arsmc itself, after it has taken this
+# process's sys.path and directory (about 0.7 s once per worker).
+_PRELOAD = ["numpy", "scipy.interpolate", "scipy.optimize", "pinocchio", "numba"]
+
+
 def _context():
     methods = multiprocessing.get_all_start_methods()
-    if "forkserver" in methods:  # safe with threads, and forks from a preloaded arsmc
+    if "forkserver" in methods:  # safe with threads, and forks from preloaded modules
         context = multiprocessing.get_context("forkserver")
-        context.set_forkserver_preload(["arsmc.sweep.task"])
+        context.set_forkserver_preload(_PRELOAD)
         return context
     return multiprocessing.get_context("spawn")
 
