@@ -244,7 +244,8 @@ class NativeTriples:
         for x in (q, v_plus, v_minus, a, raw):
             if not (x.flags.c_contiguous and x.dtype == np.float64):
                 raise ValueError("native triples need C-contiguous float64 buffers")
-        call = self._lib.arsmc_polarized_batch if self.polarized else self._lib.arsmc_regressor_triples
+        lib = self._lib
+        call = lib.arsmc_polarized_batch if self.polarized else lib.arsmc_regressor_triples
         args = (
             *self._handles,
             raw.shape[0],
@@ -280,7 +281,7 @@ class NativeTriples:
                 scale = np.maximum(np.abs(expected[0]), np.abs(expected[1])) + 1.0
                 difference = expected[0] - expected[1]
                 expected[0], expected[1] = difference, np.zeros_like(difference)
-                agree = np.all(np.abs(raw[b, 0] - difference) <= 1e-12 * scale)
+                agree = bool(np.all(np.abs(raw[b, 0] - difference) <= 1e-12 * scale))
                 agree = agree and not np.any(raw[b, 1])
                 if gravity is not None:
                     agree = agree and np.allclose(raw[b, 2], expected[2], rtol=1e-12, atol=1e-12)

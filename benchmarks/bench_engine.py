@@ -11,6 +11,12 @@
 3. Computed torque on panda, continuous RK4 at 1 ms, against a plain loop of
    Pinocchio calls written the obvious way (rnea for the law, aba for the plant).
 
+4. Batches of the paper run (2 s runs from random q(0)) through the compiled loop: the
+   cost per run and RK4 stage of a batch of ``--batch`` (64) against one run alone,
+   and of its C calls alone, each in a compiled loop over the same buffers: the
+   polarized regressor pass (``arsmc_polarized``, what the loop calls), the three
+   regressor calls it replaces (``arsmc_triple``), and the plant's ABA.
+
 Runs 1 and 3 are timed twice: through the compiled run loop (:mod:`arsmc.compiled`,
 where it is built) and through the Python path (``ARSMC_COMPILED=0``), in the same
 process. The real-time factor is simulated time over wall time. Best of ``--repeat``.
@@ -184,11 +190,121 @@ def plain_computed_torque(duration: float, dt: float = 1e-3) -> None:
         dq = dq + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
 
 
+def batch_costs(batch: int, repeat: int, duration: float = 2.0) -> None:
+    """Section 4: microseconds per run and RK4 stage, in interleaved rounds."""
+    import numba
+
+    from arsmc import compiled
+    from arsmc.closed_loop import ClosedLoop
+    from arsmc.compiled import _call5, _call8
+    from arsmc.scenario import resolve
+    from arsmc.simulation import build
+
+    if not compiled.enabled():
+        print("   skipped: the compiled loop is not built")
+        return
+    scenario = resolve({"simulator": {"duration": duration}})
+    rng = np.random.default_rng(0)
+    q0 = rng.uniform(-3, 3, (batch, 2))
+
+    def run(q0) -> None:
+        ex = build(scenario, batch=len(q0))
+        ex.q0 = q0
+        ex.run()
+
+    ex = build(scenario, batch=batch)
+    ex.plant.close_loop(ex.controller.acceleration_gain)
+    plant_pack, control_pack, _keep = compiled.plan(
+        ClosedLoop(ex.plant, ex.controller, ex.reference), ex.settings
+    )
+    calls = native_addresses()
+    arms, raw, aba, arm = control_pack[6], control_pack[7], plant_pack[0], plant_pack[1]
+
+    @numba.njit
+    def regressor_calls(n, call, arms, q, v_plus, v_minus, a, raw):  # pragma: no cover
+        for _ in range(n):
+            for b in range(q.shape[0]):
+                _call8(
+                    call,
+                    arms[0],
+                    arms[1],
+                    arms[2],
+                    q[b].ctypes.data,
+                    v_plus[b].ctypes.data,
+                    v_minus[b].ctypes.data,
+                    a[b].ctypes.data,
+                    raw[b].ctypes.data,
+                )
+
+    @numba.njit
+    def aba_calls(n, call, arm, q, v, tau, out):  # pragma: no cover
+        for _ in range(n):
+            for b in range(q.shape[0]):
+                _call5(
+                    call,
+                    arm,
+                    q[b].ctypes.data,
+                    v[b].ctypes.data,
+                    tau[b].ctypes.data,
+                    out[b].ctypes.data,
+                )
+
+    q, v_plus, v_minus, a = (rng.uniform(-2, 2, (batch, 2)) for _ in range(4))
+    out = np.zeros((batch, 2))
+    stages = 4 * round(duration / 1e-3)
+    per = 1e6 / (stages * batch)
+    parts = {
+        f"a run in a batch of {batch}": lambda: run(q0),
+        "a run alone (batch 1)": lambda: [run(q0[b : b + 1]) for b in range(8)],
+        "its polarized regressor pass": lambda: regressor_calls(
+            stages, calls["polarized"], arms, q, v_plus, v_minus, a, raw
+        ),
+        "the three regressor calls it replaces": lambda: regressor_calls(
+            stages, calls["triple"], arms, q, v_plus, v_minus, a, raw
+        ),
+        "its ABA": lambda: aba_calls(stages, aba, arm, q, v_plus, a, out),
+    }
+    scale = {"a run alone (batch 1)": batch / 8}
+    for part in parts.values():  # compile and warm up
+        part()
+    rounds: dict[str, list[float]] = {name: [] for name in parts}
+    for _ in range(repeat):
+        for name, part in parts.items():
+            start = time.process_time()
+            part()
+            rounds[name].append((time.process_time() - start) * scale.get(name, 1.0) * per)
+    best = {name: min(values) for name, values in rounds.items()}
+    for name, value in best.items():
+        print(f"   {name:<40} {value:5.2f} us per run and stage (CPU time, best of {repeat})")
+    whole, alone = best[f"a run in a batch of {batch}"], best["a run alone (batch 1)"]
+    polarized, triple = (
+        best["its polarized regressor pass"],
+        best["the three regressor calls it replaces"],
+    )
+    print(
+        f"   a batch runs {alone / whole:.2f}x the single runs' speed; its C calls are "
+        f"{(polarized + best['its ABA']) / whole:.0%} of it; the polarized pass costs "
+        f"{polarized / triple:.0%} of the three calls"
+    )
+
+
+def native_addresses() -> dict[str, int]:
+    from arsmc import native
+
+    return native.addresses()
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--batch", type=int, default=64, help="runs per batch (section 4)")
+    parser.add_argument("--only-batches", action="store_true", help="section 4 alone")
     args = parser.parse_args()
     r = args.repeat
+    if args.only_batches:
+        print(f"4. batches of the paper run, 2 s, compiled loop (B = {args.batch} against 1)")
+        batch_costs(args.batch, r)
+        return
     simulate({"simulator": {"duration": 0.05}})  # compile the kernels once
     simulate({"robot": {"source": "panda"}, "simulator": {"duration": 0.05}})
     with python_path():
@@ -242,6 +358,9 @@ def main() -> None:
     )
     print(f"   plain Pinocchio loop        {plain:6.2f} s   real-time factor {10 / plain:5.1f}")
     print(f"   arsmc is {plain / panda_ct:.2f}x the plain loop")
+
+    print(f"4. batches of the paper run, 2 s, compiled loop (B = {args.batch} against 1)")
+    batch_costs(args.batch, r)
 
     print("where the time of the paper run goes (cProfile, 5 s run, top entries by own time):")
     profile = cProfile.Profile()

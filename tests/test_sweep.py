@@ -31,7 +31,6 @@ from arsmc.sweep.rows import classify
 from arsmc.sweep.storage import format_cell, parse_cell
 from arsmc.sweep.task import per_run_arrays
 
-
 DURATION = 0.3
 
 GRID = {
@@ -390,6 +389,14 @@ def test_executors_give_the_same_table(tmp_path, grid_table):
     run_sweep(study, tmp_path / "dask", executor="dask", workers=2, plots=False)
     assert (tmp_path / "local" / "runs.csv").read_text() == inline  # byte for byte
     assert (tmp_path / "dask" / "runs.csv").read_text() == inline
+
+
+def test_single_runs_give_the_batched_rows(tmp_path, grid_table):
+    """--batch 1 (the single-run path) and batches give the same bytes: one ABA
+    convention for a run alone and a batch, compiled or not."""
+    _, batched = grid_table
+    run_sweep(parse_study(tiny()), tmp_path, executor="inline", batch=1, plots=False)
+    assert (tmp_path / "runs.csv").read_text() == batched
 
 
 _PROBE = """

@@ -90,11 +90,19 @@ struct PolarizedBackward : pin::fusion::JointUnaryVisitorBase<PolarizedBackward>
                    pin::JointDataBase<typename JointModel::JointDataDerived>& jdata,
                    const pin::Model& model, Work& w, const Eigen::Index& column) {
     const pin::JointIndex j = jmodel.id();
-    Eigen::Map<RowMajor> difference(w.difference, w.nv, w.columns);
-    difference.block(jmodel.idx_v(), column, jmodel.nv(), 10) = jdata.S().transpose() * w.Y;
-    if (w.gravity != nullptr) {
-      Eigen::Map<RowMajor> gravity(w.gravity, w.nv, w.columns);
-      gravity.block(jmodel.idx_v(), column, jmodel.nv(), 4) = jdata.S().transpose() * w.Yg;
+    if constexpr (JointModel::NV == 1) {  // every joint type arsmc_arm_create makes
+      const Eigen::Index at = jmodel.idx_v() * w.columns + column;
+      Eigen::Map<Eigen::Matrix<double, 1, 10>>(w.difference + at) = jdata.S().transpose() * w.Y;
+      if (w.gravity != nullptr) {
+        Eigen::Map<Eigen::Matrix<double, 1, 4>>(w.gravity + at) = jdata.S().transpose() * w.Yg;
+      }
+    } else {
+      Eigen::Map<RowMajor> difference(w.difference, w.nv, w.columns);
+      difference.block(jmodel.idx_v(), column, jmodel.nv(), 10) = jdata.S().transpose() * w.Y;
+      if (w.gravity != nullptr) {
+        Eigen::Map<RowMajor> gravity(w.gravity, w.nv, w.columns);
+        gravity.block(jmodel.idx_v(), column, jmodel.nv(), 4) = jdata.S().transpose() * w.Yg;
+      }
     }
     if (model.parents[j] > 0) {
       pin::forceSet::se3Action(w.liMi[j], w.Y, w.Y);

@@ -120,10 +120,10 @@ def make_batches(study: Study, runs: list[Run], size: int, workers: int = 1) -> 
     the workers where every batch keeps two runs or more (8 runs on 2 workers make
     4 + 4, not one batch and an idle worker). The rows do not depend on the batching.
     Batches come in the order of their first run, so the first runs are handed out
-    first. With ``size`` > 1, a lone run is simulated in two lanes: the engine's
-    single-run path agrees with its batched path to round-off only, and two lanes make
-    every row bit-identical whatever the batch size (so a resumed sweep gives the same
-    table as one run straight through).
+    first. With ``size`` > 1, a lone run is simulated in two lanes, as a batch (the
+    engine gives a run alone and a run in a batch the same bits, tested; the lanes
+    keep that from resting on it: a resumed sweep gives the same table as one run
+    straight through).
     """
     if size < 1:
         raise ValueError(f"batch size must be at least 1, got {size}")
