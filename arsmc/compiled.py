@@ -6,13 +6,15 @@ each costing about a microsecond of argument handling. This module runs whole ch
 of steps in one compiled call. Per stage it makes, in compiled code:
 
 * the plant's forces: :func:`arsmc.plant._forces`, the plant's own kernel;
-* the controller: the sliding surface's kernel, the polarization identity's triple
-  (the C function of :mod:`arsmc.native` that the batch regressor calls, Pinocchio's
-  ``computeJointTorqueRegressor``), :func:`arsmc.polarization.combine`, and the law's
+* the controller: the sliding surface's kernel, the polarization identity's regressor
+  (the C function of :mod:`arsmc.native` that the batch regressor calls: one pass on
+  Pinocchio's joint and body-regressor code, ``arsmc_polarized``, or the triple of
+  ``computeJointTorqueRegressor`` calls), :func:`arsmc.polarization.combine`, and the law's
   own kernel (``controller.kernel``, the one the Python path calls); or, for the
   model-based baselines, their PD kernel and Pinocchio's RNEA;
 * the plant's acceleration: Pinocchio's ABA (C, on the plant's model with the
-  acceleration feedback in its armature);
+  acceleration feedback in its armature, in the plant's WORLD convention: the same
+  bits as the Python path's);
 
 then the RK4 combination and the recording (the integrators' and the recorder's
 kernels). The C functions are called by address (:func:`_call5`, :func:`_call8`), so
