@@ -87,9 +87,7 @@ class BasisRegressor:
         self.batch = int(batch)
         nv = self.model.nv
         self.nv = nv
-        self.polarization = Polarization(
-            self.model, self.batch, basis.split_gravity, native, difference=True
-        )
+        self.polarization = Polarization(self.model, self.batch, basis.split_gravity, native)
         n_inertial = self.polarization.columns
         n_rigid = n_inertial * (2 if basis.split_gravity else 1)
         kind = np.empty(len(basis.selection), dtype=np.int64)

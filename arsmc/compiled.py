@@ -323,10 +323,14 @@ def _law_index(controller) -> int | None:
     return None
 
 
-def control_pack(controller) -> tuple | None:
+def control_pack(controller, polarized: bool = False) -> tuple | None:
     """The compiled controller pack of :func:`_regress` and :func:`_command` for a law
     (B runs), with the objects its C handles belong to (keep them alive), or None where
-    the compiled loop does not know the law (it then takes the Python path)."""
+    the compiled loop does not know the law (it then takes the Python path).
+
+    ``polarized``: the regressor by the extension's one pass (``arsmc_polarized``, A - B
+    to round-off, about 0.6 of the three calls' cost) instead of the triple of
+    Pinocchio's calls (the Python path's numbers to the last bit)."""
     B, nv = controller.batch, controller.nv
     calls = native.addresses()
     keep: list = []
@@ -357,7 +361,8 @@ def control_pack(controller) -> tuple | None:
         Y, at = regressor.new_output(), controller._offsets
         gains, rates = controller.kernel_gains
         arms = triples.handles
-        regress = calls["polarized" if triples.polarized else "triple"]
+        if polarized and triples.polarized_agrees:
+            regress = calls["polarized"]
         keep.append(triples)
     elif type(controller) in (ComputedTorque, PdGravity):
         model_arm = native.NativeDynamics.create(controller.nominal)
@@ -421,7 +426,7 @@ def plan(f: ClosedLoop, settings: SimulatorSettings) -> tuple | None:
     arm = native.NativeDynamics.create(plant._loop_model)
     if arm is None:
         return None
-    packed = control_pack(controller)
+    packed = control_pack(controller, polarized=True)
     if packed is None:
         return None
     control, keep = packed

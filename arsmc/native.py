@@ -204,6 +204,7 @@ class NativeTriples:
         self._arms: list[_Arm | None] = [_Arm(lib, m) for m in (plus, free)]
         self._arms.append(_Arm(lib, gravity) if gravity is not None else None)
         self._handles = [a.handle if a is not None else None for a in self._arms]
+        self.polarized_agrees = False  # arsmc_polarized on these arms (set by _agrees)
 
     @property
     def handles(self) -> np.ndarray:
@@ -260,13 +261,33 @@ class NativeTriples:
         return fill
 
     def _agrees(self, plus, free, gravity) -> bool:
+        """Its calls give Pinocchio's (the triples to the last bit, a polarized
+        difference to 1e-12 of the terms); also notes whether the one pass
+        (``arsmc_polarized``, for the compiled run loop) agrees on these arms."""
+        if not self._matches(plus, free, gravity, self.polarized):
+            warnings.warn(
+                "the compiled batch regressor disagrees with Pinocchio; it is not used",
+                stacklevel=3,
+            )
+            return False
+        self.polarized_agrees = self.polarized or (
+            bool(getattr(self._lib, "dynamics", False))
+            and self._matches(plus, free, gravity, polarized=True)
+        )
+        return True
+
+    def _matches(self, plus, free, gravity, polarized: bool) -> bool:
         rng = np.random.default_rng(0)
         B, nv = 3, plus.nv
         neutral = pin.neutral(plus)
         q = np.array([pin.integrate(plus, neutral, rng.uniform(-3, 3, nv)) for _ in range(B)])
         v_plus, v_minus, a = (rng.uniform(-2, 2, (B, nv)) for _ in range(3))
         raw = np.zeros((B, 3, nv, 10 * (plus.njoints - 1)))
-        self(q, v_plus, v_minus, a, raw)
+        saved, self.polarized = self.polarized, polarized
+        try:
+            self(q, v_plus, v_minus, a, raw)
+        finally:
+            self.polarized = saved
         zero = np.zeros(nv)
         for b in range(B):
             expected = [
@@ -277,10 +298,9 @@ class NativeTriples:
                 expected.append(
                     pin.computeJointTorqueRegressor(gravity, gravity.createData(), q[b], zero, zero)
                 )
-            if self.polarized:  # A - B to round-off of the terms, zeros, and C
+            if polarized:  # A - B to round-off of the terms, zeros, and C
                 scale = np.maximum(np.abs(expected[0]), np.abs(expected[1])) + 1.0
                 difference = expected[0] - expected[1]
-                expected[0], expected[1] = difference, np.zeros_like(difference)
                 agree = bool(np.all(np.abs(raw[b, 0] - difference) <= 1e-12 * scale))
                 agree = agree and not np.any(raw[b, 1])
                 if gravity is not None:
@@ -288,10 +308,6 @@ class NativeTriples:
             else:
                 agree = all(np.array_equal(raw[b, k], value) for k, value in enumerate(expected))
             if not agree:
-                warnings.warn(
-                    "the compiled batch regressor disagrees with Pinocchio; it is not used",
-                    stacklevel=3,
-                )
                 return False
         return True
 

@@ -1,7 +1,8 @@
-"""The compiled run loop against the Python path: the same runs to the last bit (both
-call the same C functions and kernels), a batch's rows its runs alone, the path without
-the extension to round-off; the runs it leaves to the Python path, and the callback
-between its chunks."""
+"""The compiled run loop against the Python path: the same runs to the last bit for the
+model-based laws (the same C functions and kernels), to round-off for the regressor laws
+(the loop's one-pass regressor sums A - B in another order); a batch's rows its runs
+alone, bit for bit; the runs it leaves to the Python path, and the callback between its
+chunks."""
 
 from __future__ import annotations
 
@@ -52,12 +53,23 @@ def _served(scenario) -> bool:
     ids=["paper", "compared", "slotine-li", "pd-gravity", "none", "computed-torque", "ur5"],
 )
 def test_compiled_run_is_the_python_run(scenario, monkeypatch):
-    """Bit for bit: a sweep's table must not depend on which path a process took."""
+    """Bit for bit without a regressor (one ABA convention, inertias passed as stored);
+    to round-off with one."""
     assert _served(scenario)
     fast, slow = _both(scenario, monkeypatch)
     np.testing.assert_array_equal(fast.t, slow.t)
+    regressor = scenario.get("controller", {}).get("name") not in (
+        "pd-gravity",
+        "none",
+        "computed-torque",
+    )
     for field in FIELDS:
-        np.testing.assert_array_equal(getattr(fast, field), getattr(slow, field), err_msg=field)
+        a, b = getattr(fast, field), getattr(slow, field)
+        if regressor:
+            scale = max(1.0, float(np.max(np.abs(b)))) if b.size else 1.0
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-10 * scale, err_msg=field)
+        else:
+            np.testing.assert_array_equal(a, b, err_msg=field)
 
 
 def _batch(scenario, q0, monkeypatch, compiled_loop="1", extension="1"):
@@ -69,9 +81,9 @@ def _batch(scenario, q0, monkeypatch, compiled_loop="1", extension="1"):
 
 
 def test_a_compiled_batch_is_its_runs(monkeypatch):
-    """Three runs of a sweep-like batch: compiled, in Python, and each run alone give
-    the same numbers to the last bit; without the extension (Pinocchio's calls from
-    Python, the regressor's difference taken after the tree sweep), to round-off."""
+    """Three runs of a sweep-like batch: compiled, each run alone gives the batch's
+    numbers to the last bit; the Python path, with or without the extension, to
+    round-off (the compiled loop's regressor sums A - B in another order)."""
     scenario = resolve({"simulator": {"duration": 0.2}})
     q0 = np.array([[0.1, 0.2], [1.0, -0.5], [-1.0, 2.0]])
     batch = _batch(scenario, q0, monkeypatch)
@@ -81,13 +93,14 @@ def test_a_compiled_batch_is_its_runs(monkeypatch):
     without = _batch(scenario, q0, monkeypatch, compiled_loop="0", extension="0")
     for field in ("q", "dq", "ddq", "tau", "S", "z"):
         runs = getattr(batch, field)
-        np.testing.assert_array_equal(runs, getattr(python, field), err_msg=field)
         for b in range(3):
             np.testing.assert_array_equal(runs[b], getattr(alone[b], field)[0], err_msg=field)
         scale = max(1.0, float(np.max(np.abs(runs))))
-        np.testing.assert_allclose(
-            runs, getattr(without, field), rtol=0, atol=1e-9 * scale, err_msg=field
-        )
+        for other in (python, without):
+            np.testing.assert_allclose(
+                runs, getattr(other, field), rtol=0, atol=1e-9 * scale, err_msg=field
+            )
+        np.testing.assert_array_equal(getattr(python, field), getattr(without, field))
 
 
 @pytest.mark.parametrize(
