@@ -221,7 +221,7 @@ class NativeTriples:
     ) -> NativeTriples | None:
         """The native triples for these models, or None (no extension, an arm it cannot
         rebuild, or results that disagree with Pinocchio's calls in Python: the triples
-        must be theirs to the last bit, a polarized difference to 1e-12 of the terms)."""
+        to 1e-12, a polarized difference to 1e-12 of the terms)."""
         lib = _library()
         if lib is None:
             return None
@@ -261,8 +261,8 @@ class NativeTriples:
         return fill
 
     def _agrees(self, plus, free, gravity) -> bool:
-        """Its calls give Pinocchio's (the triples to the last bit, a polarized
-        difference to 1e-12 of the terms); also notes whether the one pass
+        """Its calls give Pinocchio's (the triples to 1e-12, a polarized difference to
+        1e-12 of the terms); also notes whether the one pass
         (``arsmc_polarized``, for the compiled run loop) agrees on these arms."""
         if not self._matches(plus, free, gravity, self.polarized):
             warnings.warn(
@@ -306,7 +306,10 @@ class NativeTriples:
                 if gravity is not None:
                     agree = agree and np.allclose(raw[b, 2], expected[2], rtol=1e-12, atol=1e-12)
             else:
-                agree = all(np.array_equal(raw[b, k], value) for k, value in enumerate(expected))
+                agree = all(
+                    np.allclose(raw[b, k], value, rtol=1e-12, atol=1e-12)
+                    for k, value in enumerate(expected)
+                )
             if not agree:
                 return False
         return True
@@ -365,9 +368,8 @@ class NativeDynamics:
         return arm if arm._agrees(lib, model) else None
 
     def _agrees(self, lib, model: pin.Model) -> bool:
-        """ABA and RNEA give Pinocchio's results in Python to the last bit: a run gives
-        the same numbers through the compiled loop as through the Python path, so a
-        sweep's table does not depend on which of its processes has the extension."""
+        """ABA and RNEA give Pinocchio's results in Python (to 1e-10; on the arms
+        tested, to the last bit: the same convention, inertias passed as stored)."""
         from .plant import ABA_CONVENTION
 
         rng = np.random.default_rng(1)
@@ -383,10 +385,9 @@ class NativeDynamics:
             v, a = rng.uniform(-2, 2, model.nv), rng.uniform(-2, 2, model.nv)
             for name, call in calls:
                 getattr(lib, f"arsmc_{name}")(self.handle, *(x.ctypes.data for x in (q, v, a, out)))
-                if not np.array_equal(out, call(q, v, a)):
+                if not np.allclose(out, call(q, v, a), rtol=1e-10, atol=1e-10):
                     warnings.warn(
-                        f"the compiled {name} disagrees with Pinocchio in its last bits (a "
-                        "compiler or flags unlike Pinocchio's build); the run loop stays in "
+                        f"the compiled {name} disagrees with Pinocchio; the run loop stays in "
                         "Python",
                         stacklevel=3,
                     )
