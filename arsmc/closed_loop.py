@@ -17,6 +17,7 @@ import pinocchio as pin
 from .controllers.base import ControlIO, Controller
 from .plant import PERTURBATION, Plant
 from .references import Reference, TimeTable
+from .robot import continuous_indices, shift_turns
 
 __all__ = ["ClosedLoop", "PlantOnly", "Stage"]
 
@@ -29,6 +30,7 @@ class ClosedLoop:
         self.batch, self.nq, self.nv = plant.batch, plant.nq, plant.nv
         self.euclidean = self.nq == self.nv
         self.model = plant.model
+        self.turns = continuous_indices(plant.model)
         self.nx = self.nq + self.nv + controller.state_size
         self.nk = 2 * self.nv + controller.state_size
         self.table: TimeTable | None = None
@@ -49,11 +51,14 @@ class ClosedLoop:
         self.reference.sample_into(t, self._sample)
         return self._sample
 
-    def coordinates(self, q: np.ndarray, out: np.ndarray) -> None:
-        """Joint coordinates of configurations q (B, nq) into ``out`` (B, nv)."""
+    def coordinates(self, q: np.ndarray, out: np.ndarray, anchor: np.ndarray) -> None:
+        """Joint coordinates of configurations q (B, nq) into ``out`` (B, nv), each
+        continuous joint's angle within π of ``anchor`` (nv,), the reference's: the
+        tracking error is then the shortest angle (no jump of 2π where q_d crosses ±π)."""
         neutral = pin.neutral(self.model)
         for b in range(q.shape[0]):
             out[b] = pin.difference(self.model, neutral, q[b])
+        shift_turns(out, anchor, self.turns)
 
     def bind(self, X: np.ndarray, K: np.ndarray) -> Stage:
         """The stage of the state buffer X (B, nx) writing dX/dt into K (B, nk)."""
@@ -98,7 +103,7 @@ class Stage:
             reference = reference_at(t, k)
             apply_forces(t, k)
             if coordinates is not None:
-                coordinates(q, x)
+                coordinates(q, x, reference[0])
             step(t, reference)
             accelerate(w, u if torque or always else None)
             if slot is not None:

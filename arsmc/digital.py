@@ -179,11 +179,13 @@ class SampledController:
         self.packs = plan(self)
         """The compiled period's packs (:mod:`arsmc.sampled_loop`), or None: Python."""
 
-    def _coordinates(self, q: np.ndarray) -> np.ndarray:
+    def _coordinates(self, q: np.ndarray, anchor: np.ndarray) -> np.ndarray:
+        """Joint coordinates of the true q, continuous joints within π of ``anchor``
+        (the reference's angle: the error is the shortest angle)."""
         if self.euclidean:
             return q
         for b in range(self.batch):
-            self._x_true[b] = self.robot.coordinates(q[b])
+            self._x_true[b] = self.robot.coordinates_near(q[b], anchor)
         return self._x_true
 
     def reset(self, q: np.ndarray, dq: np.ndarray, t: float = 0.0) -> None:
@@ -195,7 +197,8 @@ class SampledController:
         """
         q = np.asarray(q, dtype=float).reshape(self.batch, self.nq)
         dq = np.asarray(dq, dtype=float).reshape(self.batch, self.nv)
-        x = self._coordinates(q)
+        self.reference.sample_into(float(t), self.ref)
+        x = self._coordinates(q, self.ref[0])
         self._previous[:] = x - self.period * dq
         self._velocity[:] = dq
         self._last_v[:] = dq
@@ -236,8 +239,9 @@ class SampledController:
             )
             self.t = t
             return self.tau
+        self.reference.sample_into(t, self.ref)
         measure(
-            self._coordinates(q),
+            self._coordinates(q, self.ref[0]),
             dq,
             noise,
             sensors.resolution,
@@ -252,7 +256,6 @@ class SampledController:
         if not self.euclidean:
             for b in range(self.batch):
                 self.q[b] = self.robot.configuration(self.x[b])
-        self.reference.sample_into(t, self.ref)
         self._control(t, self.ref)
         actuators, flags = self.actuators, self._flags
         flags[0] = _actuate(

@@ -684,7 +684,7 @@ def linearize(
         away = np.where(np.abs(dq) < _AWAY_FROM_REST, _AWAY_FROM_REST, dq)
         ref = ref.copy()
         ref[1] = away  # the motion through the posture moves with it: S stays zero
-        x = robot.coordinates(q)
+        x = robot.coordinates_near(q, ref[0])
         Phi, Gamma, _ = _plant_map(model, damping, q, dq, ddq, period)
         point = (t, ref, x, away, z)
         postures.append((label, Phi, Gamma, _jacobians(robot, batched, *point, switching)))

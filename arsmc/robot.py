@@ -166,6 +166,20 @@ class Robot:
         """Joint coordinates of a configuration, the inverse of :meth:`configuration` [nv]."""
         return pin.difference(self.model, pin.neutral(self.model), q)
 
+    @cached_property
+    def turns(self) -> np.ndarray:
+        """Indices (in the nv coordinates) of the continuous joints, whose angle has no
+        range: a configuration gives it only up to whole turns."""
+        return continuous_indices(self.model)
+
+    def coordinates_near(self, q: np.ndarray, anchor: np.ndarray) -> np.ndarray:
+        """Joint coordinates of q with each continuous joint's angle taken within π of
+        ``anchor``'s (the reference's, so that q - anchor is the shortest angle, as
+        pin.difference gives it; decisions §17); other joints as :meth:`coordinates` [nv]."""
+        x = self.coordinates(q)
+        shift_turns(x, anchor, self.turns)
+        return x
+
     def random_states(
         self, count: int, seed: int = 0, speed: float = 2.0
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -357,3 +371,17 @@ def _check_mass_matrix(robot: Robot) -> None:
             f"the mass matrix is singular (smallest eigenvalue {eig[0]:.3g}): "
             f"joint '{weak}' moves no mass",
         )
+
+
+def continuous_indices(model: pin.Model) -> np.ndarray:
+    """Indices, in the nv coordinates, of a model's continuous joints (nq 2, nv 1)."""
+    joints = [model.joints[i] for i in range(1, model.njoints)]
+    return np.array([j.idx_v for j in joints if j.nq == 2 and j.nv == 1], dtype=int)
+
+
+def shift_turns(x: np.ndarray, anchor: np.ndarray, turns: np.ndarray) -> None:
+    """Shift the continuous joints' angles ``x[..., turns]`` in place by whole turns to
+    within π of ``anchor[..., turns]`` (arrays of the same trailing size nv)."""
+    if turns.size:
+        two_pi = 2.0 * np.pi
+        x[..., turns] += two_pi * np.round((anchor[..., turns] - x[..., turns]) / two_pi)

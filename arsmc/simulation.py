@@ -382,8 +382,10 @@ def to_result(experiment: Experiment, trajectory: Trajectory, run: int = 0) -> S
     else:
         coords = np.array(
             [
-                robot.coordinates(row) if np.all(np.isfinite(row)) else np.full(robot.nv, np.nan)
-                for row in q
+                robot.coordinates_near(row, row_d)
+                if np.all(np.isfinite(row))
+                else np.full(robot.nv, np.nan)
+                for row, row_d in zip(q, tr.reference[:, 0], strict=True)
             ]
         )
     z = tr.z[run]

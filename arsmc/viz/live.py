@@ -752,7 +752,8 @@ class LiveStream:
         """e = q - q_d in joint coordinates, one row per sample."""
         if self._euclidean:
             return q - q_d
-        return np.array([self.robot.coordinates(row) for row in q]) - q_d
+        near = self.robot.coordinates_near
+        return np.array([near(a, b) for a, b in zip(q, q_d, strict=True)]) - q_d
 
     def _configuration(self, coordinates: np.ndarray) -> np.ndarray:
         return coordinates if self._euclidean else self.robot.configuration(coordinates)
