@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+from collections.abc import Callable, Iterable, Sequence
 from typing import TYPE_CHECKING, Any, cast
 
 import numba
@@ -59,7 +60,9 @@ from .polarization import combine
 from .recording import _record
 
 if TYPE_CHECKING:
+    from .arrays import FloatArray
     from .closed_loop import ClosedLoop
+    from .controllers.base import Controller
     from .lockstep import SimulatorSettings
     from .recording import Recorder
 
@@ -281,7 +284,7 @@ _INLINED = (
 """Modules whose kernels this module's loop inlines."""
 
 
-def flush_stale(kernels, modules, tag: str) -> None:
+def flush_stale(kernels: Sequence[object], modules: Iterable[str], tag: str) -> None:
     """Empty the on-disk cache of ``kernels`` when one of ``modules`` (names), whose
     kernels they inline, has changed: numba checks only the file of the function it
     caches, and a stale loop would run a law's old kernel. ``tag`` names the marker
@@ -323,7 +326,7 @@ def _law_index(controller) -> int | None:
     return None
 
 
-def control_pack(controller, polarized: bool = False) -> tuple | None:
+def control_pack(controller: Controller, polarized: bool = False) -> tuple | None:
     """The compiled controller pack of :func:`_regress` and :func:`_command` for a law
     (B runs), with the objects its C handles belong to (keep them alive), or None where
     the compiled loop does not know the law (it then takes the Python path).
@@ -365,12 +368,13 @@ def control_pack(controller, polarized: bool = False) -> tuple | None:
             regress = calls["polarized"]
         keep.append(triples)
     elif type(controller) in (ComputedTorque, PdGravity):
-        model_arm = native.NativeDynamics.create(controller.nominal)
+        model_based = cast("ComputedTorque | PdGravity", controller)  # by the type test
+        model_arm = native.NativeDynamics.create(model_based.nominal)
         if model_arm is None:
             return None
         keep.append(model_arm)
         kind = _COMPUTED_TORQUE if type(controller) is ComputedTorque else _PD_GRAVITY
-        nominal, pd_gains, arms = model_arm.handle, controller._gains, no_int
+        nominal, pd_gains, arms = model_arm.handle, model_based._gains, no_int
     elif type(controller) is PassiveController:
         kind, arms = _PASSIVE, no_int
     else:
@@ -379,7 +383,8 @@ def control_pack(controller, polarized: bool = False) -> tuple | None:
         spec = np.zeros((2, 1), dtype=np.int64)
     # writeable copies of the constants: one compiled signature whatever their origin
     surface_gains, spec, options, transform, at, gains, rates, pd_gains = (
-        np.array(a) for a in (surface_gains, spec, options, transform, at, gains, rates, pd_gains)
+        np.array(cast(Any, a))
+        for a in (surface_gains, spec, options, transform, at, gains, rates, pd_gains)
     )
     S, w = np.zeros((B, nv)), np.zeros((B, nv))
     pack = (
@@ -447,7 +452,12 @@ def plan(f: ClosedLoop, settings: SimulatorSettings) -> tuple | None:
 
 
 def integrate_compiled(
-    f: ClosedLoop, X, settings: SimulatorSettings, rec: Recorder, progress, packs
+    f: ClosedLoop,
+    X: FloatArray,
+    settings: SimulatorSettings,
+    rec: Recorder,
+    progress: Callable[[int, int], None] | None,
+    packs: tuple,
 ) -> None:
     """RK4 with the controller at every stage, in compiled chunks (:func:`plan`)."""
     plant_pack, control_pack, _keep = packs

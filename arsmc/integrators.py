@@ -10,6 +10,7 @@ zero-order hold and a filtered-difference acceleration (decisions §4).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
 import numba
@@ -20,6 +21,8 @@ from .closed_loop import ClosedLoop, PlantOnly
 from .recording import Recorder
 
 if TYPE_CHECKING:
+    from .arrays import FloatArray
+    from .closed_loop import PlantStage, Stage
     from .digital import SampledController
     from .lockstep import SimulatorSettings
 
@@ -63,7 +66,9 @@ def _over(worst, limit):  # pragma: no cover
     return False
 
 
-def step_configuration(f: ClosedLoop, out, X, h, K) -> None:
+def step_configuration(
+    f: ClosedLoop, out: FloatArray, X: FloatArray, h: float, K: FloatArray
+) -> None:
     """out = X ⊕ h K: configurations by pin.integrate, the rest by addition."""
     nq, nv = f.nq, f.nv
     for b in range(X.shape[0]):
@@ -71,7 +76,17 @@ def step_configuration(f: ClosedLoop, out, X, h, K) -> None:
     out[:, nq:] = X[:, nq:] + h * K[:, nv:]
 
 
-def rk4_step(f: ClosedLoop, stages, t, X, h, k, Xs, g: int, worst: np.ndarray) -> np.ndarray:
+def rk4_step(
+    f: ClosedLoop,
+    stages: Sequence[Stage | PlantStage],
+    t: float,
+    X: FloatArray,
+    h: float,
+    k: Sequence[FloatArray],
+    Xs: FloatArray,
+    g: int,
+    worst: np.ndarray,
+) -> np.ndarray:
     """One RK4 step of X in place, k1 = k[0] already evaluated at (t, X).
 
     ``stages``: the stages bound to (X, k[0]) and (Xs, k[1..3]); ``g`` is the half-step
@@ -115,7 +130,11 @@ def _reporting(progress, rec: Recorder, steps: int) -> int:
 
 
 def integrate_continuous(
-    f: ClosedLoop, X, settings: SimulatorSettings, rec: Recorder, progress
+    f: ClosedLoop,
+    X: FloatArray,
+    settings: SimulatorSettings,
+    rec: Recorder,
+    progress: Callable[[int, int], None] | None,
 ) -> None:
     """RK4 or semi-implicit Euler with the controller evaluated at every stage."""
     h, steps, every = settings.dt, settings.steps, settings.output_every
@@ -150,14 +169,14 @@ def integrate_continuous(
         progress(steps, steps)
 
 
-def worst_speed(X, nq, nv) -> np.ndarray:
+def worst_speed(X: FloatArray, nq: int, nv: int) -> np.ndarray:
     dq = X[:, nq : nq + nv]
     worst = np.max(np.abs(dq), axis=1)
     worst[~np.all(np.isfinite(X), axis=1)] = np.nan
     return worst
 
 
-def semi_implicit_step(f: ClosedLoop, X, h, K) -> None:
+def semi_implicit_step(f: ClosedLoop, X: FloatArray, h: float, K: FloatArray) -> None:
     """dq += h ddq; q ⊕= h dq (new); z += h dz."""
     nq, nv = f.nq, f.nv
     X[:, nq : nq + nv] += h * K[:, nv : 2 * nv]
@@ -171,10 +190,10 @@ def semi_implicit_step(f: ClosedLoop, X, h, K) -> None:
 
 def integrate_sampled(
     f: ClosedLoop,
-    X,
+    X: FloatArray,
     settings: SimulatorSettings,
     rec: Recorder,
-    progress,
+    progress: Callable[[int, int], None] | None,
     controller: SampledController,
 ) -> None:
     """The plant by RK4 or Euler; the digital controller every ``control_dt``, its

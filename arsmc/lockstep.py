@@ -27,7 +27,7 @@ import math
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
@@ -43,6 +43,9 @@ from .realizability import ALL, feedback_gains, linearize
 from .recording import Recorder, Trajectory
 from .references import Reference
 from .sensors import Actuators, Sensors, actuators_from, sensors_from
+
+if TYPE_CHECKING:
+    from .robot import Robot
 
 __all__ = [
     "SimulatorSettings",
@@ -167,7 +170,7 @@ class SimulatorSettings(Config):
 
 
 def sampled_controller(
-    robot,
+    robot: Robot,
     plant: Plant | None,
     controller: Controller,
     reference: Reference,
@@ -279,7 +282,7 @@ def _friction_stiffness(robot, plant: Plant, q0: np.ndarray) -> float:
 
 
 def run_batch(
-    robot,
+    robot: Robot,
     plant: Plant,
     controller: Controller,
     reference: Reference,

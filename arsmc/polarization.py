@@ -29,12 +29,17 @@ K copies of the arm (:mod:`arsmc.side_by_side`; K = 1 on the models themselves).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numba
 import numpy as np
 import pinocchio as pin
 
 from .native import NativeTriples
 from .side_by_side import chunk_size, chunk_starts, side_by_side_model
+
+if TYPE_CHECKING:
+    from .arrays import FloatArray
 
 __all__ = ["COMBINED", "COULOMB", "GRAVITY", "INERTIAL", "VISCOUS", "Polarization", "combine_run"]
 
@@ -189,7 +194,14 @@ class Polarization:
         """A zeroed (B, 3, nv, ncol) buffer for the triples."""
         return np.zeros((self.batch, 3, self.nv, self.columns))
 
-    def bind(self, q, v_plus, v_minus, a, raw):
+    def bind(
+        self,
+        q: FloatArray,
+        v_plus: FloatArray,
+        v_minus: FloatArray,
+        a: FloatArray,
+        raw: FloatArray,
+    ):
         """``fill()``: the triples of the buffers' current contents into ``raw``.
 
         ``q`` (B, nq), ``v_plus``, ``v_minus``, ``a`` (B, nv) must stay the same arrays
@@ -203,7 +215,8 @@ class Polarization:
                 x = copies[-1][0]
             inputs.append(x)
         if self._native is not None:
-            native_fill = self._native.bind(*inputs, raw)
+            # mypy cannot count a list: *inputs is exactly (q, v_plus, v_minus, a)
+            native_fill = self._native.bind(*inputs, raw)  # type: ignore[call-arg]
 
             def fill_native():
                 for buffer, source in copies:

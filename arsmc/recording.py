@@ -7,12 +7,17 @@ and their records stay NaN from that time on.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numba
 import numpy as np
 
 from .plant import DISTURBANCE, PERTURBATION
+
+if TYPE_CHECKING:
+    from .arrays import FloatArray
 
 __all__ = ["Recorder", "Trajectory"]
 
@@ -75,7 +80,7 @@ class Recorder:
 
     SIGNALS = ("ddq", "tau", "S", "perturbation", "disturbance")
 
-    def __init__(self, B, n, nq, nv, nz) -> None:
+    def __init__(self, B: int, n: int, nq: int, nv: int, nz: int) -> None:
         self.i = 0
         self.nq, self.nv = nq, nv
         self.state = np.full((B, n, nq + nv + nz), np.nan)
@@ -87,7 +92,16 @@ class Recorder:
         self.alive = np.ones(B, dtype=bool)
         self._rows = np.array([PERTURBATION, DISTURBANCE])
 
-    def record(self, t, reference, X, ddq, u, S, forces) -> None:
+    def record(
+        self,
+        t: float,
+        reference: FloatArray,
+        X: FloatArray,
+        ddq: FloatArray,
+        u: FloatArray,
+        S: FloatArray,
+        forces: FloatArray,
+    ) -> None:
         """Sample i at time t: the reference (3, nv), the state X (B, nx), ddq, the applied
         torque u and the sliding variable S (B, nv), and the plant's force rows."""
         i = self.i
@@ -111,7 +125,15 @@ class Recorder:
         )
         self.i += 1
 
-    def check(self, t, worst, limit, X, X0, joint_names=None) -> None:
+    def check(
+        self,
+        t: float,
+        worst: FloatArray,
+        limit: float,
+        X: FloatArray,
+        X0: FloatArray,
+        joint_names: Sequence[str] | None = None,
+    ) -> None:
         """Mark runs whose worst |dq| is over the limit or not finite; freeze them."""
         bad = ~(worst <= limit) & self.alive
         if not bad.any():

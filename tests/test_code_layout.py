@@ -133,14 +133,8 @@ def untyped_arguments(path: Path) -> list[str]:
 
 
 UNTYPED_LEFT = {
-    "arsmc.compiled": 6,
-    "arsmc.controllers.observer": 10,
     "arsmc.digital": 5,
-    "arsmc.integrators": 20,
-    "arsmc.lockstep": 2,
-    "arsmc.polarization": 5,
     "arsmc.realizability": 12,
-    "arsmc.recording": 18,
     "arsmc.sampled_loop": 7,
     "arsmc.sensors": 3,
     "arsmc.sweep.axes": 6,

@@ -14,12 +14,17 @@ M̂, Ĉ, ĝ, F̂ come from the regressor at the current estimate θ̂, never fro
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numba
 import numpy as np
 import pinocchio as pin
 
 from ..basis_regressor import BasisRegressor
 from ..polarization import Polarization
+
+if TYPE_CHECKING:
+    from ..arrays import ArrayLike, FloatArray
 
 __all__ = ["MomentumObserver"]
 
@@ -142,7 +147,7 @@ class MomentumObserver:
 
         return evaluate, here
 
-    def initial_momentum(self, q0, dq0, theta0) -> np.ndarray:
+    def initial_momentum(self, q0: ArrayLike, dq0: ArrayLike, theta0: ArrayLike) -> np.ndarray:
         """p̂(0), (B, nv)."""
         momentum = np.zeros((self.batch, self.nv))
         evaluate, _ = self._bind_momentum(
@@ -151,7 +156,16 @@ class MomentumObserver:
         evaluate()
         return momentum
 
-    def bind(self, q, dq, theta, integral, p0, residual, rate):
+    def bind(
+        self,
+        q: FloatArray,
+        dq: FloatArray,
+        theta: FloatArray,
+        integral: FloatArray,
+        p0: FloatArray,
+        residual: FloatArray,
+        rate: FloatArray,
+    ):
         """``observe()``: r into ``residual`` and d/dt ∫ without u, Ĉᵀ dq - ĝ - F̂ + r,
         into ``rate`` (both (B, nv)), from the current q, dq, θ̂, ∫ and p̂(0).
 
