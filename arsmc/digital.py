@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numba
 import numpy as np
@@ -42,6 +42,10 @@ from .controllers.base import ControlIO, Controller
 from .errors import OracleUnavailableError
 from .references import Reference
 from .sensors import VELOCITY_SOURCES, Actuators, Sensors, measure
+
+if TYPE_CHECKING:
+    from .arrays import ArrayLike
+    from .robot import Robot
 
 __all__ = ["DigitalController", "SampledController", "digital_controller"]
 
@@ -117,7 +121,7 @@ class SampledController:
 
     def __init__(
         self,
-        robot,
+        robot: Robot,
         controller: Controller,
         reference: Reference,
         period: float,
@@ -306,7 +310,7 @@ class DigitalController:
         self._tau = sampled.tau[0]
         self.reset(sampled.robot.neutral(), np.zeros(self.nv))
 
-    def reset(self, q, dq, t: float = 0.0) -> None:
+    def reset(self, q: ArrayLike, dq: ArrayLike, t: float = 0.0) -> None:
         """Start from the measured configuration q (nq,) [rad] and velocity dq (nv,) at t [s]."""
         self.sampled.reset(self._row(q, self.nq, "q"), self._row(dq, self.nv, "dq"), t)
 
@@ -317,7 +321,7 @@ class DigitalController:
             raise ValueError(f"{name}: expected shape ({size},), got {array.shape}")
         return array.reshape(1, size)
 
-    def step(self, t: float, q, dq) -> np.ndarray:
+    def step(self, t: float, q: ArrayLike, dq: ArrayLike) -> np.ndarray:
         """The torque [N m], (nv,), to apply from t [s] for one period.
 
         Args:

@@ -34,9 +34,9 @@ import dataclasses
 import hashlib
 import math
 from collections import OrderedDict
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 import pinocchio as pin
@@ -44,6 +44,11 @@ import pinocchio as pin
 from .controllers.base import ControlIO, Controller
 from .references import Reference
 from .sensors import Actuators, Sensors
+
+if TYPE_CHECKING:
+    from .arrays import FloatArray
+    from .robot import Robot
+    from .simulation import Experiment
 
 __all__ = [
     "ALL",
@@ -186,7 +191,14 @@ class LawJacobians:
 
 
 def sampled_loop_matrix(
-    Phi, Gamma, law: LawJacobians, gain, period, sensors: Sensors, delay: int, alpha: float
+    Phi: FloatArray,
+    Gamma: FloatArray,
+    law: LawJacobians,
+    gain: FloatArray,
+    period: float,
+    sensors: Sensors,
+    delay: int,
+    alpha: float,
 ) -> np.ndarray:
     """The one-period map of the linearized sampled loop.
 
@@ -608,7 +620,7 @@ def feedback_gains(controller: Controller) -> dict[str, np.ndarray]:
 
 
 def linearize(
-    robot,
+    robot: Robot,
     controller: Controller,
     reference: Reference,
     period: float,
@@ -622,7 +634,7 @@ def linearize(
     halved: dict[str, Controller] | None = None,
     acceleration_key: str | None = None,
     samples: int = 21,
-    model=None,
+    model: pin.Model | None = None,
 ) -> Linearization:
     """The sampled loop linearized at the initial states and along the reference.
 
@@ -717,7 +729,7 @@ def _slope(full: LawJacobians, half: LawJacobians) -> LawJacobians:
     return LawJacobians(2 * d.w_x, 2 * d.w_v, 2 * d.w_z, d.z_x, d.z_v, d.z_z, d.z_u)
 
 
-def loop_radius(*args, **kwargs) -> Realizability:
+def loop_radius(*args: Any, **kwargs: Any) -> Realizability:
     """The worst spectral radius of the sampled loop (:func:`linearize`'s arguments)."""
     return linearize(*args, **kwargs).radius()
 
@@ -830,7 +842,7 @@ class _StopAtDivergence:
             raise _DivergedError
 
 
-def confirm(experiment, scales: dict[str, float] | None = None) -> Confirmation:
+def confirm(experiment: Experiment, scales: dict[str, float] | None = None) -> Confirmation:
     """Run the experiment once with its feedback gains scaled by ``scales`` (per key)
     and say whether it diverged (its linearization is read from the process's store
     and the run stops where it diverges, so the run costs what the run costs)."""
@@ -860,7 +872,7 @@ def confirm(experiment, scales: dict[str, float] | None = None) -> Confirmation:
 
 
 def assess(
-    experiment, margin: float = 2.0, confirmed: bool = False, candidates: int = 25
+    experiment: Experiment, margin: float = 2.0, confirmed: bool = False, candidates: int = 25
 ) -> Assessment:
     """Judge the feedback gains of an experiment's law at its ``control_dt``, with its
     sensors and actuators: radius, gain margin, and the nearest gains that pass with
@@ -878,8 +890,9 @@ def assess(
         controller,
         experiment.reference,
         period,
-        experiment.sensors,
-        experiment.actuators,
+        # a sampled experiment (built by build()) has its encoder pipeline and delay
+        cast(Sensors, experiment.sensors),
+        cast(Actuators, experiment.actuators),
         settings.acceleration_cutoff,
         settings.duration,
         experiment.q0,
@@ -934,8 +947,8 @@ def _cut(value: float, digits: int = 3) -> float:
 def assess_defaults(
     robot: str,
     control_dt: float,
-    overrides=(),
-    laws=None,
+    overrides: Sequence[str] = (),
+    laws: Iterable[str] | None = None,
     margin: float = 2.0,
     confirmed: bool = False,
 ) -> list[Assessment]:

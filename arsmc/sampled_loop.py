@@ -37,7 +37,7 @@ does ``ARSMC_COMPILED=0``.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numba
 import numpy as np
@@ -61,6 +61,9 @@ from .recording import _record
 from .sensors import measure
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+
+    from .arrays import FloatArray
     from .closed_loop import ClosedLoop
     from .digital import SampledController
     from .lockstep import SimulatorSettings
@@ -350,7 +353,9 @@ class Packs:
     own buffers (its x, v, w, S, z, dz, torque and delay line), and the objects whose
     C handles they hold."""
 
-    def __init__(self, sense, control, observer, act, keep) -> None:
+    def __init__(
+        self, sense: tuple, control: tuple, observer: tuple, act: tuple, keep: list[Any]
+    ) -> None:
         self.sense, self.control, self.observer, self.act = sense, control, observer, act
         self._keep = keep
 
@@ -475,10 +480,10 @@ def _observer_pack(controller, observer, B: int, nv: int) -> tuple | None:
 
 def integrate(
     f: ClosedLoop,
-    X,
+    X: FloatArray,
     settings: SimulatorSettings,
     rec: Recorder,
-    progress,
+    progress: Callable[[int, int], None] | None,
     sampled: SampledController,
 ) -> bool:
     """The sampled run in compiled chunks, if :func:`plan` served ``sampled`` and the

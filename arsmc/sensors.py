@@ -19,13 +19,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numba
 import numpy as np
 
 from .config import vector
 from .errors import ConfigError
+
+if TYPE_CHECKING:
+    from .robot import Robot
 
 __all__ = [
     "ACTUATOR_KEYS",
@@ -145,7 +148,7 @@ def _check_keys(section: str, table: dict[str, Any], schema) -> None:
             raise ConfigError(f"{section}.{key}", f"expected {names}, got {value!r}")
 
 
-def sensors_from(table: dict[str, Any] | None, robot) -> Sensors:
+def sensors_from(table: dict[str, Any] | None, robot: Robot) -> Sensors:
     """The :class:`Sensors` of a ``[sensors]`` table for ``robot``.
 
     Raises:
@@ -191,7 +194,7 @@ def sensors_from(table: dict[str, Any] | None, robot) -> Sensors:
     )
 
 
-def actuators_from(table: dict[str, Any] | None, robot, saturation: bool) -> Actuators:
+def actuators_from(table: dict[str, Any] | None, robot: Robot, saturation: bool) -> Actuators:
     """The :class:`Actuators` of an ``[actuators]`` table (saturation from ``[plant]``)."""
     table = dict(table or {})
     _check_keys("actuators", table, ACTUATOR_KEYS)
@@ -208,7 +211,7 @@ def actuators_from(table: dict[str, Any] | None, robot, saturation: bool) -> Act
     )
 
 
-def joint_kinds(robot) -> list[str]:
+def joint_kinds(robot: Robot) -> list[str]:
     """``revolute`` or ``prismatic`` per velocity coordinate (continuous joints rotate)."""
     kinds: list[str] = []
     model = robot.model

@@ -135,17 +135,10 @@ def untyped_arguments(path: Path) -> list[str]:
 UNTYPED_LEFT = {
     "arsmc.compiled": 6,
     "arsmc.controllers.observer": 10,
-    "arsmc.digital": 5,
     "arsmc.integrators": 20,
     "arsmc.lockstep": 2,
     "arsmc.polarization": 5,
-    "arsmc.realizability": 12,
     "arsmc.recording": 18,
-    "arsmc.sampled_loop": 7,
-    "arsmc.sensors": 3,
-    "arsmc.sweep.axes": 6,
-    "arsmc.sweep.executors": 6,
-    "arsmc.viz.live": 6,
 }
 """Modules other engineers were changing when the rest were typed: they may keep at most
 this many untyped public arguments (the number can only go down). Every other module

@@ -90,7 +90,12 @@ class Axis:
         return out
 
 
-def check_keys(table: dict[str, Any], schema, where: str, source: str | None) -> None:
+def check_keys(
+    table: dict[str, Any],
+    schema: dict[str, tuple[tuple[type, ...], str]],
+    where: str,
+    source: str | None,
+) -> None:
     for key, value in table.items():
         if key not in schema:
             raise StudyError(
@@ -114,14 +119,19 @@ def _name(value, names: tuple[str, ...], key: str, what: str, source) -> str:
     return value
 
 
-def number(value, key: str, source) -> float:
+def number(value: Any, key: str, source: str | None) -> float:
     if isinstance(value, bool) or not isinstance(value, _NUMBER) or not math.isfinite(value):
         raise StudyError(key, f"expected a finite number, got {value!r}", source)
     return float(value)
 
 
 def parse_axis(
-    i: int, spec: dict[str, Any], joints, parameters, source, scenario: dict | None = None
+    i: int,
+    spec: dict[str, Any],
+    joints: tuple[str, ...],
+    parameters: tuple[str, ...],
+    source: str | None,
+    scenario: dict | None = None,
 ) -> Axis:
     where = f"axis.{i}"
     if "vary" not in spec:

@@ -77,7 +77,7 @@ class InlineExecutor(Executor):
 
     name = "inline"
 
-    def run(self, fn, tasks) -> Iterator[Outcome]:
+    def run(self, fn: Callable[..., Any], tasks: Sequence[tuple]) -> Iterator[Outcome]:
         for index, args in enumerate(tasks):
             try:
                 result = fn(*args)
@@ -211,7 +211,7 @@ class LocalExecutor(Executor):
                 self._executor.shutdown(wait=True, cancel_futures=True)
             self._executor = None
 
-    def run(self, fn, tasks) -> Iterator[Outcome]:
+    def run(self, fn: Callable[..., Any], tasks: Sequence[tuple]) -> Iterator[Outcome]:
         waiting = deque(enumerate(tasks))
         suspects: deque[tuple[int, tuple]] = deque()  # in flight when a worker died
         running: dict[Any, tuple[int, tuple]] = {}
@@ -315,7 +315,7 @@ class DaskExecutor(Executor):
         count = len(self._worker_info())
         return f"dask, {where}, {count} worker{'s' if count != 1 else ''}"
 
-    def run(self, fn, tasks) -> Iterator[Outcome]:
+    def run(self, fn: Callable[..., Any], tasks: Sequence[tuple]) -> Iterator[Outcome]:
         from dask.distributed import as_completed
 
         token = uuid.uuid4().hex[:8]

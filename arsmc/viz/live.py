@@ -62,6 +62,7 @@ from .page import READOUT_PATH, READOUT_PROPERTY
 from .scene import line_object, node_name
 
 if TYPE_CHECKING:
+    from ..arrays import FloatArray
     from ..recording import Recorder
     from ..result import SimulationResult
     from ..simulation import Experiment
@@ -410,7 +411,13 @@ class LiveStream:
         if self.pacer is not None:
             self.pacer.wait(float(t))
 
-    def extend(self, t, q, q_d=None, tau=None) -> None:
+    def extend(
+        self,
+        t: FloatArray,
+        q: FloatArray,
+        q_d: FloatArray | None = None,
+        tau: FloatArray | None = None,
+    ) -> None:
         """Several samples at once, (N,) times and (N, ·) arrays; never paced."""
         self._samples.extend(t, q, q_d, tau)
 
@@ -874,7 +881,13 @@ class RunMonitor:
         progress: The caller's ``progress(step, steps)``, if any.
     """
 
-    def __init__(self, stream: LiveStream, dt: float, steps: int, progress=None) -> None:
+    def __init__(
+        self,
+        stream: LiveStream,
+        dt: float,
+        steps: int,
+        progress: Callable[[int, int], None] | None = None,
+    ) -> None:
         self.stream = stream
         self.progress = progress
         if stream.pacer is not None:
@@ -953,7 +966,7 @@ def watch_run(
     viewer: LiveViewer,
     experiment: Experiment,
     speed: float | None = None,
-    progress=None,
+    progress: Callable[[int, int], None] | None = None,
     **options: Any,
 ) -> Iterator[RunMonitor]:
     """Stream an :class:`~arsmc.simulation.Experiment` while it runs (``simulate(live=)``).
