@@ -132,31 +132,12 @@ def untyped_arguments(path: Path) -> list[str]:
     return [f"{where}({a.arg})" for where, a in public_arguments(path) if a.annotation is None]
 
 
-UNTYPED_LEFT = {
-    "arsmc.digital": 5,
-    "arsmc.realizability": 12,
-    "arsmc.sampled_loop": 7,
-    "arsmc.sensors": 3,
-    "arsmc.sweep.axes": 6,
-    "arsmc.sweep.executors": 6,
-    "arsmc.viz.live": 6,
-}
-"""Modules other engineers were changing when the rest were typed: they may keep at most
-this many untyped public arguments (the number can only go down). Every other module
-has none."""
-
-
-def test_every_public_argument_is_typed_but_in_the_modules_left():
+def test_every_public_argument_is_typed():
     """Public functions and methods of arsmc annotate every parameter (numpy arrays as
     arsmc.arrays.FloatArray or ArrayLike); ``python tests/test_code_layout.py`` lists
-    the ones left."""
-    over = []
-    for path in _modules():
-        missing = untyped_arguments(path)
-        module = _module_name(path)
-        if module is not None and len(missing) > UNTYPED_LEFT.get(module, 0):
-            over.append(f"{module}: {len(missing)} untyped ({', '.join(missing[:4])} ...)")
-    assert not over, "\n".join(over)
+    any that are not."""
+    missing = [m for path in _modules() for m in untyped_arguments(path)]
+    assert not missing, f"{len(missing)} untyped public arguments: {', '.join(missing[:8])}"
 
 
 if __name__ == "__main__":  # python tests/test_code_layout.py: the untyped ones, by module
