@@ -97,6 +97,23 @@ def _call8(typingctx, fn, a0, a1, a2, a3, a4, a5, a6, a7):  # pragma: no cover
 
 
 @numba.njit(cache=True)
+def _triples(triple, arms, q, v_plus, v_minus, a, raw):  # pragma: no cover
+    """The polarization triple of every run b by the native library's C function."""
+    for b in range(q.shape[0]):
+        _call8(
+            triple,
+            arms[0],
+            arms[1],
+            arms[2],
+            q[b].ctypes.data,
+            v_plus[b].ctypes.data,
+            v_minus[b].ctypes.data,
+            a[b].ctypes.data,
+            raw[b].ctypes.data,
+        )
+
+
+@numba.njit(cache=True)
 def _law(index, Y, z, dz, at, e, S, ddq_r, target, gains, rates, w):  # pragma: no cover
     if index == 0:
         arsmc_law(Y, z, dz, at, e, S, ddq_r, target, gains, rates, w)
@@ -118,18 +135,7 @@ def _regress(q, dq, z, ref, control):  # pragma: no cover
     transform, selected, Y = control[10], control[11], control[12]
     nv = dq.shape[1]
     sliding_kernel(q, dq, z[:, :nv], ref, surface_gains, S, surface)
-    for b in range(q.shape[0]):
-        _call8(
-            triple,
-            arms[0],
-            arms[1],
-            arms[2],
-            q[b].ctypes.data,
-            surface[3, b].ctypes.data,
-            surface[4, b].ctypes.data,
-            surface[2, b].ctypes.data,
-            raw[b].ctypes.data,
-        )
+    _triples(triple, arms, q, surface[3], surface[4], surface[2], raw)
     combine(raw, dq, spec, options, transform, selected, Y)
 
 

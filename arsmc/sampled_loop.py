@@ -43,7 +43,7 @@ import numba
 import numpy as np
 
 from . import compiled, native
-from .compiled import _call5, _call8, _command, _regress
+from .compiled import _call5, _command, _regress, _triples
 from .controllers.arsmc_law import ArsmcController
 from .controllers.observer import (
     _dot_theta,
@@ -70,23 +70,6 @@ if TYPE_CHECKING:
     from .recording import Recorder
 
 __all__ = ["Packs", "integrate", "period", "plan"]
-
-
-@numba.njit(cache=True)
-def _triples(triple, arms, q, v_plus, v_minus, a, raw):  # pragma: no cover
-    """The polarization triple of every run b by the native library's C function."""
-    for b in range(q.shape[0]):
-        _call8(
-            triple,
-            arms[0],
-            arms[1],
-            arms[2],
-            q[b].ctypes.data,
-            v_plus[b].ctypes.data,
-            v_minus[b].ctypes.data,
-            a[b].ctypes.data,
-            raw[b].ctypes.data,
-        )
 
 
 @numba.njit(cache=True)

@@ -196,7 +196,7 @@ def batch_costs(batch: int, repeat: int, duration: float = 2.0) -> None:
 
     from arsmc import compiled
     from arsmc.closed_loop import ClosedLoop
-    from arsmc.compiled import _call5, _call8
+    from arsmc.compiled import _call5, _triples
     from arsmc.scenario import resolve
     from arsmc.simulation import build
 
@@ -223,18 +223,7 @@ def batch_costs(batch: int, repeat: int, duration: float = 2.0) -> None:
     @numba.njit
     def regressor_calls(n, call, arms, q, v_plus, v_minus, a, raw):  # pragma: no cover
         for _ in range(n):
-            for b in range(q.shape[0]):
-                _call8(
-                    call,
-                    arms[0],
-                    arms[1],
-                    arms[2],
-                    q[b].ctypes.data,
-                    v_plus[b].ctypes.data,
-                    v_minus[b].ctypes.data,
-                    a[b].ctypes.data,
-                    raw[b].ctypes.data,
-                )
+            _triples(call, arms, q, v_plus, v_minus, a, raw)
 
     @numba.njit
     def aba_calls(n, call, arm, q, v, tau, out):  # pragma: no cover
