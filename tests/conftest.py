@@ -204,3 +204,29 @@ def vendor_arm(request: pytest.FixtureRequest) -> VendorArm:
         pytest.skip(f"{name}: {package.get(name, 'example-robot-data')} is not installed")
     nv, locked = VENDOR_ARMS[name]
     return VendorArm(name, known[name].path, nv, locked)
+
+
+# The paper's arm at 1 kHz with gains its sampled loop realizes (docs/decisions.md §14).
+REALIZABLE = {"estimator": "observer", "Kp": [40.0, 20.0], "KD": [0.28, 0.13]}
+ON_THE_REFERENCE = [np.pi / 2, 1.0]  # q_d(0) of the paper's reference
+
+
+def sampled_paper(
+    sensors: dict | None = None,
+    actuators: dict | None = None,
+    duration: float = 0.5,
+    plant: dict | None = None,
+    controller: dict | None = None,
+) -> dict:
+    """A sampled run of the paper's arm from q_d(0) with the realizable gains (plus
+    ``controller``'s keys), optional [sensors] / [actuators] and ``plant``'s keys."""
+    scenario = {
+        "plant": {"q0": ON_THE_REFERENCE, **(plant or {})},
+        "controller": {**REALIZABLE, **(controller or {})},
+        "simulator": {"mode": "sampled", "control_dt": 1e-3, "duration": duration},
+    }
+    if sensors:
+        scenario["sensors"] = sensors
+    if actuators:
+        scenario["actuators"] = actuators
+    return scenario

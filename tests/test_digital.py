@@ -7,27 +7,15 @@ import csv
 
 import numpy as np
 import pytest
+from conftest import sampled_paper
 
 import arsmc
 from arsmc.errors import ConfigError, OracleUnavailableError, RealizabilityError
 from arsmc.simulation import simulate
 
-# The paper's arm at 1 kHz with gains its sampled loop realizes (docs/decisions.md §14).
-REALIZABLE = {"estimator": "observer", "Kp": [40.0, 20.0], "KD": [0.28, 0.13]}
-ON_THE_REFERENCE = [np.pi / 2, 1.0]  # q_d(0) of the paper's reference
-
 
 def _scenario(sensors=None, actuators=None, duration=0.5, **controller):
-    scenario = {
-        "plant": {"q0": ON_THE_REFERENCE},
-        "controller": {**REALIZABLE, **controller},
-        "simulator": {"mode": "sampled", "control_dt": 1e-3, "duration": duration},
-    }
-    if sensors:
-        scenario["sensors"] = sensors
-    if actuators:
-        scenario["actuators"] = actuators
-    return scenario
+    return sampled_paper(sensors, actuators, duration, controller=controller)
 
 
 def _replay(result, digital):

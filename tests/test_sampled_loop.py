@@ -8,6 +8,7 @@ import warnings
 
 import numpy as np
 import pytest
+from conftest import REALIZABLE, sampled_paper
 
 import arsmc
 from arsmc import compiled
@@ -19,22 +20,11 @@ pytestmark = pytest.mark.skipif(
     not compiled.enabled(), reason="the extension is not built with the compiled loop's calls"
 )
 
-# The paper's arm at 1 kHz with gains its sampled loop realizes (docs/decisions.md §14).
-REALIZABLE = {"estimator": "observer", "Kp": [40.0, 20.0], "KD": [0.28, 0.13]}
 FIELDS = ("q", "dq", "ddq", "tau", "S", "controller_state", "perturbation", "disturbance")
 
 
 def _paper(sensors=None, actuators=None, duration=0.3, **plant):
-    scenario = {
-        "plant": {"q0": [np.pi / 2, 1.0], **plant},
-        "controller": dict(REALIZABLE),
-        "simulator": {"mode": "sampled", "control_dt": 1e-3, "duration": duration},
-    }
-    if sensors:
-        scenario["sensors"] = sensors
-    if actuators:
-        scenario["actuators"] = actuators
-    return scenario
+    return sampled_paper(sensors, actuators, duration, plant=plant)
 
 
 def _python(monkeypatch, run):
