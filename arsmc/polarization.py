@@ -225,6 +225,13 @@ class Polarization:
 
             return fill_native
         regressor = pin.computeJointTorqueRegressor
+        rows, columns = self.chunk * self.nv, self.chunk * self.columns
+        if rows == 1:
+            # Pinocchio hands a one-row matrix back as a 1-D array (a one-joint arm on
+            # its own model, K = 1); _blocks indexes rows and columns.
+            def regressor(*args):
+                return pin.computeJointTorqueRegressor(*args).reshape(rows, columns)
+
         (plus, plus_data), (free, free_data) = self._plus, self._free
         gravity, gravity_data = self._gravity
         zero, none, split, k = self._zero, self._none, self.split, self.chunk

@@ -3,11 +3,13 @@ Pinocchio's own calls, and the identity it serves."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 import pytest
 
-from arsmc import native
+from arsmc import native, simulate
 from arsmc.basis_regressor import kinematic_model
 from arsmc.polarization import Polarization, gravity_free
 
@@ -85,3 +87,51 @@ def test_the_one_pass_is_the_difference_of_the_calls(robots, split, name):
         if split:
             C = pin.computeJointTorqueRegressor(model, model.createData(), q[b], zero, zero)
             np.testing.assert_allclose(raw[b, 2], C, rtol=1e-13, atol=1e-13)
+
+
+ONE_JOINT = {
+    # where it was seen: test_viz_fallback's arm (the extension refused there once)
+    "broken_obj": (str(Path(__file__).parent / "data" / "broken_obj" / "arm.urdf"), None),
+    "double_pendulum_joint1": ("double_pendulum", ("joint2",)),  # a vendor arm, one joint
+}
+
+
+@pytest.mark.parametrize("split", [True, False])
+@pytest.mark.parametrize("batch", [1, 3])
+@pytest.mark.parametrize("arm", sorted(ONE_JOINT))
+def test_a_one_joint_arm_on_the_python_path(robots, arm, batch, split):
+    """A one-joint arm's regressor is one row, which Pinocchio hands back as a 1-D array
+    (10,) on the arm's own model (batch 1: no composite); the Python path took it for
+    a matrix and failed to compile."""
+    robot = robots.get(*ONE_JOINT[arm])
+    model = kinematic_model(robot.model)
+    assert model.nv == 1
+    pol = Polarization(model, batch, split, native=False)
+    assert pol.chunk == batch  # batch 1: the model itself; 3: a composite of 3 copies
+    q, v_plus, v_minus, a = robot.random_states(batch, seed=3)
+    raw = pol.new_raw()
+    pol.bind(q, v_plus, v_minus, a, raw)()
+    free, plus = gravity_free(model), gravity_free(model) if split else model
+    for b in range(batch):
+        A = pin.computeJointTorqueRegressor(plus, plus.createData(), q[b], v_plus[b], a[b])
+        assert A.shape == (10,)  # the 1-D array the path must take
+        np.testing.assert_array_equal(raw[b, 0], A.reshape(1, 10))
+        B = pin.computeJointTorqueRegressor(free, free.createData(), q[b], v_minus[b], 0 * a[b])
+        np.testing.assert_array_equal(raw[b, 1], B.reshape(1, 10))
+        C = pin.computeJointTorqueRegressor(model, model.createData(), q[b], 0 * a[b], 0 * a[b])
+        np.testing.assert_array_equal(raw[b, 2], C.reshape(1, 10) if split else 0.0)
+    assert np.abs(raw[:, 0]).max() > 0.1  # the test compares numbers, not zeros
+
+
+def test_a_one_joint_arm_simulates_without_the_extension():
+    """The run of test_viz_fallback's arm, with the extension off: it used to stop on a
+    numba typing error; now it tracks, and as the compiled path does where built."""
+    scenario = {"robot": {"source": ONE_JOINT["broken_obj"][0]}, "simulator": {"duration": 0.5}}
+    with native.disabled():
+        python = simulate(scenario)
+    assert python.status == "ok" and python.q.shape == (501, 1)
+    # a 0.3 rad sinusoid tracked to within 1 mrad over the last half (measured 0.98 mrad)
+    assert python.metrics["max_abs_error_tail"][0] < 2e-3
+    if native.available():
+        compiled = simulate(scenario)
+        np.testing.assert_allclose(python.q, compiled.q, rtol=1e-12, atol=1e-12)
