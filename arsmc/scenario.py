@@ -474,7 +474,13 @@ def apply_overrides(
     data: dict[str, Any], overrides: list[str], laws: tuple[str, ...] | None = None
 ) -> dict[str, Any]:
     """Apply ``--set SECTION.KEY=VALUE`` overrides (checked like file keys);
-    ``--set plant.payload.mass=2`` sets one key of a sub-table."""
+    ``--set plant.payload.mass=2`` sets one key of a sub-table.
+
+    A file key given here (``robot.source``, ``reference.file``, a ``file.py`` law or
+    disturbance, ``controller.theta0``) is relative to the current folder: it is joined
+    to it, so that the scenario, and a result's copy of it, name the same file from any
+    folder (a scenario file's are joined to its folder, :func:`relative_to`).
+    """
     data = copy.deepcopy(data)
     for text in overrides:
         section, key, value = parse_override(text)
@@ -485,5 +491,17 @@ def apply_overrides(
         check = {section: copy.deepcopy(data.get(section, {}))}
         set_key(check, section, key, value)
         _check(check, "--set", laws)
-        data[section] = check[section]
+        data[section] = _joined_here(check, section, key.partition(".")[0])
     return data
+
+
+def _joined_here(data: dict[str, Any], section: str, key: str) -> dict[str, Any]:
+    """``data[section]`` with the file of its ``key`` (just set by ``--set``) joined to
+    the current folder; the section's other keys as they were."""
+    table = dict(data[section])
+    here = Path.cwd()
+    if section == "controller" and key == "name":
+        table[key] = absolute_law_path(table[key], here)
+    else:
+        table[key] = relative_to(data, here)[section][key]
+    return table

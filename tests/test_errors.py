@@ -221,7 +221,7 @@ CASES: dict[str, tuple[dict[str, bytes | str], list[str], str]] = {
     "robot file that is a folder": (
         {"arm.urdf/x": ""},
         ["simulate", "--set", "robot.source='arm.urdf'", *SHORT],
-        "--set: robot.source: arm.urdf: is a folder, not a URDF file",
+        "/arm.urdf: is a folder, not a URDF file",  # joined to the current folder
     ),
     "unknown robot name": (
         {},

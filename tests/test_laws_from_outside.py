@@ -226,3 +226,13 @@ def test_a_broken_law_is_named_with_what_it_breaks(robots, tmp_path, fault, chec
 def test_not_a_law_at_all(robots):
     with pytest.raises(arsmc.ControllerContractError, match="must be a subclass"):
         arsmc.check_controller(dict, robots.get("kelly_2dof"))
+
+
+def test_a_law_file_given_with_set_is_the_current_folders(example):
+    """docs/scenario.md: --set files are relative to the current folder, also over a
+    scenario file elsewhere (its [controller] once made the law its folder's: no such
+    file sub/my_laws.py)."""
+    (example / "sub").mkdir()
+    (example / "sub" / "s.toml").write_text('[controller]\nname = "arsmc"\n')
+    given = arsmc.load_scenario("sub/s.toml", ["controller.name=my_laws.py:BoundaryLayer"])
+    assert given["controller"]["name"] == f"{example / 'my_laws.py'}:BoundaryLayer"

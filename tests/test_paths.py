@@ -41,6 +41,48 @@ def test_relative_paths_in_a_scenario_are_the_files_beside_it(tmp_path, monkeypa
     assert simulate(scenario).status == "ok"
 
 
+def test_files_given_with_set_are_the_current_folders_and_saved_absolute(
+    tmp_path, monkeypatch, capsys
+):
+    """docs/scenario.md: a file given with --set is relative to the current folder. The
+    saved scenario names it joined to that folder, so the result reruns from any folder
+    (it used to keep 'arm.urdf', which named another file, or none, elsewhere)."""
+    path = _arm(tmp_path / "robots")
+    (tmp_path / "robots" / "kick.py").write_text(DISTURBANCE)
+    (tmp_path / "robots" / "task.toml").write_text("[simulator]\nduration = 0.01\n")
+    monkeypatch.chdir(tmp_path / "robots")
+    given = load_scenario(
+        None,
+        ["robot.source=arm.urdf", "plant.disturbance=function",
+         "plant.disturbance_function=kick.py:torque", "controller.theta0=id/identification.json",
+         "robot.source=panda"],
+    )  # fmt: skip
+    assert given["robot"] == {"source": "panda"}  # a robot's name stays a name
+    assert given["plant"]["disturbance_function"] == f"{tmp_path / 'robots' / 'kick.py'}:torque"
+    assert given["controller"]["theta0"] == str(tmp_path / "robots" / "id/identification.json")
+    # over a scenario file too (whose own files are its folder's)
+    with_file = load_scenario("task.toml", ["robot.source=arm.urdf"])
+    assert with_file["robot"]["source"] == str(path)
+    out = tmp_path / "run"
+    run = ["--set", "robot.source=arm.urdf", "--set", "simulator.duration=0.01"]
+    assert main(["simulate", *run, "--out", str(out), "--no-plots", "--quiet"]) == 0
+    saved = SimulationResult.load(out / "result.npz")
+    assert saved.scenario["robot"]["source"] == str(path)
+    monkeypatch.chdir(tmp_path)  # no arm.urdf here
+    again = simulate(saved.scenario)
+    np.testing.assert_array_equal(again.q, saved.q)
+    # a folder given with --set: the error names the file looked for
+    (tmp_path / "folder.urdf").mkdir()
+    assert (
+        main(["simulate", "--set", "robot.source=folder.urdf", "--set", "simulator.duration=0.01"])
+        == 2
+    )
+    assert capsys.readouterr().err.strip() == (
+        f"arsmc simulate: error: --set: robot.source: {tmp_path / 'folder.urdf'}: "
+        "is a folder, not a URDF file"
+    )
+
+
 def test_a_result_finds_its_robot_from_any_folder_and_says_when_it_changed(tmp_path, monkeypatch):
     path = _arm(tmp_path / "robots")
     monkeypatch.chdir(tmp_path / "robots")
