@@ -233,6 +233,21 @@ CASES: dict[str, tuple[dict[str, bytes | str], list[str], str]] = {
         ["simulate", "s.toml", *SHORT],
         "s.toml: robot.lock_joints: no joint 'knee' in ",
     ),
+    "robots --only an unknown arm": (
+        {},
+        ["robots", "--table", "robots.md", "--only", "panda,nobot"],
+        "--only: unknown robot 'nobot'; expected names of arsmc robots: kelly_2dof, panda, ur3,",
+    ),
+    "robots --only no arm": (
+        {},
+        ["robots", "--table", "robots.md", "--only", " , "],
+        "--only: expected comma-separated arm names, got ' , '",
+    ),
+    "robots --only without --table": (
+        {},
+        ["robots", "--only", "panda"],
+        "--only: picks the arms of --table's runs: give --table FILE too",
+    ),
     "range error in a study's base file": (
         {
             "base.toml": "[simulator]\nduration = -1.0\n",

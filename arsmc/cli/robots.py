@@ -7,7 +7,7 @@ import warnings
 from pathlib import Path
 
 from ..catalog import known_robots
-from ..errors import ArsmcError, UnknownRobotError
+from ..errors import ArsmcError, ConfigError
 from ..robot import load_robot
 
 
@@ -33,18 +33,31 @@ def register(sub: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
+def _only(text: str | None, table: Path | None) -> list[str] | None:
+    """The arms of ``--only``, checked before the corpus runs (minutes)."""
+    if text is None:
+        return None
+    if table is None:
+        raise ConfigError("--only", "picks the arms of --table's runs: give --table FILE too")
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise ConfigError("--only", f"expected comma-separated arm names, got '{text}'")
+    known = known_robots()
+    for name in names:
+        if name not in known:
+            raise ConfigError(
+                "--only",
+                f"unknown robot '{name}'; expected names of arsmc robots: {', '.join(known)}",
+            )
+    return names
+
+
 def run(args: argparse.Namespace) -> int:
+    names = _only(args.only, args.table)
     if args.table is not None:
         from ..corpus import robots_table
         from .common import write_text
 
-        known = known_robots()
-        names = None
-        if args.only:
-            names = [n.strip() for n in args.only.split(",") if n.strip()]
-            for name in names:
-                if name not in known:
-                    raise UnknownRobotError(name, known)
         write_text(args.table, robots_table(names))
         print(f"wrote {args.table}")
         return 0
