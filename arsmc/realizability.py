@@ -954,13 +954,30 @@ def assess_defaults(
 ) -> list[Assessment]:
     """:func:`assess` for each law's default gains on ``robot`` at ``control_dt`` [s]
     (the ``arsmc`` law with its observer: a sampled loop has no oracle). ``overrides``:
-    ``SECTION.KEY=VALUE`` strings (sensors, actuators, the reference, ...)."""
+    ``SECTION.KEY=VALUE`` strings (sensors, actuators, the reference, ...).
+
+    Raises:
+        ConfigError: ``robot`` names no file or robot (the error's key is ``robot``,
+            the argument, unless an override gave ``robot.source``), or another input
+            is bad.
+    """
     import warnings
 
     from .controllers import CONTROLLERS
+    from .errors import ConfigError, origin
     from .scenario import apply_overrides, resolve
+    from .sections import RobotConfig
     from .simulation import build
 
+    arm = resolve(apply_overrides({"robot": {"source": robot}}, list(overrides)))["robot"]
+    try:  # before any work: a bad robot is the argument's error, not robot.source's
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # as below: loading's notes are not the point
+            RobotConfig.from_table(arm, None, None).load()
+    except ConfigError as exc:
+        if exc.key != "robot.source" or origin(exc.key, None, overrides) == "--set":
+            raise
+        raise ConfigError("robot", exc.reason) from None
     results = []
     for law in laws or CONTROLLERS:
         data = {

@@ -248,6 +248,21 @@ CASES: dict[str, tuple[dict[str, bytes | str], list[str], str]] = {
         ["robots", "--only", "panda"],
         "--only: picks the arms of --table's runs: give --table FILE too",
     ),
+    "gains of an unknown robot": (
+        {},
+        ["gains", "nobot", "--no-run"],
+        "arsmc gains: error: robot: unknown robot 'nobot': not a file, and not one of ",
+    ),
+    "gains of a missing URDF": (
+        {},
+        ["gains", "arms/nothere.urdf", "--no-run"],
+        "arsmc gains: error: robot: arms/nothere.urdf: no such file",
+    ),
+    "gains with an unknown robot given by --set": (
+        {},
+        ["gains", "panda", "--set", "robot.source=nobot", "--no-run"],
+        "arsmc gains: error: --set: robot.source: unknown robot 'nobot'",
+    ),
     "range error in a study's base file": (
         {
             "base.toml": "[simulator]\nduration = -1.0\n",
