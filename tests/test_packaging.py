@@ -34,3 +34,12 @@ def test_the_shipped_arm_is_found():
     entry = known_robots()["kelly_2dof"]
     assert entry.path.is_file() and entry.path.name == "kelly_2dof.urdf"
     assert Path(arsmc.__file__).is_file()
+
+
+def test_a_hung_test_dumps_every_threads_traceback(pytestconfig):
+    """pyproject's faulthandler_timeout: a test that hangs (one in a Dask LocalCluster sat
+    silent in a futex) prints where every thread waits, well after the slowest test
+    finishes (about 60 s: test_reproduce's report fixture)."""
+    assert pytestconfig.pluginmanager.has_plugin("faulthandler")
+    timeout = pytestconfig.getini("faulthandler_timeout")
+    assert 120 <= timeout <= 600  # twice the slowest test at least; a hang speaks in minutes
