@@ -72,10 +72,12 @@ def _extensions() -> list[Extension]:
         Extension(
             "arsmc._native.batch_regressor",
             sources=["arsmc/_native/batch_regressor.cpp"],
+            depends=["arsmc/_native/lanes.hpp"],
             include_dirs=include,
             define_macros=_DEFINES,
-            # No fused multiply-add contraction, whatever CFLAGS add (-march=native):
-            # the results must be Pinocchio's own to the last bit (arsmc/native.py).
+            # No fused multiply-add contraction, whatever CFLAGS add (-march=native): the
+            # per-run calls must give Pinocchio's own bits, and a lane of four runs the
+            # bits of the same run alone (arsmc/_native/lanes.hpp).
             extra_compile_args=["-std=c++17", "-O3", "-g0", "-ffp-contract=off"],
             language="c++",
             optional=True,

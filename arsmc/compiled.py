@@ -96,6 +96,19 @@ def _call8(typingctx, fn, a0, a1, a2, a3, a4, a5, a6, a7):  # pragma: no cover
     return numba.types.void(fn, a0, a1, a2, a3, a4, a5, a6, a7), _caller(8)
 
 
+@intrinsic
+def _call9(typingctx, fn, a0, a1, a2, a3, a4, a5, a6, a7, a8):  # pragma: no cover
+    """fn(a0, ..., a8): a C function at address fn whose nine arguments are pointers or
+    64-bit integers."""
+    return numba.types.void(fn, a0, a1, a2, a3, a4, a5, a6, a7, a8), _caller(9)
+
+
+@intrinsic
+def _call10(typingctx, fn, a0, a1, a2, a3, a4, a5, a6, a7, a8, a9):  # pragma: no cover
+    """fn(a0, ..., a9): as :func:`_call9`, ten arguments."""
+    return numba.types.void(fn, a0, a1, a2, a3, a4, a5, a6, a7, a8, a9), _caller(10)
+
+
 @numba.njit(cache=True)
 def _triples(triple, arms, q, v_plus, v_minus, a, raw):  # pragma: no cover
     """The polarization triple of every run b by the native library's C function."""
@@ -135,7 +148,22 @@ def _regress(q, dq, z, ref, control):  # pragma: no cover
     transform, selected, Y = control[10], control[11], control[12]
     nv = dq.shape[1]
     sliding_kernel(q, dq, z[:, :nv], ref, surface_gains, S, surface)
-    _triples(triple, arms, q, surface[3], surface[4], surface[2], raw)
+    if control[22]:  # the polarized pass of the whole batch on lanes, q rows strided
+        _call10(
+            triple,
+            arms[0],
+            arms[1],
+            arms[2],
+            q.shape[0],
+            q.ctypes.data,
+            q.strides[0] // 8,
+            surface[3].ctypes.data,
+            surface[4].ctypes.data,
+            surface[2].ctypes.data,
+            raw.ctypes.data,
+        )
+    else:
+        _triples(triple, arms, q, surface[3], surface[4], surface[2], raw)
     combine(raw, dq, spec, options, transform, selected, Y)
 
 
@@ -200,14 +228,30 @@ def _stage(X, K, ref, tau_d, torque, nq, nv, plant, control):  # pragma: no cove
     for b in range(B):
         for j in range(nv):
             drive[b, j] = w[b, j] + forces[EXTERNAL, b, j]
-        _call5(
-            aba,
+    if plant[10]:  # the whole batch on lanes, rows of X and K strided
+        _call9(
+            plant[10],
             arm,
-            q[b].ctypes.data,
-            dq[b].ctypes.data,
-            drive[b].ctypes.data,
-            K[b, nv : 2 * nv].ctypes.data,
+            B,
+            q.ctypes.data,
+            X.strides[0] // 8,
+            dq.ctypes.data,
+            X.strides[0] // 8,
+            drive.ctypes.data,
+            K[:, nv : 2 * nv].ctypes.data,
+            K.strides[0] // 8,
         )
+    else:
+        for b in range(B):
+            _call5(
+                aba,
+                arm,
+                q[b].ctypes.data,
+                dq[b].ctypes.data,
+                drive[b].ctypes.data,
+                K[b, nv : 2 * nv].ctypes.data,
+            )
+    for b in range(B):
         for j in range(nv):
             if torque:
                 u[b, j] = w[b, j] - gain[j] * K[b, nv + j]
@@ -349,7 +393,7 @@ def control_pack(controller: Controller, polarized: bool = False) -> tuple | Non
     options, transform, selected, Y = np.zeros(2), dummy2, dummy3, np.zeros((B, nv, 1))
     at, gains, rates = np.zeros(3, dtype=np.int64), dummy2, np.zeros(1)
     nominal, pd_gains, terms = 0, np.zeros((3, nv)), np.zeros((3, B, nv))
-    law, regress = 0, calls["triple"]
+    law, regress, lanes = 0, calls["triple"], 0
     if isinstance(controller, (ArsmcController, ComparedController, SlotineLiController)):
         index = _law_index(controller)
         regressor = controller.regressor
@@ -370,7 +414,9 @@ def control_pack(controller: Controller, polarized: bool = False) -> tuple | Non
         Y, at = regressor.new_output(), controller._offsets
         gains, rates = controller.kernel_gains
         arms = triples.handles
-        if polarized and triples.polarized_agrees:
+        if polarized and triples.lanes_agree and calls["polarized_lanes"]:
+            regress, lanes = calls["polarized_lanes"], 1
+        elif polarized and triples.polarized_agrees:
             regress = calls["polarized"]
         keep.append(triples)
     elif type(controller) in (ComputedTorque, PdGravity):
@@ -416,6 +462,7 @@ def control_pack(controller: Controller, polarized: bool = False) -> tuple | Non
         pd_gains,
         terms,
         np.zeros((B, nv)),
+        lanes,
     )
     return pack, keep
 
@@ -453,6 +500,7 @@ def plan(f: ClosedLoop, settings: SimulatorSettings) -> tuple | None:
         forces,
         np.zeros((B, nv)),
         u,
+        native.addresses()["aba_lanes"] if arm.lanes else 0,
     )
     return plant_pack, control, [arm, *keep]
 

@@ -57,13 +57,17 @@ _TYPES = {
     "JointModelRevoluteUnboundedUnaligned": (11, True),
 }
 _P, _INT = ctypes.c_void_p, ctypes.POINTER(ctypes.c_int)
-_ABI = (1, 2, 3, 4)  # arsmc_abi_version() of the C++ sides this module speaks to
+_ABI = (1, 2, 3, 4, 5)  # arsmc_abi_version() of the C++ sides this module speaks to
 # From this version on: ABA (in the plant's convention, WORLD), RNEA, one-run triples and
 # the polarized pass, for the compiled loops; the arm's inertias cross as Pinocchio stores
 # them. Versions 2 and 3 had the ABA in another convention: their batch regressor still
 # serves, their dynamics do not.
 _DYNAMICS_ABI = 4
 _REGRESSOR_ABI = 3  # from this version on: one regressor call (arsmc.sampled_loop)
+# From this version on: ABA and the polarized pass of a batch on lanes (lanes.hpp), four
+# runs per call of Pinocchio's algorithm, for the continuous compiled loop.
+_LANES_ABI = 5
+_LL = ctypes.c_longlong
 
 
 _enabled = True  # off inside disabled()
@@ -128,6 +132,14 @@ def _load() -> ctypes.CDLL | None:
             if lib.single:
                 lib.arsmc_regressor.argtypes = [_P] * 5
                 lib.arsmc_regressor.restype = None
+            lib.lanes = version() >= _LANES_ABI  # type: ignore[attr-defined]  # our flag
+            if lib.lanes:
+                lib.arsmc_lanes.argtypes = [_P]
+                lib.arsmc_lanes.restype = ctypes.c_int
+                lib.arsmc_aba_lanes.argtypes = [_P, _LL, _P, _LL, _P, _LL, _P, _P, _LL]
+                lib.arsmc_aba_lanes.restype = None
+                lib.arsmc_polarized_lanes.argtypes = [_P, _P, _P, _LL, _P, _LL, _P, _P, _P, _P]
+                lib.arsmc_polarized_lanes.restype = None
             return lib
     return None
 
@@ -135,6 +147,12 @@ def _load() -> ctypes.CDLL | None:
 def available() -> bool:
     """True if the extension is built and not turned off."""
     return _library() is not None
+
+
+_checked: dict[tuple, tuple] = {}
+"""The outcome of each check of rebuilt arms against Pinocchio, by what the arms were
+built from: an arm built again from the same numbers (every run of a sweep builds its
+own) gives the same results, so its check is not repeated in this process."""
 
 
 class _Arm:
@@ -161,6 +179,8 @@ class _Arm:
             placements[i - 1, 9:] = placement.translation
         gravity = np.array(model.gravity.linear, dtype=float)
         self._keep = (types, axes, placements, parents, gravity)
+        # What the C++ side builds the arm from: the key of its checks (_checked).
+        self.key = b"".join(a.tobytes() for a in self._keep)
         self.handle = lib.arsmc_arm_create(
             n, *(a.ctypes.data for a in (types, axes, placements, parents, gravity))
         )
@@ -205,6 +225,7 @@ class NativeTriples:
         self._arms.append(_Arm(lib, gravity) if gravity is not None else None)
         self._handles = [a.handle if a is not None else None for a in self._arms]
         self.polarized_agrees = False  # arsmc_polarized on these arms (set by _agrees)
+        self.lanes_agree = False  # arsmc_polarized_lanes on these arms (set by _agrees)
 
     @property
     def handles(self) -> np.ndarray:
@@ -229,7 +250,12 @@ class NativeTriples:
             triples = cls(lib, plus, free, gravity, polarized)
         except ValueError:
             return None
-        return triples if triples._agrees(plus, free, gravity) else None
+        key = ("triples", polarized, *(a.key if a is not None else b"" for a in triples._arms))
+        if key not in _checked:
+            ok = triples._agrees(plus, free, gravity)
+            _checked[key] = (ok, triples.polarized_agrees, triples.lanes_agree)
+        ok, triples.polarized_agrees, triples.lanes_agree = _checked[key]
+        return triples if ok else None
 
     def __call__(
         self, q: FloatArray, v_plus: FloatArray, v_minus: FloatArray, a: FloatArray, raw: FloatArray
@@ -274,20 +300,35 @@ class NativeTriples:
             bool(getattr(self._lib, "dynamics", False))
             and self._matches(plus, free, gravity, polarized=True)
         )
+        lib = self._lib
+        self.lanes_agree = (
+            bool(getattr(lib, "lanes", False))
+            and all(lib.arsmc_lanes(h) for h in self._handles if h)
+            and self._matches(plus, free, gravity, polarized=True, lanes=True)
+        )
         return True
 
-    def _matches(self, plus, free, gravity, polarized: bool) -> bool:
+    def _matches(self, plus, free, gravity, polarized: bool, lanes: bool = False) -> bool:
         rng = np.random.default_rng(0)
-        B, nv = 3, plus.nv
+        B, nv = 5, plus.nv  # with lanes: one call of four runs and one of a run alone
         neutral = pin.neutral(plus)
         q = np.array([pin.integrate(plus, neutral, rng.uniform(-3, 3, nv)) for _ in range(B)])
         v_plus, v_minus, a = (rng.uniform(-2, 2, (B, nv)) for _ in range(3))
         raw = np.zeros((B, 3, nv, 10 * (plus.njoints - 1)))
-        saved, self.polarized = self.polarized, polarized
-        try:
-            self(q, v_plus, v_minus, a, raw)
-        finally:
-            self.polarized = saved
+        if lanes:
+            self._lib.arsmc_polarized_lanes(
+                *self._handles,
+                B,
+                q.ctypes.data,
+                q.shape[1],
+                *(x.ctypes.data for x in (v_plus, v_minus, a, raw)),
+            )
+        else:
+            saved, self.polarized = self.polarized, polarized
+            try:
+                self(q, v_plus, v_minus, a, raw)
+            finally:
+                self.polarized = saved
         zero = np.zeros(nv)
         for b in range(B):
             expected = [
@@ -323,17 +364,20 @@ def dynamics_available() -> bool:
 
 def addresses() -> dict[str, int]:
     """The C addresses of ``aba``, ``rnea``, ``triple``, ``polarized`` and ``regressor``
-    (one run each), for the compiled loops, which call them directly
+    (one run each), and of ``aba_lanes`` and ``polarized_lanes`` (a batch on lanes; 0
+    in a build without them), for the compiled loops, which call them directly
     (:mod:`arsmc.compiled`, :mod:`arsmc.sampled_loop`)."""
     lib = _library()
     if lib is None or not lib.dynamics:
         raise RuntimeError("the compiled run loop's entry points are not built")
-    names = ("aba", "rnea", "triple", "polarized", "regressor")
+    names = ["aba", "rnea", "triple", "polarized", "regressor"]
+    if lib.lanes:
+        names += ["aba_lanes", "polarized_lanes"]
     found = {
         name: ctypes.cast(getattr(lib, f"arsmc_{name}"), ctypes.c_void_p).value or 0
         for name in names
     }
-    return {"regressor": 0, **found}
+    return {"regressor": 0, "aba_lanes": 0, "polarized_lanes": 0, **found}
 
 
 class NativeDynamics:
@@ -354,7 +398,10 @@ class NativeDynamics:
         )
         armature = np.ascontiguousarray(model.armature, dtype=float)
         lib.arsmc_arm_set_dynamics(self._arm.handle, inertias.ctypes.data, armature.ctypes.data)
+        self._dynamics = inertias.tobytes() + armature.tobytes()
         self.handle: int = self._arm.handle  # type: ignore[assignment]  # a live handle
+        # ABA of a batch on lanes (arsmc_aba_lanes); set by _agrees once checked.
+        self.lanes = False
 
     @classmethod
     def create(cls, model: pin.Model) -> NativeDynamics | None:
@@ -365,7 +412,11 @@ class NativeDynamics:
             arm = cls(lib, model)
         except ValueError:
             return None
-        return arm if arm._agrees(lib, model) else None
+        key = ("dynamics", arm._arm.key, arm._dynamics)
+        if key not in _checked:
+            _checked[key] = (arm._agrees(lib, model), arm.lanes)
+        ok, arm.lanes = _checked[key]
+        return arm if ok else None
 
     def _agrees(self, lib, model: pin.Model) -> bool:
         """ABA and RNEA give Pinocchio's results in Python (to 1e-10; on the arms
@@ -392,4 +443,16 @@ class NativeDynamics:
                         stacklevel=3,
                     )
                     return False
+        self.lanes = bool(getattr(lib, "lanes", False)) and bool(lib.arsmc_lanes(self.handle))
+        if self.lanes:  # five runs: one call of four lanes, one of a run alone
+            B, nv = 5, model.nv
+            q = np.array([pin.integrate(model, neutral, rng.uniform(-3, 3, nv)) for _ in range(B)])
+            v, tau = rng.uniform(-2, 2, (B, nv)), rng.uniform(-2, 2, (B, nv))
+            ddq = np.zeros((B, nv))
+            lib.arsmc_aba_lanes(
+                self.handle, B, q.ctypes.data, q.shape[1], v.ctypes.data, nv, tau.ctypes.data,
+                ddq.ctypes.data, nv,
+            )  # fmt: skip
+            expected = [pin.aba(model, data, q[b], v[b], tau[b], ABA_CONVENTION) for b in range(B)]
+            self.lanes = bool(np.allclose(ddq, expected, rtol=1e-10, atol=1e-10))
         return True

@@ -196,7 +196,7 @@ def batch_costs(batch: int, repeat: int, duration: float = 2.0) -> None:
 
     from arsmc import compiled
     from arsmc.closed_loop import ClosedLoop
-    from arsmc.compiled import _call5, _triples
+    from arsmc.compiled import _call5, _call9, _call10, _triples
     from arsmc.scenario import resolve
     from arsmc.simulation import build
 
@@ -219,11 +219,29 @@ def batch_costs(batch: int, repeat: int, duration: float = 2.0) -> None:
     )
     calls = native_addresses()
     arms, raw, aba, arm = control_pack[6], control_pack[7], plant_pack[0], plant_pack[1]
+    lanes = bool(plant_pack[10] and control_pack[22])
 
     @numba.njit
     def regressor_calls(n, call, arms, q, v_plus, v_minus, a, raw):  # pragma: no cover
         for _ in range(n):
             _triples(call, arms, q, v_plus, v_minus, a, raw)
+
+    @numba.njit
+    def lane_regressor_calls(n, call, arms, q, v_plus, v_minus, a, raw):  # pragma: no cover
+        for _ in range(n):
+            _call10(
+                call,
+                arms[0],
+                arms[1],
+                arms[2],
+                q.shape[0],
+                q.ctypes.data,
+                q.shape[1],
+                v_plus.ctypes.data,
+                v_minus.ctypes.data,
+                a.ctypes.data,
+                raw.ctypes.data,
+            )
 
     @numba.njit
     def aba_calls(n, call, arm, q, v, tau, out):  # pragma: no cover
@@ -238,6 +256,23 @@ def batch_costs(batch: int, repeat: int, duration: float = 2.0) -> None:
                     out[b].ctypes.data,
                 )
 
+    @numba.njit
+    def lane_aba_calls(n, call, arm, q, v, tau, out):  # pragma: no cover
+        nv = v.shape[1]
+        for _ in range(n):
+            _call9(
+                call,
+                arm,
+                q.shape[0],
+                q.ctypes.data,
+                nv,
+                v.ctypes.data,
+                nv,
+                tau.ctypes.data,
+                out.ctypes.data,
+                nv,
+            )
+
     q, v_plus, v_minus, a = (rng.uniform(-2, 2, (batch, 2)) for _ in range(4))
     out = np.zeros((batch, 2))
     stages = 4 * round(duration / 1e-3)
@@ -245,14 +280,24 @@ def batch_costs(batch: int, repeat: int, duration: float = 2.0) -> None:
     parts = {
         f"a run in a batch of {batch}": lambda: run(q0),
         "a run alone (batch 1)": lambda: [run(q0[b : b + 1]) for b in range(8)],
-        "its polarized regressor pass": lambda: regressor_calls(
+        "its regressor pass on lanes": lambda: lane_regressor_calls(
+            stages, calls["polarized_lanes"], arms, q, v_plus, v_minus, a, raw
+        ),
+        "the same pass run by run": lambda: regressor_calls(
             stages, calls["polarized"], arms, q, v_plus, v_minus, a, raw
         ),
         "the three regressor calls it replaces": lambda: regressor_calls(
             stages, calls["triple"], arms, q, v_plus, v_minus, a, raw
         ),
-        "its ABA": lambda: aba_calls(stages, aba, arm, q, v_plus, a, out),
+        "its ABA on lanes": lambda: lane_aba_calls(
+            stages, calls["aba_lanes"], arm, q, v_plus, a, out
+        ),
+        "Pinocchio's ABA run by run": lambda: aba_calls(stages, aba, arm, q, v_plus, a, out),
     }
+    if not lanes:
+        print("   the extension has no lane entry points: the loop makes its calls run by run")
+        for name in ("its regressor pass on lanes", "its ABA on lanes"):
+            del parts[name]
     scale = {"a run alone (batch 1)": batch / 8}
     for part in parts.values():  # compile and warm up
         part()
@@ -266,14 +311,13 @@ def batch_costs(batch: int, repeat: int, duration: float = 2.0) -> None:
     for name, value in best.items():
         print(f"   {name:<40} {value:5.2f} us per run and stage (CPU time, best of {repeat})")
     whole, alone = best[f"a run in a batch of {batch}"], best["a run alone (batch 1)"]
-    polarized, triple = (
-        best["its polarized regressor pass"],
-        best["the three regressor calls it replaces"],
-    )
+    by_run = best["the same pass run by run"] + best["Pinocchio's ABA run by run"]
+    used = best["its regressor pass on lanes"] + best["its ABA on lanes"] if lanes else by_run
+    one_pass = best["the same pass run by run"] / best["the three regressor calls it replaces"]
     print(
         f"   a batch runs {alone / whole:.2f}x the single runs' speed; its C calls are "
-        f"{(polarized + best['its ABA']) / whole:.0%} of it; the polarized pass costs "
-        f"{polarized / triple:.0%} of the three calls"
+        f"{used / whole:.0%} of it; on lanes they cost {used / by_run:.0%} of the same calls "
+        f"run by run; the one pass costs {one_pass:.0%} of the three calls"
     )
 
 

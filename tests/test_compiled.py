@@ -1,15 +1,15 @@
-"""The compiled run loop against the Python path: the same runs to the last bit for the
-model-based laws (the same C functions and kernels), to round-off for the regressor laws
-(the loop's one-pass regressor sums A - B in another order); a batch's rows its runs
-alone, bit for bit; the runs it leaves to the Python path, and the callback between its
-chunks."""
+"""The compiled run loop against the Python path: the same runs to round-off (the loop's
+ABA and one-pass regressor run Pinocchio's algorithms on lanes, whose sums Eigen orders
+otherwise than in Pinocchio's own build; without lanes, the model-based laws to the last
+bit); a batch's rows its runs alone, bit for bit; the runs it leaves to the Python path,
+and the callback between its chunks."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from arsmc import compiled
+from arsmc import compiled, native
 from arsmc.closed_loop import ClosedLoop
 from arsmc.scenario import paper_scenario, resolve
 from arsmc.simulation import build, simulate
@@ -53,23 +53,31 @@ def _served(scenario) -> bool:
     ids=["paper", "compared", "slotine-li", "pd-gravity", "none", "computed-torque", "ur5"],
 )
 def test_compiled_run_is_the_python_run(scenario, monkeypatch):
-    """Bit for bit without a regressor (one ABA convention, inertias passed as stored);
-    to round-off with one."""
+    """To round-off: 1e-10 of each record's size (measured: under 1e-13)."""
     assert _served(scenario)
     fast, slow = _both(scenario, monkeypatch)
     np.testing.assert_array_equal(fast.t, slow.t)
-    regressor = scenario.get("controller", {}).get("name") not in (
-        "pd-gravity",
-        "none",
-        "computed-torque",
-    )
     for field in FIELDS:
         a, b = getattr(fast, field), getattr(slow, field)
-        if regressor:
-            scale = max(1.0, float(np.max(np.abs(b)))) if b.size else 1.0
-            np.testing.assert_allclose(a, b, rtol=0, atol=1e-10 * scale, err_msg=field)
-        else:
-            np.testing.assert_array_equal(a, b, err_msg=field)
+        scale = max(1.0, float(np.max(np.abs(b)))) if b.size else 1.0
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-10 * scale, err_msg=field)
+
+
+def test_without_lanes_the_model_based_laws_are_pinocchios_bits(monkeypatch):
+    """The per-run C calls (an extension without lanes) are Pinocchio's own build: the
+    model-based laws give the Python path's numbers to the last bit."""
+    scenario = {
+        "robot": {"source": "panda"},
+        "controller": {"name": "computed-torque", "model_error": 1.2},
+        "simulator": {"duration": 0.1},
+    }
+    addresses = native.addresses()
+    monkeypatch.setattr(
+        native, "addresses", lambda: {**addresses, "aba_lanes": 0, "polarized_lanes": 0}
+    )
+    fast, slow = _both(scenario, monkeypatch)
+    for field in FIELDS:
+        np.testing.assert_array_equal(getattr(fast, field), getattr(slow, field), err_msg=field)
 
 
 def _batch(scenario, q0, monkeypatch, compiled_loop="1", extension="1"):
@@ -81,19 +89,19 @@ def _batch(scenario, q0, monkeypatch, compiled_loop="1", extension="1"):
 
 
 def test_a_compiled_batch_is_its_runs(monkeypatch):
-    """Three runs of a sweep-like batch: compiled, each run alone gives the batch's
-    numbers to the last bit; the Python path, with or without the extension, to
-    round-off (the compiled loop's regressor sums A - B in another order)."""
+    """Five runs of a sweep-like batch (on lanes: a group of four and one alone):
+    compiled, each run alone gives the batch's numbers to the last bit; the Python path,
+    with or without the extension, to round-off."""
     scenario = resolve({"simulator": {"duration": 0.2}})
-    q0 = np.array([[0.1, 0.2], [1.0, -0.5], [-1.0, 2.0]])
+    q0 = np.array([[0.1, 0.2], [1.0, -0.5], [-1.0, 2.0], [2.5, 0.3], [-0.7, -2.2]])
     batch = _batch(scenario, q0, monkeypatch)
     assert _served({"simulator": {"duration": 0.2}})
     python = _batch(scenario, q0, monkeypatch, compiled_loop="0")
-    alone = [_batch(scenario, q0[b : b + 1], monkeypatch) for b in range(3)]
+    alone = [_batch(scenario, q0[b : b + 1], monkeypatch) for b in range(len(q0))]
     without = _batch(scenario, q0, monkeypatch, compiled_loop="0", extension="0")
     for field in ("q", "dq", "ddq", "tau", "S", "z"):
         runs = getattr(batch, field)
-        for b in range(3):
+        for b in range(len(q0)):
             np.testing.assert_array_equal(runs[b], getattr(alone[b], field)[0], err_msg=field)
         scale = max(1.0, float(np.max(np.abs(runs))))
         for other in (python, without):

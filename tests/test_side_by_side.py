@@ -215,6 +215,7 @@ def test_native_that_disagrees_with_pinocchio_is_not_used(robots, monkeypatch):
         raw[:, 0] *= 1 + 1e-9
 
     monkeypatch.setattr(native_module.NativeTriples, "__call__", off_by_a_bit)
+    monkeypatch.setattr(native_module, "_checked", {})  # check again, not from the store
     robot = robots.get("kelly_2dof")
     with pytest.warns(UserWarning, match="disagrees with Pinocchio"):
         evaluator = BasisRegressor(robot.model, paper.paper_basis(robot), batch=4)

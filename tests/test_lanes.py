@@ -1,0 +1,150 @@
+"""The extension's lane entry points (interface 5): ABA and the polarized pass of a
+batch, four runs per call of Pinocchio's algorithm on ``Lanes4`` and a run alone on
+``Lanes1``. Against Pinocchio's own calls to round-off, and a run's numbers the same to
+the last bit whether it goes alone, in a group of four or as the remainder of a batch."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from arsmc import native
+from arsmc.basis_regressor import kinematic_model
+from arsmc.polarization import Polarization, gravity_free
+
+pytestmark = pytest.mark.skipif(
+    not (native.dynamics_available() and native.addresses()["aba_lanes"]),
+    reason="the extension is not built with its lane entry points",
+)
+
+ARMS = ["kelly_2dof", "panda", "ur5", "z1"]
+
+
+def _lanes_aba(arm: native.NativeDynamics, q, v, tau) -> np.ndarray:
+    B, nv = v.shape
+    ddq = np.full((B, nv), np.nan)
+    lib = native._library()
+    assert lib is not None
+    lib.arsmc_aba_lanes(
+        arm.handle, B, q.ctypes.data, q.shape[1], v.ctypes.data, nv, tau.ctypes.data,
+        ddq.ctypes.data, nv,
+    )  # fmt: skip
+    return ddq
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_lane_aba_is_pinocchios(robots, name):
+    """Seven runs (a group of four, then three alone): Pinocchio's ABA in the plant's
+    convention, with the armature, to 1e-12 of the terms; and each run's row equal to
+    the run passed alone, bit for bit."""
+    from arsmc.plant import ABA_CONVENTION
+
+    robot = robots.get(name)
+    model = robot.model.copy()
+    model.armature = np.linspace(0.05, 0.2, model.nv)
+    arm = native.NativeDynamics.create(model)
+    assert arm is not None and arm.lanes
+    q, v, tau, _ = robot.random_states(7, seed=3)
+    tau = 20 * tau
+    ddq = _lanes_aba(arm, q, v, tau)
+    data = model.createData()
+    for b in range(7):
+        expected = pin.aba(model, data, q[b], v[b], tau[b], ABA_CONVENTION)
+        scale = 1.0 + np.abs(expected)
+        assert np.all(np.abs(ddq[b] - expected) <= 1e-12 * scale), (b, ddq[b] - expected)
+        alone = _lanes_aba(arm, q[b : b + 1].copy(), v[b : b + 1].copy(), tau[b : b + 1].copy())
+        np.testing.assert_array_equal(alone[0], ddq[b])
+
+
+def test_lane_aba_reads_strided_rows(robots):
+    """q and dq as columns of one state array, ddq into columns of another: the
+    compiled loop passes its rows so."""
+    robot = robots.get("panda")
+    arm = native.NativeDynamics.create(robot.model)
+    assert arm is not None and arm.lanes
+    nq, nv, B = robot.model.nq, robot.model.nv, 6
+    q, v, tau, _ = robot.random_states(B, seed=5)
+    X = np.concatenate([q, v, np.ones((B, 3))], axis=1)
+    K = np.full((B, 2 * nv + 3), np.nan)
+    lib = native._library()
+    assert lib is not None
+    lib.arsmc_aba_lanes(
+        arm.handle, B, X.ctypes.data, X.shape[1], X[:, nq:].ctypes.data, X.shape[1],
+        tau.ctypes.data, K[:, nv:].ctypes.data, K.shape[1],
+    )  # fmt: skip
+    np.testing.assert_array_equal(K[:, nv : 2 * nv], _lanes_aba(arm, q, v, tau))
+    assert np.isnan(K[:, :nv]).all() and np.isnan(K[:, 2 * nv :]).all()
+
+
+@pytest.mark.parametrize("split", [True, False])
+@pytest.mark.parametrize("name", ARMS)
+def test_lane_pass_is_the_difference_of_the_calls(robots, split, name):
+    """arsmc_polarized_lanes on six runs (four lanes, two alone): A - B of Pinocchio's
+    calls to round-off, zeros, the gravity call; a run alone gives its row's bits."""
+    robot = robots.get(name)
+    model = kinematic_model(robot.model)
+    pol = Polarization(model, 6, split, difference=True)
+    assert pol.native is not None and pol.native.lanes_agree
+    q, v_plus, v_minus, a = robot.random_states(6, seed=13)
+    lib = native._library()
+    assert lib is not None
+    handles = [int(h) or None for h in pol.native.handles]
+
+    def lanes(q, v_plus, v_minus, a):
+        raw = np.full((len(q), *pol.new_raw().shape[1:]), np.nan)
+        lib.arsmc_polarized_lanes(
+            *handles, len(q), q.ctypes.data, q.shape[1],
+            *(x.ctypes.data for x in (v_plus, v_minus, a, raw)),
+        )  # fmt: skip
+        return raw
+
+    raw = lanes(q, v_plus, v_minus, a)
+    free = gravity_free(model)
+    plus = free if split else model
+    zero = np.zeros(model.nv)
+    for b in range(6):
+        A = pin.computeJointTorqueRegressor(plus, plus.createData(), q[b], v_plus[b], a[b])
+        B = pin.computeJointTorqueRegressor(free, free.createData(), q[b], v_minus[b], zero)
+        scale = np.maximum(np.abs(A), np.abs(B)) + 1.0
+        assert np.all(np.abs(raw[b, 0] - (A - B)) <= 1e-12 * scale)
+        assert not np.any(raw[b, 1])
+        if split:
+            C = pin.computeJointTorqueRegressor(model, model.createData(), q[b], zero, zero)
+            np.testing.assert_allclose(raw[b, 2], C, rtol=1e-12, atol=1e-12)
+        else:
+            assert np.isnan(raw[b, 2]).all()  # no gravity arm: slot 2 left as it was
+        alone = lanes(*(x[b : b + 1].copy() for x in (q, v_plus, v_minus, a)))
+        np.testing.assert_array_equal(alone[0, :2], raw[b, :2])
+        if split:
+            np.testing.assert_array_equal(alone[0, 2], raw[b, 2])
+
+
+def test_continuous_joints_have_no_lanes(robots):
+    """A continuous joint (nq 2, nv 1) is not a lane joint type: the arm says so and the
+    compiled loop keeps its per-run calls (it serves nq = nv only anyway)."""
+    robot = robots.get("kinova")
+    arm = native.NativeDynamics.create(robot.model)
+    assert arm is not None and not arm.lanes
+
+
+def test_an_arm_built_again_is_not_checked_again(robots, monkeypatch):
+    """Every run of a sweep builds its own arms: the check against Pinocchio is made
+    once per arm in a process, and an arm with other inertias is checked anew."""
+    monkeypatch.setattr(native, "_checked", {})
+    calls = []
+    original = native.NativeDynamics._agrees
+
+    def counted(self, lib, model):
+        calls.append(model.inertias[1].mass)
+        return original(self, lib, model)
+
+    monkeypatch.setattr(native.NativeDynamics, "_agrees", counted)
+    model = robots.get("kelly_2dof").model.copy()
+    first = native.NativeDynamics.create(model)
+    again = native.NativeDynamics.create(model)
+    assert first is not None and again is not None and again.lanes == first.lanes
+    assert len(calls) == 1
+    model.inertias[1].mass *= 1.5
+    assert native.NativeDynamics.create(model) is not None
+    assert len(calls) == 2
