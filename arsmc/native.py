@@ -301,16 +301,16 @@ class NativeTriples:
             and self._matches(plus, free, gravity, polarized=True)
         )
         lib = self._lib
-        self.lanes_agree = (
-            bool(getattr(lib, "lanes", False))
-            and all(lib.arsmc_lanes(h) for h in self._handles if h)
-            and self._matches(plus, free, gravity, polarized=True, lanes=True)
+        width = min(lib.arsmc_lanes(h) for h in self._handles if h) if lib.lanes else 0
+        self.lanes_agree = bool(width) and self._matches(
+            plus, free, gravity, polarized=True, lanes=width
         )
         return True
 
-    def _matches(self, plus, free, gravity, polarized: bool, lanes: bool = False) -> bool:
+    def _matches(self, plus, free, gravity, polarized: bool, lanes: int = 0) -> bool:
+        """``lanes``: check arsmc_polarized_lanes, whose calls take that many runs."""
         rng = np.random.default_rng(0)
-        B, nv = 5, plus.nv  # with lanes: one call of four runs and one of a run alone
+        B, nv = lanes + 1 if lanes else 3, plus.nv  # with lanes: a call of lanes, a run alone
         neutral = pin.neutral(plus)
         q = np.array([pin.integrate(plus, neutral, rng.uniform(-3, 3, nv)) for _ in range(B)])
         v_plus, v_minus, a = (rng.uniform(-2, 2, (B, nv)) for _ in range(3))
@@ -400,8 +400,8 @@ class NativeDynamics:
         lib.arsmc_arm_set_dynamics(self._arm.handle, inertias.ctypes.data, armature.ctypes.data)
         self._dynamics = inertias.tobytes() + armature.tobytes()
         self.handle: int = self._arm.handle  # type: ignore[assignment]  # a live handle
-        # ABA of a batch on lanes (arsmc_aba_lanes); set by _agrees once checked.
-        self.lanes = False
+        # The runs per call of ABA on lanes (arsmc_aba_lanes), 0 for none; set by _agrees.
+        self.lanes = 0
 
     @classmethod
     def create(cls, model: pin.Model) -> NativeDynamics | None:
@@ -443,9 +443,9 @@ class NativeDynamics:
                         stacklevel=3,
                     )
                     return False
-        self.lanes = bool(getattr(lib, "lanes", False)) and bool(lib.arsmc_lanes(self.handle))
-        if self.lanes:  # five runs: one call of four lanes, one of a run alone
-            B, nv = 5, model.nv
+        self.lanes = int(lib.arsmc_lanes(self.handle)) if lib.lanes else 0
+        if self.lanes:  # a call of lanes and one of a run alone
+            B, nv = self.lanes + 1, model.nv
             q = np.array([pin.integrate(model, neutral, rng.uniform(-3, 3, nv)) for _ in range(B)])
             v, tau = rng.uniform(-2, 2, (B, nv)), rng.uniform(-2, 2, (B, nv))
             ddq = np.zeros((B, nv))
@@ -454,5 +454,6 @@ class NativeDynamics:
                 ddq.ctypes.data, nv,
             )  # fmt: skip
             expected = [pin.aba(model, data, q[b], v[b], tau[b], ABA_CONVENTION) for b in range(B)]
-            self.lanes = bool(np.allclose(ddq, expected, rtol=1e-10, atol=1e-10))
+            if not np.allclose(ddq, expected, rtol=1e-10, atol=1e-10):
+                self.lanes = 0
         return True

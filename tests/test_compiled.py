@@ -89,11 +89,13 @@ def _batch(scenario, q0, monkeypatch, compiled_loop="1", extension="1"):
 
 
 def test_a_compiled_batch_is_its_runs(monkeypatch):
-    """Five runs of a sweep-like batch (on lanes: a group of four and one alone):
+    """A sweep-like batch of W + 1 runs (on lanes: a call of W and one alone):
     compiled, each run alone gives the batch's numbers to the last bit; the Python path,
     with or without the extension, to round-off."""
     scenario = resolve({"simulator": {"duration": 0.2}})
-    q0 = np.array([[0.1, 0.2], [1.0, -0.5], [-1.0, 2.0], [2.5, 0.3], [-0.7, -2.2]])
+    arm = native.NativeDynamics.create(build(scenario).plant.model)
+    runs = (arm.lanes if arm is not None else 4) + 1
+    q0 = np.stack([np.linspace(-2.5, 2.5, runs), np.linspace(2.0, -2.2, runs)], axis=1)
     batch = _batch(scenario, q0, monkeypatch)
     assert _served({"simulator": {"duration": 0.2}})
     python = _batch(scenario, q0, monkeypatch, compiled_loop="0")

@@ -1,5 +1,5 @@
 """The extension's lane entry points (interface 5): ABA and the polarized pass of a
-batch, four runs per call of Pinocchio's algorithm on ``Lanes4`` and a run alone on
+batch, W runs per call of Pinocchio's algorithm on ``Lanes<W>`` and a run alone on
 ``Lanes1``. Against Pinocchio's own calls to round-off, and a run's numbers the same to
 the last bit whether it goes alone, in a group of four or as the remainder of a batch."""
 
@@ -35,7 +35,7 @@ def _lanes_aba(arm: native.NativeDynamics, q, v, tau) -> np.ndarray:
 
 @pytest.mark.parametrize("name", ARMS)
 def test_lane_aba_is_pinocchios(robots, name):
-    """Seven runs (a group of four, then three alone): Pinocchio's ABA in the plant's
+    """W + 3 runs (a call of W lanes, then three alone): Pinocchio's ABA in the plant's
     convention, with the armature, to 1e-12 of the terms; and each run's row equal to
     the run passed alone, bit for bit."""
     from arsmc.plant import ABA_CONVENTION
@@ -44,12 +44,13 @@ def test_lane_aba_is_pinocchios(robots, name):
     model = robot.model.copy()
     model.armature = np.linspace(0.05, 0.2, model.nv)
     arm = native.NativeDynamics.create(model)
-    assert arm is not None and arm.lanes
-    q, v, tau, _ = robot.random_states(7, seed=3)
+    assert arm is not None and arm.lanes > 1
+    B = arm.lanes + 3
+    q, v, tau, _ = robot.random_states(B, seed=3)
     tau = 20 * tau
     ddq = _lanes_aba(arm, q, v, tau)
     data = model.createData()
-    for b in range(7):
+    for b in range(B):
         expected = pin.aba(model, data, q[b], v[b], tau[b], ABA_CONVENTION)
         scale = 1.0 + np.abs(expected)
         assert np.all(np.abs(ddq[b] - expected) <= 1e-12 * scale), (b, ddq[b] - expected)
@@ -63,7 +64,7 @@ def test_lane_aba_reads_strided_rows(robots):
     robot = robots.get("panda")
     arm = native.NativeDynamics.create(robot.model)
     assert arm is not None and arm.lanes
-    nq, nv, B = robot.model.nq, robot.model.nv, 6
+    nq, nv, B = robot.model.nq, robot.model.nv, arm.lanes + 2
     q, v, tau, _ = robot.random_states(B, seed=5)
     X = np.concatenate([q, v, np.ones((B, 3))], axis=1)
     K = np.full((B, 2 * nv + 3), np.nan)
@@ -80,13 +81,17 @@ def test_lane_aba_reads_strided_rows(robots):
 @pytest.mark.parametrize("split", [True, False])
 @pytest.mark.parametrize("name", ARMS)
 def test_lane_pass_is_the_difference_of_the_calls(robots, split, name):
-    """arsmc_polarized_lanes on six runs (four lanes, two alone): A - B of Pinocchio's
-    calls to round-off, zeros, the gravity call; a run alone gives its row's bits."""
+    """arsmc_polarized_lanes on W + 2 runs (a call of W lanes, two alone): A - B of
+    Pinocchio's calls to round-off, zeros, the gravity call; a run alone gives its
+    row's bits."""
     robot = robots.get(name)
     model = kinematic_model(robot.model)
-    pol = Polarization(model, 6, split, difference=True)
+    arm = native.NativeDynamics.create(robot.model)
+    assert arm is not None
+    runs = arm.lanes + 2
+    pol = Polarization(model, runs, split, difference=True)
     assert pol.native is not None and pol.native.lanes_agree
-    q, v_plus, v_minus, a = robot.random_states(6, seed=13)
+    q, v_plus, v_minus, a = robot.random_states(runs, seed=13)
     lib = native._library()
     assert lib is not None
     handles = [int(h) or None for h in pol.native.handles]
@@ -103,7 +108,7 @@ def test_lane_pass_is_the_difference_of_the_calls(robots, split, name):
     free = gravity_free(model)
     plus = free if split else model
     zero = np.zeros(model.nv)
-    for b in range(6):
+    for b in range(runs):
         A = pin.computeJointTorqueRegressor(plus, plus.createData(), q[b], v_plus[b], a[b])
         B = pin.computeJointTorqueRegressor(free, free.createData(), q[b], v_minus[b], zero)
         scale = np.maximum(np.abs(A), np.abs(B)) + 1.0

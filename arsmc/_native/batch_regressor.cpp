@@ -9,7 +9,7 @@
 //
 // The continuous compiled loop (arsmc/compiled.py) takes ABA and the polarized pass of a
 // whole batch in one call each, on lanes (lanes.hpp): Pinocchio's algorithms on a scalar
-// type of four doubles, so one call advances four runs.
+// type of kWidth doubles, so one call advances kWidth runs.
 //
 // C interface (loaded with ctypes), row-major arrays of doubles.
 #include "lanes.hpp"
@@ -105,12 +105,18 @@ struct LaneArm {
   Vector q, v, u, a;
 };
 
+// The lanes of a call of the batch entry points (interface 5). Four: on the paper's arm
+// eight lanes cost more per run (ABA 0.51 against 0.44 us, the polarized pass 0.93
+// against 0.79 us in a batch of 64), the registers no longer holding the lanes.
+constexpr int kWidth = 4;
+using Wide = arsmc::Lanes<kWidth>;
+
 struct Arm {
   pin::Model model;
   pin::Data data;
   Work work;
   // The same arm on lanes (null where a joint type is not one of ArmJoints).
-  std::unique_ptr<LaneArm<arsmc::Lanes4>> four;
+  std::unique_ptr<LaneArm<Wide>> wide;
   std::unique_ptr<LaneArm<arsmc::Lanes1>> one;
 };
 
@@ -382,7 +388,7 @@ void* arsmc_arm_create(int joints, const int* types, const double* axes,
   arm->model.gravity.linear(Eigen::Vector3d(Eigen::Map<const Eigen::Vector3d>(gravity)));
   arm->data = pin::Data(arm->model);
   arm->work.resize(arm->model);
-  arm->four = lane_arm<arsmc::Lanes4>(arm->model, types, axes);
+  arm->wide = lane_arm<Wide>(arm->model, types, axes);
   arm->one = lane_arm<arsmc::Lanes1>(arm->model, types, axes);
   return arm;
 }
@@ -441,7 +447,7 @@ void arsmc_arm_set_dynamics(void* handle, const double* inertias, const double* 
   }
   arm->model.armature = Eigen::Map<const Eigen::VectorXd>(armature, arm->model.nv);
   arm->data = pin::Data(arm->model);
-  if (arm->four) lane_dynamics(arm->model, *arm->four);
+  if (arm->wide) lane_dynamics(arm->model, *arm->wide);
   if (arm->one) lane_dynamics(arm->model, *arm->one);
 }
 
@@ -516,14 +522,15 @@ void arsmc_polarized_batch(void* plus, void* free, void* gravity, int batch, con
   }
 }
 
-// Interface 5: the lane entry points of the continuous compiled loop (lanes.hpp). Four
-// runs at a time on Lanes4 arms and the rest one at a time on Lanes1 arms, the same
+// Interface 5: the lane entry points of the continuous compiled loop (lanes.hpp): kWidth
+// runs at a time on Wide arms and the rest one at a time on Lanes1 arms, the same
 // arithmetic per run: a run gives the same bits alone or in a batch of any size.
 
-// 1 if the arm has lane arms (every joint revolute or prismatic), else 0.
+// The runs of one call on lanes (kWidth) if the arm has lane arms (every joint revolute
+// or prismatic), else 0.
 int arsmc_lanes(void* handle) {
   const auto* arm = static_cast<Arm*>(handle);
-  return arm->four && arm->one ? 1 : 0;
+  return arm->wide && arm->one ? kWidth : 0;
 }
 
 // For every run b of ``batch``: ddq[b] = ABA(q[b], v[b], tau[b]) (WORLD convention).
@@ -535,7 +542,7 @@ void arsmc_aba_lanes(void* handle, long long batch, const double* q, long long q
   auto* arm = static_cast<Arm*>(handle);
   const Strided rows{q_stride, v_stride, static_cast<long long>(arm->model.nv), ddq_stride};
   long long b = 0;
-  for (; b + 4 <= batch; b += 4) aba_lanes(*arm->four, b, rows, q, v, tau, ddq);
+  for (; b + kWidth <= batch; b += kWidth) aba_lanes(*arm->wide, b, rows, q, v, tau, ddq);
   for (; b < batch; ++b) aba_lanes(*arm->one, b, rows, q, v, tau, ddq);
 }
 
@@ -549,8 +556,8 @@ void arsmc_polarized_lanes(void* plus, void* free, void* gravity, long long batc
   auto* F = static_cast<Arm*>(free);
   auto* G = static_cast<Arm*>(gravity);
   long long b = 0;
-  for (; b + 4 <= batch; b += 4) {
-    polarized_lanes(*P->four, *F->four, G != nullptr ? G->four.get() : nullptr, b, q_stride, q,
+  for (; b + kWidth <= batch; b += kWidth) {
+    polarized_lanes(*P->wide, *F->wide, G != nullptr ? G->wide.get() : nullptr, b, q_stride, q,
                     v_plus, v_minus, a, raw);
   }
   for (; b < batch; ++b) {
