@@ -7,17 +7,19 @@ of steps in one compiled call. Per stage it makes, in compiled code:
 
 * the plant's forces: :func:`arsmc.plant._forces`, the plant's own kernel;
 * the controller: the sliding surface's kernel, the polarization identity's regressor
-  (the C function of :mod:`arsmc.native` that the batch regressor calls: one pass on
-  Pinocchio's joint and body-regressor code, ``arsmc_polarized``, or the triple of
-  ``computeJointTorqueRegressor`` calls), :func:`arsmc.polarization.combine`, and the law's
-  own kernel (``controller.kernel``, the one the Python path calls); or, for the
-  model-based baselines, their PD kernel and Pinocchio's RNEA;
+  (a C function of :mod:`arsmc.native`: one pass on Pinocchio's joint and
+  body-regressor code for the whole batch on lanes, ``arsmc_polarized_lanes``, four
+  runs per call; without lanes the same pass, ``arsmc_polarized``, or the triple of
+  ``computeJointTorqueRegressor`` calls, run by run), :func:`arsmc.polarization.combine`,
+  and the law's own kernel (``controller.kernel``, the one the Python path calls); or,
+  for the model-based baselines, their PD kernel and Pinocchio's RNEA;
 * the plant's acceleration: Pinocchio's ABA (C, on the plant's model with the
-  acceleration feedback in its armature, in the plant's WORLD convention: the same
-  bits as the Python path's);
+  acceleration feedback in its armature, in the plant's WORLD convention), for the
+  whole batch on lanes (``arsmc_aba_lanes``; a run's bits are the same alone or in a
+  batch, and the Python path's to round-off) or run by run (the Python path's bits);
 
 then the RK4 combination and the recording (the integrators' and the recorder's
-kernels). The C functions are called by address (:func:`_call5`, :func:`_call8`), so
+kernels). The C functions are called by address (:func:`_call5` to :func:`_call10`), so
 the loop is cached on disk like every other kernel. No law has a second
 implementation here: a law is a kernel with the common signature ``kernel(Y, z, dz,
 at, e, S, ddq_r, target, gains, rates, w)``, and the loop calls the same function.
