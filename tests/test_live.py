@@ -35,7 +35,7 @@ from arsmc.simulation import build
 from arsmc.viz import Animation, start_viewer
 from arsmc.viz.animation import SHIFTED
 from arsmc.viz.html import standalone_html
-from arsmc.viz.live import FPS, Pacer, reference_view
+from arsmc.viz.live import FPS, LiveStream, Pacer, reference_view
 from arsmc.viz.page import READOUT_PATH
 
 WIDTH, HEIGHT = 800, 600
@@ -201,6 +201,53 @@ def test_published_samples_reach_the_page_as_joint_poses(viewer, robots):
     # The paths: segments of the tool's positions.
     paths = listener.of("set_object", "/arsmc/traces/actual/")
     assert paths
+
+
+class Recorder:
+    """A viewer that keeps the batches of commands it is sent."""
+
+    def __init__(self) -> None:
+        self.batches: list[list] = []
+
+    def send_batch(self, commands: list) -> None:
+        self.batches.append(commands)
+
+
+def test_a_frame_cut_off_by_a_stop_is_neither_sent_nor_counted(robots, monkeypatch):
+    # stream.frames is what a page can count on receiving: a stop that comes while the
+    # publisher thread builds a frame drops the frame, and must not count it either.
+    robot = robots.get("kelly_2dof")
+    recorder = Recorder()
+    stream = LiveStream(recorder, robot, ghost=False)  # type: ignore[arg-type]
+    build = stream._pose_commands
+
+    def stopped_while_building(role, q):
+        stream.stop()  # on the publisher thread: flags it, as close() from the loop does
+        return build(role, q)
+
+    monkeypatch.setattr(stream, "_pose_commands", stopped_while_building)
+    stream.start()
+    assert len(recorder.batches) == 1  # the scene
+    stream.publish(0.0, robot.neutral() + 0.1)
+    assert stream.wait(10)
+    assert stream.error is None
+    assert stream.frames == 0 and len(recorder.batches) == 1
+
+
+def test_frames_sent_are_counted_one_per_set_of_poses(robots):
+    robot = robots.get("kelly_2dof")
+    recorder = Recorder()
+    stream = LiveStream(recorder, robot, ghost=False)  # type: ignore[arg-type]
+    stream.start()
+    for k in range(3):
+        stream.publish(0.1 * k, robot.neutral() + 0.1 * k)
+        deadline = time.monotonic() + 10
+        while stream.frames < k + 1 and time.monotonic() < deadline:
+            time.sleep(0.005)
+    stream.close()
+    _scene, *sent = recorder.batches
+    poses = [b for b in sent if any(c["type"] == "set_transform" for c in b)]
+    assert stream.frames == 3 and len(poses) == 3
 
 
 def floats(ext) -> np.ndarray:

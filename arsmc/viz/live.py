@@ -507,9 +507,13 @@ class LiveStream:
             self._drawn.set()
             self._done.set()
 
-    def _send(self, commands: list[Command]) -> None:
-        if commands and not self._abort:
+    def _send(self, commands: list[Command]) -> bool:
+        """Send ``commands`` unless the stream was stopped; whether it was not."""
+        if self._abort:
+            return False
+        if commands:
             self.viewer.send_batch(commands)
+        return True
 
     def _draw(self) -> None:
         """The scene: the robot at q0, the ghost on the reference, the camera, the readout."""
@@ -558,7 +562,8 @@ class LiveStream:
             self._next_readout = now + 1.0 / READOUT_RATE
             commands += self._path_commands()
             commands.append(self._readout_command(self._readout((k, t, q, q_d, tau))))
-        self._send(commands)
+        if not self._send(commands):
+            return  # stopped meanwhile: nothing was drawn, so nothing is counted
         if n - 1 != self._shown:
             self._shown = n - 1
             self.frames += 1
