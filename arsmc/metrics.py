@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import numba
 import numpy as np
 
 __all__ = ["compute_metrics", "tail_mask"]
@@ -34,10 +35,54 @@ def tail_mask(t: np.ndarray, tail: float) -> np.ndarray:
     return finite & (t >= start - 1e-12)
 
 
-def _nanmax_abs(x: np.ndarray) -> list[float]:
-    if x.shape[0] == 0 or not np.isfinite(x).any():
-        return [float("nan")] * x.shape[1]
-    return np.nanmax(np.abs(x), axis=0).tolist()
+# Rows of _joint_pass's output, per joint.
+_TAIL_MAX, _TAIL_SQUARES, _MAX, _PEAK, _OVER, _VARIATION, _SLIDING = range(7)
+
+
+@numba.njit(cache=True)
+def _joint_pass(error, tau, S, valid, tail, limit, out):  # pragma: no cover
+    """The per-joint sums and peaks of :func:`compute_metrics` in one pass over the rows
+    that are ``valid``, in row order, into ``out`` (7, nv) (rows as named above): max |e|
+    in the ``tail``, Σ e² there, max |e|, max |τ|, samples with |τ| > limit (the last
+    valid one left out: each sample stands for the interval that follows it), Σ |Δτ|
+    between consecutive valid rows, max |S| in the tail. A peak is taken over the values
+    that are not NaN; it is NaN where there are none. (One pass: a run's metrics are
+    computed for every run of a sweep, and a dozen numpy reductions over a (N, nv)
+    array cost more than the run's post-processing otherwise does.)
+    """
+    n, nv = error.shape
+    last = -1
+    for i in range(n):
+        if valid[i]:
+            last = i
+    out[:] = 0.0
+    for j in (_TAIL_MAX, _MAX, _PEAK, _SLIDING):
+        out[j, :] = -1.0  # below any |x|: none seen yet
+    previous = -1
+    for i in range(n):
+        if not valid[i]:
+            continue
+        for j in range(nv):
+            e, torque, s = abs(error[i, j]), abs(tau[i, j]), abs(S[i, j])
+            if e > out[_MAX, j]:
+                out[_MAX, j] = e
+            if torque > out[_PEAK, j]:
+                out[_PEAK, j] = torque
+            if i != last and torque > limit[j]:
+                out[_OVER, j] += 1.0
+            if previous >= 0:
+                out[_VARIATION, j] += abs(tau[i, j] - tau[previous, j])
+            if tail[i]:
+                out[_TAIL_SQUARES, j] += error[i, j] * error[i, j]
+                if e > out[_TAIL_MAX, j]:
+                    out[_TAIL_MAX, j] = e
+                if s > out[_SLIDING, j]:
+                    out[_SLIDING, j] = s
+        previous = i
+    for j in (_TAIL_MAX, _MAX, _PEAK, _SLIDING):
+        for k in range(nv):
+            if out[j, k] < 0.0:
+                out[j, k] = np.nan
 
 
 def compute_metrics(
@@ -53,6 +98,8 @@ def compute_metrics(
 ) -> dict[str, Any]:
     """Metrics of one run (see the module docstring).
 
+    Samples where t or e is not finite (a diverged run's end) are left out.
+
     Args:
         t: Times (N,) [s]. error: e = q - q_d (N, nv) [rad]. tau: torques (N, nv) [N m].
         S: Sliding variable (N, nv). effort_limit: (nv,) [N m], inf where absent.
@@ -60,31 +107,35 @@ def compute_metrics(
         theta_hat: θ̂ history (N, p), if any. theta_true: θ in the same basis (p,).
     """
     t = np.asarray(t, dtype=float)
-    valid = np.isfinite(t) & np.all(np.isfinite(error), axis=1)
-    t, error, tau, S = t[valid], error[valid], tau[valid], S[valid]
-    mask = tail_mask(t, tail)
-    span = float(t[-1] - t[0]) if t.size > 1 else 0.0
-    step = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    error, tau, S = (np.asarray(x, dtype=float) for x in (error, tau, S))
+    valid = np.isfinite(t) & np.isfinite(error).all(axis=1)
+    times = t[valid]
+    mask = valid.copy()  # the tail of the valid samples
+    mask[valid] = tail_mask(times, tail)
+    span = float(times[-1] - times[0]) if times.size > 1 else 0.0
+    step = float(np.median(np.diff(times))) if times.size > 1 else 0.0
     limit = np.asarray(effort_limit, dtype=float)
-    over = np.abs(tau) > limit
-    variation = np.sum(np.abs(np.diff(tau, axis=0)), axis=0) / span if span > 0 else tau[0] * 0
+    out = np.empty((7, error.shape[1]))
+    _joint_pass(error, tau, S, valid, mask, limit, out)
+    nan = [float("nan")] * error.shape[1]
+    tail_count = int(np.count_nonzero(mask))
     metrics: dict[str, Any] = {
         "duration": span,
         "tail": tail,
-        "tail_start": float(t[mask][0]) if mask.any() else float("nan"),
-        "max_abs_error_tail": _nanmax_abs(error[mask]),
+        "tail_start": float(t[mask][0]) if tail_count else float("nan"),
+        "max_abs_error_tail": out[_TAIL_MAX].tolist(),
         "rms_error_tail": (
-            np.sqrt(np.mean(error[mask] ** 2, axis=0)).tolist()
-            if mask.any()
-            else [float("nan")] * error.shape[1]
+            np.sqrt(out[_TAIL_SQUARES] / tail_count).tolist() if tail_count else nan
         ),
-        "max_abs_error": _nanmax_abs(error),
-        "peak_torque": _nanmax_abs(tau),
+        "max_abs_error": out[_MAX].tolist(),
+        "peak_torque": out[_PEAK].tolist(),
         "torque_limit": [float(x) if np.isfinite(x) else None for x in limit],
         # each sample stands for the interval that follows it (N samples, N - 1 intervals)
-        "time_over_limit": (over[:-1].sum(axis=0) * step).tolist(),
-        "torque_variation_per_s": np.asarray(variation, dtype=float).tolist(),
-        "sliding_max_abs_tail": _nanmax_abs(S[mask]),
+        "time_over_limit": (out[_OVER] * step).tolist(),
+        "torque_variation_per_s": (
+            out[_VARIATION] / span if span > 0 else 0 * out[_VARIATION]
+        ).tolist(),
+        "sliding_max_abs_tail": out[_SLIDING].tolist(),
     }
     if theta_hat is not None and theta_hat.shape[1] > 0:
         final = theta_hat[valid][-1]
