@@ -21,6 +21,7 @@
 
 #include <memory>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 namespace pin = pinocchio;
@@ -40,7 +41,7 @@ struct WorkTpl {
   Eigen::Matrix<S, 6, 10> Y;  // a body's (A - B) columns, moved up the tree
   Eigen::Matrix<S, 6, 4> Yg;  // its gravity columns (the other six are zero)
   Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> difference, gravity;
-  Eigen::Index nv = 0, columns = 0;
+  Eigen::Index columns = 0;
   bool with_gravity = false;
 
   void resize(const Model& model) {
@@ -49,10 +50,9 @@ struct WorkTpl {
     for (auto* motions : {&v_plus, &a_plus, &v_minus, &a_minus, &a_gravity}) {
       motions->assign(n, Motion::Zero());
     }
-    nv = model.nv;
     columns = 10 * (model.njoints - 1);
-    difference.setZero(nv, columns);
-    gravity.setZero(nv, columns);
+    difference.setZero(model.nv, columns);
+    gravity.setZero(model.nv, columns);
   }
 };
 
@@ -221,37 +221,53 @@ void polarized_pass(const Model& model, Data& data, W& w, const typename W::Moti
   }
 }
 
+// Joint ``type`` (the numbering of arsmc_arm_create) added to ``model`` with a body of
+// zero inertia (set later); false for a type its joint collection does not have: the
+// continuous ones (8-11) exist in Pinocchio's default collection only, not in ArmJoints.
+template <typename Model>
+bool add_joint(Model& model, int type, pin::JointIndex parent,
+               const typename Model::Vector3& axis, const typename Model::SE3& placement,
+               const std::string& name) {
+  typedef typename Model::JointCollection J;
+  const auto add = [&](const auto& joint) {
+    const pin::JointIndex id = model.addJoint(parent, joint, placement, name);
+    model.appendBodyToJoint(id, Model::Inertia::Zero(), Model::SE3::Identity());
+    return true;
+  };
+  switch (type) {
+    case 0: return add(typename J::JointModelRX());
+    case 1: return add(typename J::JointModelRY());
+    case 2: return add(typename J::JointModelRZ());
+    case 3: return add(typename J::JointModelRevoluteUnaligned(axis));
+    case 4: return add(typename J::JointModelPX());
+    case 5: return add(typename J::JointModelPY());
+    case 6: return add(typename J::JointModelPZ());
+    case 7: return add(typename J::JointModelPrismaticUnaligned(axis));
+  }
+  if constexpr (std::is_same_v<Model, pin::Model>) {
+    switch (type) {
+      case 8: return add(pin::JointModelRUBX());
+      case 9: return add(pin::JointModelRUBY());
+      case 10: return add(pin::JointModelRUBZ());
+      case 11: return add(pin::JointModelRevoluteUnboundedUnaligned(axis));
+    }
+  }
+  return false;
+}
+
 // The lane arm of scalar S rebuilt from a double arm's joints and placements (types of
 // arsmc_arm_create 0-7); null for any other type.
 template <typename S>
 std::unique_ptr<LaneArm<S>> lane_arm(const pin::Model& source, const int* types,
                                      const double* axes) {
-  typedef ArmJoints<S, 0> J;
   auto arm = std::make_unique<LaneArm<S>>();
   for (pin::JointIndex i = 1; i < static_cast<pin::JointIndex>(source.njoints); ++i) {
     const pin::SE3& placement = source.jointPlacements[i];
     const pin::SE3Tpl<S> at(placement.rotation().cast<S>(), placement.translation().cast<S>());
     const Eigen::Matrix<S, 3, 1> axis = Eigen::Map<const Eigen::Vector3d>(axes + 3 * (i - 1)).cast<S>();
-    const pin::JointIndex parent = source.parents[i];
-    const std::string& name = source.names[i];
-    pin::JointIndex id;
-    switch (types[i - 1]) {
-      case 0: id = arm->model.addJoint(parent, typename J::JointModelRX(), at, name); break;
-      case 1: id = arm->model.addJoint(parent, typename J::JointModelRY(), at, name); break;
-      case 2: id = arm->model.addJoint(parent, typename J::JointModelRZ(), at, name); break;
-      case 3:
-        id = arm->model.addJoint(parent, typename J::JointModelRevoluteUnaligned(axis), at, name);
-        break;
-      case 4: id = arm->model.addJoint(parent, typename J::JointModelPX(), at, name); break;
-      case 5: id = arm->model.addJoint(parent, typename J::JointModelPY(), at, name); break;
-      case 6: id = arm->model.addJoint(parent, typename J::JointModelPZ(), at, name); break;
-      case 7:
-        id = arm->model.addJoint(parent, typename J::JointModelPrismaticUnaligned(axis), at, name);
-        break;
-      default:
-        return nullptr;
+    if (!add_joint(arm->model, types[i - 1], source.parents[i], axis, at, source.names[i])) {
+      return nullptr;
     }
-    arm->model.appendBodyToJoint(id, pin::InertiaTpl<S>::Zero(), pin::SE3Tpl<S>::Identity());
   }
   arm->model.gravity = source.gravity.cast<S>();
   arm->data = typename LaneArm<S>::Data(arm->model);
@@ -358,32 +374,10 @@ void* arsmc_arm_create(int joints, const int* types, const double* axes,
     const pin::SE3 placement{Eigen::Matrix3d(rotation), Eigen::Vector3d(translation)};
     const pin::JointIndex parent = static_cast<pin::JointIndex>(parents[i]);
     const std::string name = "joint" + std::to_string(i + 1);
-    pin::JointIndex id;
-    switch (types[i]) {
-      case 0: id = arm->model.addJoint(parent, pin::JointModelRX(), placement, name); break;
-      case 1: id = arm->model.addJoint(parent, pin::JointModelRY(), placement, name); break;
-      case 2: id = arm->model.addJoint(parent, pin::JointModelRZ(), placement, name); break;
-      case 3:
-        id = arm->model.addJoint(parent, pin::JointModelRevoluteUnaligned(axis), placement, name);
-        break;
-      case 4: id = arm->model.addJoint(parent, pin::JointModelPX(), placement, name); break;
-      case 5: id = arm->model.addJoint(parent, pin::JointModelPY(), placement, name); break;
-      case 6: id = arm->model.addJoint(parent, pin::JointModelPZ(), placement, name); break;
-      case 7:
-        id = arm->model.addJoint(parent, pin::JointModelPrismaticUnaligned(axis), placement, name);
-        break;
-      case 8: id = arm->model.addJoint(parent, pin::JointModelRUBX(), placement, name); break;
-      case 9: id = arm->model.addJoint(parent, pin::JointModelRUBY(), placement, name); break;
-      case 10: id = arm->model.addJoint(parent, pin::JointModelRUBZ(), placement, name); break;
-      case 11:
-        id = arm->model.addJoint(parent, pin::JointModelRevoluteUnboundedUnaligned(axis),
-                                 placement, name);
-        break;
-      default:
-        delete arm;
-        return nullptr;
+    if (!add_joint(arm->model, types[i], parent, Eigen::Vector3d(axis), placement, name)) {
+      delete arm;
+      return nullptr;
     }
-    arm->model.appendBodyToJoint(id, pin::Inertia::Zero(), pin::SE3::Identity());
   }
   arm->model.gravity.linear(Eigen::Vector3d(Eigen::Map<const Eigen::Vector3d>(gravity)));
   arm->data = pin::Data(arm->model);
