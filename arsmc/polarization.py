@@ -15,7 +15,7 @@ every run b of a batch and writes their raw results, the triple
 where F is the gravity-free kinematic model, and either P = F and G the model with
 gravity ("split": the gravity part gets columns of its own), or P the model with
 gravity and no third call (gravity rides on the first term and is not cancelled by the
-second; the third slot stays zero). :func:`combine_run` turns a triple into the
+second; the third slot stays zero). :func:`combine` turns a triple into the
 columns of Y_SL (A - B, C, or A - B + C) in any parameter basis. Every regressor of the
 package goes through these two: the controllers' basis regressor (one run or a batch),
 the momentum observer, the standard regressor of :mod:`arsmc.regressor`, and the
@@ -41,9 +41,9 @@ from .side_by_side import chunk_size, chunk_starts, side_by_side_model
 if TYPE_CHECKING:
     from .arrays import FloatArray
 
-__all__ = ["COMBINED", "COULOMB", "GRAVITY", "INERTIAL", "VISCOUS", "Polarization", "combine_run"]
+__all__ = ["COMBINED", "COULOMB", "GRAVITY", "INERTIAL", "VISCOUS", "Polarization", "combine"]
 
-# Column kinds of combine_run: which part of the triple (or of dq) a column takes.
+# Column kinds of combine: which part of the triple (or of dq) a column takes.
 INERTIAL, COMBINED, GRAVITY, VISCOUS, COULOMB = 0, 1, 2, 3, 4
 
 
@@ -55,61 +55,57 @@ def gravity_free(model: pin.Model) -> pin.Model:
 
 
 @numba.njit(cache=True)
-def combine_run(A, Bm, C, dq, spec, options, transform, selected, out):  # pragma: no cover
-    """One run: the columns of a basis from the raw triple (A, Bm, C) and dq, into out (nv, p).
+def combine(raw, dq, spec, options, transform, selected, out):  # pragma: no cover
+    """The columns of a basis from each run's raw triple and dq: raw (B, 3, nv, ncol)
+    (A, B, C per run b) and dq (B, nv) into out (B, nv, p).
 
     ``spec`` rows: column kind (INERTIAL A - B, COMBINED A - B + C, GRAVITY C,
     VISCOUS diag(dq), COULOMB diag(sign dq) or tanh), column index; ``options``:
     [use transform, Coulomb smoothing]; ``transform``: the basis change applied to the
-    selected columns (p_sel, p). (Packed: a compiled call costs per argument.)
+    selected columns (p_sel, p); ``selected`` (B, nv, p_sel): those columns. (Packed: a
+    compiled call costs per argument. One loop over the batch indexing the arrays
+    themselves: a function call and five array views per run cost more than its
+    arithmetic on the paper's arm, 0.18 against 0.07 us.)
     """
-    nv = A.shape[0]
+    nv = raw.shape[2]
     kind = spec[0]
     index = spec[1]
     use_transform = options[0] != 0.0
     smoothing = options[1]
     ps = kind.shape[0]
-    p = out.shape[1]
-    for i in range(nv):
-        for c in range(ps):
-            k = kind[c]
-            col = index[c]
-            if k == 0:
-                value = A[i, col] - Bm[i, col]
-            elif k == 1:
-                value = A[i, col] - Bm[i, col] + C[i, col]
-            elif k == 2:
-                value = C[i, col]
-            elif col != i:
-                value = 0.0
-            elif k == 3:
-                value = dq[i]
-            elif smoothing > 0.0:
-                value = np.tanh(dq[i] / smoothing)
-            else:
-                v = dq[i]
-                value = (v > 0.0) - (v < 0.0)
-            selected[i, c] = value
-    if use_transform:
-        for i in range(nv):
-            for c in range(p):
-                acc = 0.0
-                for s in range(ps):
-                    acc += selected[i, s] * transform[s, c]
-                out[i, c] = acc
-    else:
-        for i in range(nv):
-            for c in range(p):
-                out[i, c] = selected[i, c]
-
-
-@numba.njit(cache=True)
-def combine(raw, dq, spec, options, transform, selected, out):  # pragma: no cover
-    """:func:`combine_run` for every run of a batch: raw (B, 3, nv, ncol) -> out (B, nv, p)."""
+    p = out.shape[2]
     for b in range(raw.shape[0]):
-        combine_run(
-            raw[b, 0], raw[b, 1], raw[b, 2], dq[b], spec, options, transform, selected[b], out[b]
-        )
+        for i in range(nv):
+            for c in range(ps):
+                k = kind[c]
+                col = index[c]
+                if k == 0:
+                    value = raw[b, 0, i, col] - raw[b, 1, i, col]
+                elif k == 1:
+                    value = raw[b, 0, i, col] - raw[b, 1, i, col] + raw[b, 2, i, col]
+                elif k == 2:
+                    value = raw[b, 2, i, col]
+                elif col != i:
+                    value = 0.0
+                elif k == 3:
+                    value = dq[b, i]
+                elif smoothing > 0.0:
+                    value = np.tanh(dq[b, i] / smoothing)
+                else:
+                    v = dq[b, i]
+                    value = (v > 0.0) - (v < 0.0)
+                selected[b, i, c] = value
+        if use_transform:
+            for i in range(nv):
+                for c in range(p):
+                    acc = 0.0
+                    for s in range(ps):
+                        acc += selected[b, i, s] * transform[s, c]
+                    out[b, i, c] = acc
+        else:
+            for i in range(nv):
+                for c in range(p):
+                    out[b, i, c] = selected[b, i, c]
 
 
 @numba.njit(cache=True)
@@ -136,7 +132,7 @@ class Polarization:
         native: Use the compiled loop of :mod:`arsmc.native` if it is built and agrees.
         gravity: False: P = F (both gravity-free) and no third call, whatever ``split``
             (velocity terms alone, as the momentum observer's differences need).
-        difference: The caller needs only A - B (and C), as :func:`combine_run` takes
+        difference: The caller needs only A - B (and C), as :func:`combine` takes
             them: the native backend then writes A - B into slot 0 and zeros into slot 1,
             from one pass over the arm that shares the three evaluations' joint
             placements and carries A and B up the tree together (the same to round-off;
