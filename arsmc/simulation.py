@@ -40,7 +40,7 @@ from .validation import check_run
 if TYPE_CHECKING:
     from .viz.server import LiveViewer
 
-__all__ = ["Experiment", "build", "realizable_defaults", "simulate", "to_result"]
+__all__ = ["Experiment", "build", "realizable_defaults", "run_metrics", "simulate", "to_result"]
 
 
 @dataclass
@@ -374,27 +374,16 @@ def _check_oracle(controller: Controller, plant: PlantConfig) -> None:
 
 def to_result(experiment: Experiment, trajectory: Trajectory, run: int = 0) -> SimulationResult:
     """The :class:`SimulationResult` of run ``run`` of a batch, with its metrics."""
-    robot, controller = experiment.robot, experiment.controller
-    tr = trajectory
-    q = tr.q[run]
-    if robot.nq == robot.nv:
-        coords = q
-    else:
-        coords = np.array(
-            [
-                robot.coordinates_near(row, row_d)
-                if np.all(np.isfinite(row))
-                else np.full(robot.nv, np.nan)
-                for row, row_d in zip(q, tr.reference[:, 0], strict=True)
-            ]
-        )
+    robot, tr = experiment.robot, trajectory
+    coords = _coordinates(robot, tr, run)
     z = tr.z[run]
-    parts = controller.parts(z)
-    info = dict(experiment.info)
-    diverged = bool(np.isfinite(tr.diverged_at[run]))
+    parts = experiment.controller.parts(z)
+    theta_hat = parts.get("theta_hat", np.zeros((len(tr.t), 0)))
+    metrics = _metrics(experiment, tr, run, coords, theta_hat)
+    diverged = metrics["status"] == "diverged"
     result = SimulationResult(
         t=tr.t,
-        q=q,
+        q=tr.q[run],
         dq=tr.dq[run],
         ddq=tr.ddq[run],
         tau=tr.tau[run],
@@ -402,7 +391,7 @@ def to_result(experiment: Experiment, trajectory: Trajectory, run: int = 0) -> S
         dq_d=tr.reference[:, 1],
         ddq_d=tr.reference[:, 2],
         S=tr.S[run],
-        theta_hat=parts.get("theta_hat", np.zeros((len(tr.t), 0))),
+        theta_hat=theta_hat,
         F_est=parts.get("F_est", np.zeros((len(tr.t), 0))),
         perturbation=tr.perturbation[run],
         disturbance=tr.disturbance[run],
@@ -411,28 +400,66 @@ def to_result(experiment: Experiment, trajectory: Trajectory, run: int = 0) -> S
         joint_names=list(robot.joint_names),
         joint_units=list(robot.units),
         scenario=experiment.scenario,
-        info=info,
-        status="diverged" if diverged else "ok",
+        info=dict(experiment.info),
+        status=metrics["status"],
         message=(
             f"diverged at t = {tr.diverged_at[run]:.4f} s: {tr.diverged_reason[run]}"
             if diverged
             else ""
         ),
     )
-    result.metrics = compute_metrics(
-        result.t,
-        coords - result.q_d,
-        result.tau,
-        result.S,
+    result.metrics = metrics
+    return result
+
+
+def run_metrics(experiment: Experiment, trajectory: Trajectory, run: int = 0) -> dict[str, Any]:
+    """The metrics of run ``run`` of a batch, as ``to_result(...).metrics`` has them,
+    without building (and checking) its result: a sweep keeps only these, and the
+    result's arrays and checks cost as much as the metrics themselves."""
+    tr = trajectory
+    coords = _coordinates(experiment.robot, tr, run)
+    theta_hat = experiment.controller.parts(tr.z[run]).get("theta_hat")
+    return _metrics(experiment, tr, run, coords, theta_hat)
+
+
+def _coordinates(robot: Robot, tr: Trajectory, run: int) -> np.ndarray:
+    """Run ``run``'s joint coordinates (its q where they are the same), each row the one
+    nearest its reference (a continuous joint's angle a turn away is the same angle)."""
+    q = tr.q[run]
+    if robot.nq == robot.nv:
+        return q
+    return np.array(
+        [
+            robot.coordinates_near(row, row_d)
+            if np.all(np.isfinite(row))
+            else np.full(robot.nv, np.nan)
+            for row, row_d in zip(q, tr.reference[:, 0], strict=True)
+        ]
+    )
+
+
+def _metrics(
+    experiment: Experiment,
+    tr: Trajectory,
+    run: int,
+    coords: np.ndarray,
+    theta_hat: np.ndarray | None,
+) -> dict[str, Any]:
+    robot, info = experiment.robot, experiment.info
+    metrics = compute_metrics(
+        tr.t,
+        coords - tr.reference[:, 0],
+        tr.tau[run],
+        tr.S[run],
         robot.effort_limit,
         tail=experiment.config.metrics.tail if experiment.config else 0.5,
-        theta_hat=result.theta_hat,
+        theta_hat=theta_hat,
         theta_true=info.get("theta_true"),
     )
-    result.metrics["status"] = result.status
-    result.metrics["joint_units"] = list(result.joint_units)
-    result.metrics["gains"] = info.get("gains", {})
-    return result
+    metrics["status"] = "diverged" if np.isfinite(tr.diverged_at[run]) else "ok"
+    metrics["joint_units"] = [str(unit) for unit in robot.units]
+    metrics["gains"] = info.get("gains", {})
+    return metrics
 
 
 def realizable_defaults(

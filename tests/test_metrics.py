@@ -16,6 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from arsmc.metrics import compute_metrics
+from arsmc.simulation import build, run_metrics, to_result
 
 
 def by_definition(t, error, tau, S, limit, tail):
@@ -97,3 +98,29 @@ def test_a_constant_torque_has_no_variation_and_a_ramp_its_slope():
     # 5 t > 9 for t > 1.8 s: 0.2 s, counted on 1 ms samples (the last one stands for none)
     assert m["time_over_limit"] == [0.0, pytest.approx(0.2, abs=1.5e-3)]
     assert m["rms_error_tail"] == [0.0, 0.0] and m["tail_start"] == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize(
+    ("source", "limit", "statuses"),
+    [("kelly_2dof", 3.0, ["ok", "diverged"]), ("double_pendulum_continuous", 1e3, ["ok", "ok"])],
+)
+def test_a_sweeps_metrics_of_a_run_are_those_of_its_result(source, limit, statuses):
+    # run_metrics (what a sweep keeps) against to_result's, for each run of a batch: one
+    # that converges and one whose 2 rad initial error makes it diverge; and on an arm
+    # whose configuration is not its coordinates (two continuous joints).
+    scenario = {
+        "robot": {"source": source},
+        "simulator": {"duration": 0.5, "divergence_limit": limit},
+    }
+    q0 = np.array([[np.pi / 2, 0.0], [-2.0, 0.0]])
+    experiment = build(scenario, batch=2, q0=q0)
+    trajectory = experiment.run()
+    for run, status in enumerate(statuses):
+        metrics = run_metrics(experiment, trajectory, run)
+        want = to_result(experiment, trajectory, run).metrics
+        assert metrics.keys() == want.keys() and metrics["status"] == status
+        for key, value in want.items():
+            if isinstance(value, list) and value and isinstance(value[0], float):
+                np.testing.assert_array_equal(metrics[key], value, err_msg=key)  # NaN too
+            else:
+                assert metrics[key] == value, key

@@ -18,7 +18,7 @@ import numpy as np
 from ..notices import recorded
 from ..robot import Robot
 from ..sections import RobotConfig
-from ..simulation import build, to_result
+from ..simulation import build, run_metrics
 from .plan import Batch, Run
 from .rows import error_row, metric_row
 from .study import Study
@@ -130,7 +130,7 @@ def execute_batch(study: Study, batch: Batch) -> list[dict[str, Any]]:
     for b, run in enumerate(runs):
         try:
             with recorded(reraise=False) as own:
-                metrics = to_result(experiment, trajectory, run=b).metrics
+                metrics = run_metrics(experiment, trajectory, run=b)
             row = metric_row(
                 study,
                 run.id,
