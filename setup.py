@@ -9,6 +9,7 @@ results to round-off.
 
 from __future__ import annotations
 
+import platform
 from importlib.metadata import PackageNotFoundError, distribution
 
 from setuptools import Extension, setup
@@ -41,7 +42,13 @@ def _include_dirs() -> list[str] | None:
 
 
 class OptionalBuildExt(build_ext):
-    """build_ext that reports a failed build instead of failing the install."""
+    """build_ext that reports a failed build instead of failing the install, and builds
+    the extension's variants side by side on the machine's cores."""
+
+    def finalize_options(self) -> None:
+        super().finalize_options()
+        if not self.parallel:
+            self.parallel = True  # one compiler per core (os.cpu_count())
 
     def run(self) -> None:
         try:
@@ -63,6 +70,17 @@ def _skipped(exc: Exception) -> None:
     )
 
 
+# Each variant: its module's suffix and the flags it adds. The same source twice on
+# x86-64: a baseline build, which any x86-64 processor runs, and one for processors with
+# AVX2, where a lane of four doubles (arsmc/_native/lanes.hpp) is one 256-bit instruction
+# instead of two 128-bit ones. arsmc/native.py loads the second where the processor has
+# AVX2. -mavx2 does not enable fused multiply-add (-mfma), and -ffp-contract=off forbids
+# it anyway: both builds give the same bits (tests/test_lanes.py).
+_VARIANTS = [("", [])]
+if platform.machine().lower() in ("x86_64", "amd64"):
+    _VARIANTS.append(("_avx2", ["-mavx2"]))
+
+
 def _extensions() -> list[Extension]:
     include = _include_dirs()
     if include is None:
@@ -70,7 +88,7 @@ def _extensions() -> list[Extension]:
         return []
     return [
         Extension(
-            "arsmc._native.batch_regressor",
+            f"arsmc._native.batch_regressor{suffix}",
             sources=["arsmc/_native/batch_regressor.cpp"],
             depends=["arsmc/_native/lanes.hpp"],
             include_dirs=include,
@@ -78,10 +96,11 @@ def _extensions() -> list[Extension]:
             # No fused multiply-add contraction, whatever CFLAGS add (-march=native): the
             # per-run calls must give Pinocchio's own bits, and a lane of four runs the
             # bits of the same run alone (arsmc/_native/lanes.hpp).
-            extra_compile_args=["-std=c++17", "-O3", "-g0", "-ffp-contract=off"],
+            extra_compile_args=["-std=c++17", "-O3", "-g0", *flags, "-ffp-contract=off"],
             language="c++",
             optional=True,
         )
+        for suffix, flags in _VARIANTS
     ]
 
 

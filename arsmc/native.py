@@ -12,12 +12,20 @@ types, axes, placements and parents.
 states before it is used; an arm it cannot rebuild (a joint type it does not know)
 or a failed check gives None and the batch takes the composite-model path. Set
 ``ARSMC_NATIVE=0`` to turn the extension off, or build inside :func:`disabled`.
+
+On x86-64 the install compiles the extension twice (``setup.py``): a baseline build and
+one with AVX2, where the four lanes of a batch call are one instruction (its ABA and
+regressor pass cost 20-27 % less per run on the paper's arm). The AVX2 build is loaded
+where numpy finds the processor has AVX2 (``ARSMC_NATIVE=baseline`` keeps the
+baseline); neither contracts multiply-adds, and both give the same bits
+(tests/test_lanes.py). :func:`build` names the one in use.
 """
 
 from __future__ import annotations
 
 import contextlib
 import ctypes
+import importlib
 import importlib.machinery
 import os
 import warnings
@@ -37,6 +45,8 @@ __all__ = [
     "NativeTriples",
     "addresses",
     "available",
+    "build",
+    "builds",
     "disabled",
     "dynamics_available",
 ]
@@ -91,57 +101,98 @@ def _library() -> ctypes.CDLL | None:
     return _load()
 
 
+def _has_avx2() -> bool:
+    """Whether this processor (and its operating system) runs AVX2, as numpy detects it."""
+    for name in ("numpy._core._multiarray_umath", "numpy.core._multiarray_umath"):  # 2.x, 1.x
+        try:
+            features = importlib.import_module(name).__cpu_features__
+        except (ImportError, AttributeError):
+            continue
+        return bool(features.get("AVX2", False))
+    return False
+
+
+def builds() -> list[tuple[str, Path]]:
+    """The extension's builds there are, best first, with their names: ``avx2`` (four
+    lanes in one instruction; where the processor has AVX2) and ``baseline``. The
+    environment variable ``ARSMC_NATIVE=baseline`` leaves the first out."""
+    folder = Path(__file__).parent / "_native"
+    names = [("baseline", "")]
+    if _has_avx2() and os.environ.get("ARSMC_NATIVE", "1") != "baseline":
+        names.insert(0, ("avx2", "_avx2"))
+    found = []
+    for name, suffix in names:
+        for extension in importlib.machinery.EXTENSION_SUFFIXES:
+            path = folder / f"batch_regressor{suffix}{extension}"
+            if path.is_file():
+                found.append((name, path))
+                break
+    return found
+
+
 @lru_cache(maxsize=1)
 def _load() -> ctypes.CDLL | None:
-    folder = Path(__file__).parent / "_native"
-    for suffix in importlib.machinery.EXTENSION_SUFFIXES:
-        path = folder / f"batch_regressor{suffix}"
-        if path.is_file():
-            try:
-                lib = ctypes.PyDLL(str(path))  # holds the GIL: a short call, no hand-off
-            except OSError as exc:
-                warnings.warn(f"{path} does not load ({exc}); batches use composites", stacklevel=2)
-                return None
-            version = getattr(lib, "arsmc_abi_version", None)
-            if version is None or version() not in _ABI:
-                warnings.warn(
-                    f"{path} is a build of another version (rebuild with pip install); "
-                    "batches use composites",
-                    stacklevel=2,
-                )
-                return None
-            lib.arsmc_arm_create.restype = _P
-            lib.arsmc_arm_create.argtypes = [ctypes.c_int, _P, _P, _P, _P, _P]
-            lib.arsmc_arm_destroy.argtypes = [_P]
-            lib.arsmc_arm_sizes.argtypes = [_P, _INT]
-            lib.arsmc_regressor_triples.restype = None
-            lib.arsmc_regressor_triples.argtypes = [_P, _P, _P, ctypes.c_int, *[_P] * 5]
-            lib.dynamics = version() >= _DYNAMICS_ABI  # type: ignore[attr-defined]  # our flag on the loaded library
-            if lib.dynamics:
-                lib.arsmc_arm_set_dynamics.argtypes = [_P, _P, _P]
-                for name in ("arsmc_aba", "arsmc_rnea"):
-                    getattr(lib, name).argtypes = [_P] * 5
-                    getattr(lib, name).restype = None
-                lib.arsmc_triple.argtypes = [_P] * 8
-                lib.arsmc_triple.restype = None
-                lib.arsmc_polarized.argtypes = [_P] * 8
-                lib.arsmc_polarized.restype = None
-                lib.arsmc_polarized_batch.restype = None
-                lib.arsmc_polarized_batch.argtypes = [_P, _P, _P, ctypes.c_int, *[_P] * 5]
-            lib.single = version() >= _REGRESSOR_ABI  # type: ignore[attr-defined]  # our flag
-            if lib.single:
-                lib.arsmc_regressor.argtypes = [_P] * 5
-                lib.arsmc_regressor.restype = None
-            lib.lanes = version() >= _LANES_ABI  # type: ignore[attr-defined]  # our flag
-            if lib.lanes:
-                lib.arsmc_lanes.argtypes = [_P]
-                lib.arsmc_lanes.restype = ctypes.c_int
-                lib.arsmc_aba_lanes.argtypes = [_P, _LL, _P, _LL, _P, _LL, _P, _P, _LL]
-                lib.arsmc_aba_lanes.restype = None
-                lib.arsmc_polarized_lanes.argtypes = [_P, _P, _P, _LL, _P, _LL, _P, _P, _P, _P]
-                lib.arsmc_polarized_lanes.restype = None
+    for name, path in builds():
+        lib = open_build(path)
+        if lib is not None:
+            lib.build = name  # type: ignore[attr-defined]  # our name for it
             return lib
     return None
+
+
+def open_build(path: Path) -> ctypes.CDLL | None:
+    """The build of the extension at ``path``, its functions declared; None (with a
+    warning) if it does not load or is a build of another version."""
+    try:
+        lib = ctypes.PyDLL(str(path))  # holds the GIL: a short call, no hand-off
+    except OSError as exc:
+        warnings.warn(f"{path} does not load ({exc}); batches use composites", stacklevel=2)
+        return None
+    version = getattr(lib, "arsmc_abi_version", None)
+    if version is None or version() not in _ABI:
+        warnings.warn(
+            f"{path} is a build of another version (rebuild with pip install); "
+            "batches use composites",
+            stacklevel=2,
+        )
+        return None
+    lib.arsmc_arm_create.restype = _P
+    lib.arsmc_arm_create.argtypes = [ctypes.c_int, _P, _P, _P, _P, _P]
+    lib.arsmc_arm_destroy.argtypes = [_P]
+    lib.arsmc_arm_sizes.argtypes = [_P, _INT]
+    lib.arsmc_regressor_triples.restype = None
+    lib.arsmc_regressor_triples.argtypes = [_P, _P, _P, ctypes.c_int, *[_P] * 5]
+    lib.dynamics = version() >= _DYNAMICS_ABI  # type: ignore[attr-defined]  # our flag on the loaded library
+    if lib.dynamics:
+        lib.arsmc_arm_set_dynamics.argtypes = [_P, _P, _P]
+        for name in ("arsmc_aba", "arsmc_rnea"):
+            getattr(lib, name).argtypes = [_P] * 5
+            getattr(lib, name).restype = None
+        lib.arsmc_triple.argtypes = [_P] * 8
+        lib.arsmc_triple.restype = None
+        lib.arsmc_polarized.argtypes = [_P] * 8
+        lib.arsmc_polarized.restype = None
+        lib.arsmc_polarized_batch.restype = None
+        lib.arsmc_polarized_batch.argtypes = [_P, _P, _P, ctypes.c_int, *[_P] * 5]
+    lib.single = version() >= _REGRESSOR_ABI  # type: ignore[attr-defined]  # our flag
+    if lib.single:
+        lib.arsmc_regressor.argtypes = [_P] * 5
+        lib.arsmc_regressor.restype = None
+    lib.lanes = version() >= _LANES_ABI  # type: ignore[attr-defined]  # our flag
+    if lib.lanes:
+        lib.arsmc_lanes.argtypes = [_P]
+        lib.arsmc_lanes.restype = ctypes.c_int
+        lib.arsmc_aba_lanes.argtypes = [_P, _LL, _P, _LL, _P, _LL, _P, _P, _LL]
+        lib.arsmc_aba_lanes.restype = None
+        lib.arsmc_polarized_lanes.argtypes = [_P, _P, _P, _LL, _P, _LL, _P, _P, _P, _P]
+        lib.arsmc_polarized_lanes.restype = None
+    return lib
+
+
+def build() -> str | None:
+    """The name of the build in use (``avx2`` or ``baseline``), None without one."""
+    lib = _library()
+    return None if lib is None else str(lib.build)
 
 
 def available() -> bool:

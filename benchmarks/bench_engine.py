@@ -35,7 +35,7 @@ import time
 import numpy as np
 import pinocchio as pin
 
-from arsmc import load_robot, paper
+from arsmc import load_robot, native, paper
 from arsmc.scenario import paper_scenario
 from arsmc.simulation import simulate
 
@@ -217,7 +217,7 @@ def batch_costs(batch: int, repeat: int, duration: float = 2.0) -> None:
     plant_pack, control_pack, _keep = compiled.plan(
         ClosedLoop(ex.plant, ex.controller, ex.reference), ex.settings
     )
-    calls = native_addresses()
+    calls = native.addresses()
     arms, raw, aba, arm = control_pack[6], control_pack[7], plant_pack[0], plant_pack[1]
     lanes = bool(plant_pack[10] and control_pack[22])
 
@@ -321,12 +321,6 @@ def batch_costs(batch: int, repeat: int, duration: float = 2.0) -> None:
     )
 
 
-def native_addresses() -> dict[str, int]:
-    from arsmc import native
-
-    return native.addresses()
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3)
@@ -334,6 +328,7 @@ def main() -> None:
     parser.add_argument("--only-batches", action="store_true", help="section 4 alone")
     args = parser.parse_args()
     r = args.repeat
+    print(f"the extension's build: {native.build() or 'none'} (ARSMC_NATIVE=baseline: the other)")
     if args.only_batches:
         print(f"4. batches of the paper run, 2 s, compiled loop (B = {args.batch} against 1)")
         batch_costs(args.batch, r)

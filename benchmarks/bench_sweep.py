@@ -128,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
     }
     large = _study(max(args.runs, args.large_batch), args.duration)
     rounds: dict[str, list[tuple[float, float]]] = {name: [] for name in in_process}
-    print(f"compiled batch regressor: {'built' if native.available() else 'NOT built'}")
+    print(f"compiled batch regressor: {native.build() or 'NOT built'} build")
     for _ in range(args.repeat):
         for name, (batch, limit) in in_process.items():
             chosen = large if name == "batched large" else study

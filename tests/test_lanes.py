@@ -5,6 +5,10 @@ the last bit whether it goes alone, in a group of four or as the remainder of a 
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -153,3 +157,40 @@ def test_an_arm_built_again_is_not_checked_again(robots, monkeypatch):
     model.inertias[1].mass *= 1.5
     assert native.NativeDynamics.create(model) is not None
     assert len(calls) == 2
+
+
+_A_BATCH = """
+import sys
+import numpy as np
+from arsmc import native
+from arsmc.simulation import build
+
+scenario = {"robot": {"source": "panda"}, "simulator": {"duration": 0.2}}
+q0 = np.linspace(-0.3, 0.3, 6)[:, None] * np.ones((1, 7))
+trajectory = build(scenario, batch=6, q0=q0).run()
+np.savez(sys.argv[1], q=trajectory.q, tau=trajectory.tau, S=trajectory.S, build=native.build())
+"""
+
+
+@pytest.mark.skipif(
+    len(native.builds()) < 2,
+    reason="one build of the extension here (the AVX2 one needs an x86-64 processor with it)",
+)
+def test_the_avx2_build_gives_the_bits_of_the_baseline_build(tmp_path):
+    """A batch of six panda runs (the continuous compiled loop: one lane call of four
+    and two runs alone per stage) in a process on each build: the same bits, so a
+    sweep's table does not depend on the processor it ran on."""
+    runs = {}
+    for name, env in (("avx2", {}), ("baseline", {"ARSMC_NATIVE": "baseline"})):
+        out = tmp_path / f"{name}.npz"
+        subprocess.run(
+            [sys.executable, "-W", "ignore", "-c", _A_BATCH, str(out)],
+            env={**os.environ, **env},
+            check=True,
+            timeout=300,
+        )
+        runs[name] = np.load(out)
+        assert str(runs[name]["build"]) == name
+    for key in ("q", "tau", "S"):
+        assert np.isfinite(runs["avx2"][key]).all()
+        np.testing.assert_array_equal(runs["avx2"][key], runs["baseline"][key], err_msg=key)
