@@ -13,6 +13,9 @@ Per joint (lists, in joint order):
 
 And ``theta_hat_final`` against ``theta_true`` (the URDF's parameters in the
 controller's basis) where the controller adapts θ̂.
+
+The samples where t or e is not finite (a diverged run's end) are left out; a peak
+(max |·|) is taken over the values that are not NaN, and is NaN where there are none.
 """
 
 from __future__ import annotations
@@ -97,8 +100,6 @@ def compute_metrics(
     theta_true: np.ndarray | None = None,
 ) -> dict[str, Any]:
     """Metrics of one run (see the module docstring).
-
-    Samples where t or e is not finite (a diverged run's end) are left out.
 
     Args:
         t: Times (N,) [s]. error: e = q - q_d (N, nv) [rad]. tau: torques (N, nv) [N m].

@@ -186,6 +186,7 @@ def test_the_avx2_build_gives_the_bits_of_the_baseline_build(tmp_path):
         subprocess.run(
             [sys.executable, "-W", "ignore", "-c", _A_BATCH, str(out)],
             env={**os.environ, **env},
+            cwd=tmp_path,  # not the source tree: the installed package, with its builds
             check=True,
             timeout=300,
         )
