@@ -176,7 +176,15 @@ def test_decisions_md_has_thirteen_sections_each_with_paper_decision_and_numbers
 
 
 def _repository_text_files() -> list[Path]:
-    skip = {".git", ".venv", "__pycache__", ".ruff_cache", ".mypy_cache", ".pytest_cache"}
+    skip = {
+        ".git",
+        ".venv",
+        "__pycache__",
+        ".ruff_cache",
+        ".mypy_cache",
+        ".pytest_cache",
+        ".hypothesis",
+    }
     files = []
     for path in ROOT.rglob("*"):
         parts = set(path.relative_to(ROOT).parts)
