@@ -375,7 +375,8 @@ def _check_oracle(controller: Controller, plant: PlantConfig) -> None:
 def to_result(experiment: Experiment, trajectory: Trajectory, run: int = 0) -> SimulationResult:
     """The :class:`SimulationResult` of run ``run`` of a batch, with its metrics."""
     robot, tr = experiment.robot, trajectory
-    coords = _coordinates(robot, tr, run)
+    q = tr.q[run]
+    coords = _coordinates(robot, q, tr.reference[:, 0])  # q itself where nq = nv
     z = tr.z[run]
     parts = experiment.controller.parts(z)
     theta_hat = parts.get("theta_hat", np.zeros((len(tr.t), 0)))
@@ -383,7 +384,7 @@ def to_result(experiment: Experiment, trajectory: Trajectory, run: int = 0) -> S
     diverged = metrics["status"] == "diverged"
     result = SimulationResult(
         t=tr.t,
-        q=tr.q[run],
+        q=q,
         dq=tr.dq[run],
         ddq=tr.ddq[run],
         tau=tr.tau[run],
@@ -417,15 +418,15 @@ def run_metrics(experiment: Experiment, trajectory: Trajectory, run: int = 0) ->
     without building (and checking) its result: a sweep keeps only these, and the
     result's arrays and checks cost as much as the metrics themselves."""
     tr = trajectory
-    coords = _coordinates(experiment.robot, tr, run)
+    coords = _coordinates(experiment.robot, tr.q[run], tr.reference[:, 0])
     theta_hat = experiment.controller.parts(tr.z[run]).get("theta_hat")
     return _metrics(experiment, tr, run, coords, theta_hat)
 
 
-def _coordinates(robot: Robot, tr: Trajectory, run: int) -> np.ndarray:
-    """Run ``run``'s joint coordinates (its q where they are the same), each row the one
-    nearest its reference (a continuous joint's angle a turn away is the same angle)."""
-    q = tr.q[run]
+def _coordinates(robot: Robot, q: np.ndarray, q_d: np.ndarray) -> np.ndarray:
+    """The joint coordinates of configurations ``q`` (``q`` itself where they are the
+    same), each row the one nearest its reference row of ``q_d`` (a continuous joint's
+    angle a turn away is the same angle)."""
     if robot.nq == robot.nv:
         return q
     return np.array(
@@ -433,7 +434,7 @@ def _coordinates(robot: Robot, tr: Trajectory, run: int) -> np.ndarray:
             robot.coordinates_near(row, row_d)
             if np.all(np.isfinite(row))
             else np.full(robot.nv, np.nan)
-            for row, row_d in zip(q, tr.reference[:, 0], strict=True)
+            for row, row_d in zip(q, q_d, strict=True)
         ]
     )
 
