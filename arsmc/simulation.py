@@ -446,6 +446,7 @@ def _metrics(
     coords: np.ndarray,
     theta_hat: np.ndarray | None,
 ) -> dict[str, Any]:
+    """What :func:`to_result` and :func:`run_metrics` give as a run's metrics."""
     robot, info = experiment.robot, experiment.info
     metrics = compute_metrics(
         tr.t,
