@@ -461,7 +461,8 @@ _FILE_SUFFIXES = (".csv", ".py", ".txt", ".json", ".urdf", ".xml")
 
 
 def resolve_paths(cls: type[Config], table: dict[str, Any], folder: Path) -> dict[str, Any]:
-    """``table`` with the relative paths of ``cls``'s ``path`` keys joined to ``folder``.
+    """``table`` with the relative paths of ``cls``'s ``path`` keys joined to ``folder``,
+    and ``~`` expanded to the home folder.
 
     A value ``file.py:name`` has its file part joined; a bare name (a module, a registry
     name) is left alone.
@@ -475,11 +476,10 @@ def resolve_paths(cls: type[Config], table: dict[str, Any], folder: Path) -> dic
         if sep and len(file) == 1:  # a Windows drive letter, not a file:name split
             file, rest, sep = value, "", ""
         if file.endswith(".py") or not sep:
-            candidate = Path(file)
             if not sep and not (file.endswith(_FILE_SUFFIXES) or "/" in file):
                 continue
-            if not candidate.is_absolute():
-                file = str(folder / candidate)
+            candidate = Path(file).expanduser()  # ~/arm.urdf: the home folder's
+            file = str(candidate if candidate.is_absolute() else folder / candidate)
             out[name] = file + (sep + rest if sep else "")
     return out
 

@@ -41,6 +41,21 @@ def test_relative_paths_in_a_scenario_are_the_files_beside_it(tmp_path, monkeypa
     assert simulate(scenario).status == "ok"
 
 
+def test_a_file_under_the_home_folder_is_the_home_folders(tmp_path, monkeypatch):
+    """~ in a file key, in a scenario file or with --set, is the home folder (it used to be
+    joined to the scenario's folder as a folder named '~')."""
+    home = tmp_path / "home"
+    path = _arm(home / "arms")
+    monkeypatch.setenv("HOME", str(home))
+    scenario = tmp_path / "run.toml"
+    scenario.write_text('[robot]\nsource = "~/arms/arm.urdf"\n[simulator]\nduration = 0.01\n')
+    assert load_scenario(scenario)["robot"]["source"] == str(path)
+    given = load_scenario(None, ["robot.source=~/arms/arm.urdf", "controller.theta0=~/id.json"])
+    assert given["robot"]["source"] == str(path)
+    assert given["controller"]["theta0"] == str(home / "id.json")
+    assert simulate(scenario).status == "ok"
+
+
 def test_files_given_with_set_are_the_current_folders_and_saved_absolute(
     tmp_path, monkeypatch, capsys
 ):
