@@ -33,6 +33,13 @@ observer, saturation, continuous joints, Euler) runs the Python path of
 ``ARSMC_COMPILED=0``. Sampled mode has its own compiled loop,
 :mod:`arsmc.sampled_loop`, on the same :func:`_regress` and :func:`_command`.
 
+Inlined: :func:`_law`, :func:`_regress` and :func:`_command` are inlined into their
+callers at Numba's level (``inline="always"``), not called: as functions of their own
+they cost a run alone about an eighth of its time (the paper run, 20 s, 0.25-0.26 s
+against 0.21-0.23 s inlined; computed torque on panda, 10 s, 0.17 against 0.16 s), and
+the first compile takes no longer. :func:`_stage`, called four times per step, is not:
+inlining it too gained nothing measurable.
+
 Between chunks (``progress.every`` steps, else about a hundredth of the run) it fills
 the reference and disturbance tables of the next chunk, marks diverged runs and calls
 ``progress(step, steps)``: the live viewer's callback sees the samples so far.
@@ -128,7 +135,7 @@ def _triples(triple, arms, q, v_plus, v_minus, a, raw):  # pragma: no cover
         )
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")  # see the module doc, "Inlined"
 def _law(index, Y, z, dz, at, e, S, ddq_r, target, gains, rates, w):  # pragma: no cover
     if index == 0:
         arsmc_law(Y, z, dz, at, e, S, ddq_r, target, gains, rates, w)
@@ -138,7 +145,7 @@ def _law(index, Y, z, dz, at, e, S, ddq_r, target, gains, rates, w):  # pragma: 
         slotine_li_law(Y, z, dz, at, e, S, ddq_r, target, gains, rates, w)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")  # see the module doc, "Inlined"
 def _regress(q, dq, z, ref, control):  # pragma: no cover
     """A regressor law's first half at (q, dq, z): the sliding surface (S and its rows in
     ``control``'s buffers), the polarization triple by Pinocchio's C calls, Y by
@@ -169,7 +176,7 @@ def _regress(q, dq, z, ref, control):  # pragma: no cover
     combine(raw, dq, spec, options, transform, selected, Y)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")  # see the module doc, "Inlined"
 def _command(q, dq, z, dz, ref, target, control):  # pragma: no cover
     """The law's torque w (``control[16]``) and dz: the regressor law's own kernel on the
     Y of :func:`_regress` (``target``: what sign(E) compares F_est with), or the PD
