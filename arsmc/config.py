@@ -465,11 +465,14 @@ def resolve_paths(cls: type[Config], table: dict[str, Any], folder: Path) -> dic
     and ``~`` expanded to the home folder.
 
     A value ``file.py:name`` has its file part joined; a bare name (a module, a registry
-    name) is left alone.
+    name) is left alone; a list holds folders, each joined.
     """
     out = dict(table)
     for name, key in cls.options().items():
         value = out.get(name)
+        if key.path and isinstance(value, (list, tuple)):  # folders (robot.package_dirs)
+            out[name] = [_joined(str(v), folder) if isinstance(v, str) else v for v in value]
+            continue
         if not key.path or not isinstance(value, str):
             continue
         file, sep, rest = value.partition(":")
@@ -478,10 +481,14 @@ def resolve_paths(cls: type[Config], table: dict[str, Any], folder: Path) -> dic
         if file.endswith(".py") or not sep:
             if not sep and not (file.endswith(_FILE_SUFFIXES) or "/" in file):
                 continue
-            candidate = Path(file).expanduser()  # ~/arm.urdf: the home folder's
-            file = str(candidate if candidate.is_absolute() else folder / candidate)
-            out[name] = file + (sep + rest if sep else "")
+            out[name] = _joined(file, folder) + (sep + rest if sep else "")
     return out
+
+
+def _joined(path: str, folder: Path) -> str:
+    """``path`` joined to ``folder`` if it is relative; ``~`` is the home folder."""
+    candidate = Path(path).expanduser()
+    return str(candidate if candidate.is_absolute() else folder / candidate)
 
 
 def _cell(value: Any) -> str:

@@ -403,8 +403,8 @@ def load_scenario(
 
 
 def relative_to(data: dict[str, Any], folder: Path) -> dict[str, Any]:
-    """``data`` with the relative paths of its file keys (``robot.source``,
-    ``reference.file``, ``plant.disturbance_function``'s ``file.py``, an
+    """``data`` with the relative paths of its file keys (``robot.source``, the folders of
+    ``robot.package_dirs``, ``reference.file``, ``plant.disturbance_function``'s ``file.py``, an
     identification.json as ``controller.theta0``) joined to ``folder``, the scenario
     file's (or the study file's): a scenario means the same files from whatever folder it
     is run."""

@@ -79,6 +79,7 @@ class RobotConfig(Config):
         LIST,
         lambda key, value, context: tuple(str(v) for v in value),
         default=(),
+        path=True,
     )
 
     @classmethod

@@ -56,6 +56,20 @@ def test_a_file_under_the_home_folder_is_the_home_folders(tmp_path, monkeypatch)
     assert simulate(scenario).status == "ok"
 
 
+def test_package_folders_are_the_scenarios_like_its_files(tmp_path, monkeypatch):
+    """robot.package_dirs, folders for package:// meshes, are joined to the scenario's
+    folder (with --set, the current one) as its file keys are; ~ is the home folder."""
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    scenario = tmp_path / "scenarios" / "run.toml"
+    scenario.parent.mkdir()
+    scenario.write_text('[robot]\nsource = "panda"\npackage_dirs = ["meshes", "~/m", "/abs"]\n')
+    monkeypatch.chdir(tmp_path)
+    given = load_scenario(scenario)["robot"]["package_dirs"]
+    assert given == [str(scenario.parent / "meshes"), str(tmp_path / "home" / "m"), "/abs"]
+    given = load_scenario(None, ['robot.package_dirs=["here"]'])["robot"]["package_dirs"]
+    assert given == [str(tmp_path / "here")]
+
+
 def test_files_given_with_set_are_the_current_folders_and_saved_absolute(
     tmp_path, monkeypatch, capsys
 ):
