@@ -133,14 +133,14 @@ def builds() -> list[tuple[str, Path]]:
 @lru_cache(maxsize=1)
 def _load() -> ctypes.CDLL | None:
     for name, path in builds():
-        lib = open_build(path)
+        lib = _open(path)
         if lib is not None:
             lib.build = name  # type: ignore[attr-defined]  # our name for it
             return lib
     return None
 
 
-def open_build(path: Path) -> ctypes.CDLL | None:
+def _open(path: Path) -> ctypes.CDLL | None:
     """The build of the extension at ``path``, its functions declared; None (with a
     warning) if it does not load or is a build of another version."""
     try:

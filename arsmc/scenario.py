@@ -404,10 +404,10 @@ def load_scenario(
 
 def relative_to(data: dict[str, Any], folder: Path) -> dict[str, Any]:
     """``data`` with the relative paths of its file keys (``robot.source``, the folders of
-    ``robot.package_dirs``, ``reference.file``, ``plant.disturbance_function``'s ``file.py``, an
-    identification.json as ``controller.theta0``) joined to ``folder``, the scenario
-    file's (or the study file's): a scenario means the same files from whatever folder it
-    is run."""
+    ``robot.package_dirs``, ``reference.file``, ``plant.disturbance_function``'s
+    ``file.py``, an identification.json as ``controller.theta0``) joined to ``folder``, the
+    scenario file's (or the study file's): a scenario means the same files from whatever
+    folder it is run."""
     from .config import resolve_paths
 
     out = dict(data)
@@ -476,10 +476,11 @@ def apply_overrides(
     """Apply ``--set SECTION.KEY=VALUE`` overrides (checked like file keys);
     ``--set plant.payload.mass=2`` sets one key of a sub-table.
 
-    A file key given here (``robot.source``, ``reference.file``, a ``file.py`` law or
-    disturbance, ``controller.theta0``) is relative to the current folder: it is joined
-    to it, so that the scenario, and a result's copy of it, name the same file from any
-    folder (a scenario file's are joined to its folder, :func:`relative_to`).
+    A file key given here (``robot.source``, ``robot.package_dirs``, ``reference.file``, a
+    ``file.py`` law or disturbance, ``controller.theta0``) is relative to the current
+    folder: it is joined to it, so that the scenario, and a result's copy of it, name the
+    same file from any folder (a scenario file's are joined to its folder,
+    :func:`relative_to`).
     """
     data = copy.deepcopy(data)
     for text in overrides:
