@@ -3,6 +3,17 @@
 Their model is handed to them (``nominal``): a Pinocchio model whose parameters are
 the experimenter's estimate, e.g. the URDF's scaled by a model-error factor. They
 never see the plant's own model.
+
+Integral action. Both baselines take ``Ki`` (default 0: no integral, no state), the
+standard fair form under a constant disturbance: with K_i > 0 the law integrates
+e = q - q_d into its state (``integral``) and adds -K_i ∫e beside -K_p e, so a
+constant disturbance leaves no steady error (without it PD plus gravity keeps
+e = -f/K_p, computed torque e = -(M̂⁻¹f)/K_p). Anti-windup is conditional
+integration (clamping): where the drives clip (``plant.saturation``), joint j's
+integral stops while the law's torque w_j is beyond its effort limit and e_j would
+push it further out (w_j e_j < 0, since -K_i ∫e enters u_j with a positive factor,
+M̂_jj for computed torque); it resumes as soon as the command comes back inside or
+the error turns. Where the drives do not clip the integral runs free.
 """
 
 from __future__ import annotations
@@ -15,7 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..core.config import JOINTS, NUMBER, LawConfig, joints, number, option
-from .base import Controller
+from .base import Controller, StateLayout
 from .gains import computed_torque_gains, estimate_factors, pd_gravity_gains
 
 if TYPE_CHECKING:
@@ -49,18 +60,38 @@ def scaled_model(model: pin.Model, factor: float, friction: float | None = None)
 
 
 @numba.njit(cache=True)
-def _pd(x, dq, ref, gains, out):  # pragma: no cover
-    """out[0] = ddq_d - K_d de - K_p e (computed torque), out[1] = -K_p e - K_d de (PD);
-    out[2] = F̂_v dq. ``gains`` rows: K_p, K_d, F̂_v."""
+def _pd(x, dq, z, ref, gains, out):  # pragma: no cover
+    """out[0] = ddq_d - K_d de - K_p e - K_i ∫e (computed torque), out[1] = -K_p e -
+    K_d de - K_i ∫e (PD); out[2] = F̂_v dq. ``gains`` rows: K_p, K_d, F̂_v, K_i, the
+    clip limit; z (B, nv) holds ∫e, or (B, 0) for a law without integral action."""
     B, n = dq.shape
+    integral = z.shape[1] > 0
     for b in range(B):
         for j in range(n):
             e = x[b, j] - ref[0, j]
             de = dq[b, j] - ref[1, j]
             feedback = -gains[0, j] * e - gains[1, j] * de
+            if integral:
+                feedback -= gains[3, j] * z[b, j]
             out[0, b, j] = ref[2, j] + feedback
             out[1, b, j] = feedback
             out[2, b, j] = gains[2, j] * dq[b, j]
+
+
+@numba.njit(cache=True)
+def _integral_rate(x, ref, w, gains, dz):  # pragma: no cover
+    """d∫e/dt = e into dz (B, nv), held at 0 on a joint whose torque w is beyond the
+    clip limit (``gains`` row 4, inf where the drives do not clip) while e pushes it
+    further out: conditional integration (module doc). Nothing for dz of width 0."""
+    B, n = dz.shape
+    for b in range(B):
+        for j in range(n):
+            e = x[b, j] - ref[0, j]
+            limit = gains[4, j]
+            if (w[b, j] > limit and e < 0.0) or (w[b, j] < -limit and e > 0.0):
+                dz[b, j] = 0.0
+            else:
+                dz[b, j] = e
 
 
 _MODEL_ERROR = option(
@@ -75,6 +106,8 @@ class ComputedTorqueConfig(LawConfig):
     Attributes:
         Kp: Stiffness of the commanded error dynamics [1/s²].
         Kd: Damping of the commanded error dynamics [1/s].
+        Ki: Integral gain of the commanded error dynamics [1/s³]; 0 (the default)
+            is the law without integral action (module doc: the anti-windup).
         model_error: Factor f on the inertias of the controller's model; its friction is
             the URDF's × min(f, 1/f), never over-estimated [-].
     """
@@ -83,11 +116,14 @@ class ComputedTorqueConfig(LawConfig):
 
     Kp: np.ndarray = option("stiffness per joint [1/s^2]", JOINTS, joints("positive"))
     Kd: np.ndarray = option("damping per joint [1/s]", JOINTS, joints("non-negative"))
+    Ki: np.ndarray = option(
+        "integral gain per joint [1/s^3] (0: no integral action)", JOINTS, joints("non-negative")
+    )
     model_error: float = _MODEL_ERROR
 
     @classmethod
     def defaults(cls, robot: Any) -> dict[str, Any]:
-        return {**computed_torque_gains(robot), "model_error": 1.2}
+        return {**computed_torque_gains(robot), "Ki": 0.0, "model_error": 1.2}
 
 
 @dataclass(frozen=True, eq=False)
@@ -97,6 +133,8 @@ class PdGravityConfig(LawConfig):
     Attributes:
         Kp: Proportional gain per joint [N m/rad].
         Kd: Derivative gain per joint [N m s/rad].
+        Ki: Integral gain per joint [N m/(rad s)]; 0 (the default) is the law without
+            integral action (module doc: the anti-windup).
         model_error: Factor f on the inertias of the controller's model; its friction is
             the URDF's × min(f, 1/f), never over-estimated [-].
     """
@@ -105,11 +143,16 @@ class PdGravityConfig(LawConfig):
 
     Kp: np.ndarray = option("proportional gain per joint [N m/rad]", JOINTS, joints("positive"))
     Kd: np.ndarray = option("derivative gain per joint [N m s/rad]", JOINTS, joints("non-negative"))
+    Ki: np.ndarray = option(
+        "integral gain per joint [N m/(rad s)] (0: no integral action)",
+        JOINTS,
+        joints("non-negative"),
+    )
     model_error: float = _MODEL_ERROR
 
     @classmethod
     def defaults(cls, robot: Any) -> dict[str, Any]:
-        return {**pd_gravity_gains(robot), "model_error": 1.2}
+        return {**pd_gravity_gains(robot), "Ki": 0.0, "model_error": 1.2}
 
 
 @dataclass(frozen=True, eq=False)
@@ -122,7 +165,7 @@ class PassiveConfig(LawConfig):
 class _ModelBased(Controller):
     """The experimenter hands these laws a model: the URDF's scaled by ``model_error``."""
 
-    _gains: np.ndarray  # rows K_p, K_d, F̂_v of the subclass
+    _gains: np.ndarray  # rows K_p, K_d, F̂_v, K_i, clip limit (the subclass sets F̂_v)
     config: ComputedTorqueConfig | PdGravityConfig
 
     def __init__(self, robot, config=None, *, batch: int = 1) -> None:
@@ -134,16 +177,28 @@ class _ModelBased(Controller):
         self.nominal = nominal
         self.data = nominal.createData()
         self.damping = np.asarray(nominal.damping, dtype=float).copy()
+        self.Kp, self.Kd = config.Kp, config.Kd
+        self.Ki = np.zeros(robot.nv) if config.Ki is None else np.asarray(config.Ki, float)
+        if np.any(self.Ki > 0.0):
+            self.layout = StateLayout((("integral", self.nv),))
+        self._gains = np.stack(
+            [self.Kp, self.Kd, np.zeros(robot.nv), self.Ki, np.full(robot.nv, np.inf)]
+        )
+
+    def clip_at(self, limit: FloatArray) -> None:
+        """The drives clip the torque at ``limit`` (nv,) [N m]: the integral's
+        anti-windup acts there (module doc). Called before the first ``bind``."""
+        self._gains[4] = np.asarray(limit, dtype=float)
 
     def initial_state(self, q0: FloatArray, dq0: FloatArray) -> FloatArray:
-        return np.zeros((self.batch, 0))
+        return np.zeros((self.batch, self.state_size))
 
     def _bind_rows(self, io, model_term):
         """``step``: the PD terms in one compiled call, then per run w = model_term(q_b,
         dq_b, terms_b) + the law's row (``self._row``: 0 commanded acceleration, 1 PD
-        torque) of the model's viscous torque."""
+        torque) of the model's viscous torque, then the integral's rate from w."""
         terms = np.zeros((3, self.batch, self.nv))
-        gains, x, dq = self._gains, io.x, io.dq
+        gains, x, dq, z, w, dz = self._gains, io.x, io.dq, io.z, io.w, io.dz
         rows = [
             (io.q[b], dq[b], io.w[b], terms[0, b], terms[1, b], terms[2, b])
             for b in range(self.batch)
@@ -151,15 +206,17 @@ class _ModelBased(Controller):
         add = np.add
 
         def step(t, reference):
-            _pd(x, dq, reference, gains, terms)
+            _pd(x, dq, z, reference, gains, terms)
             for q_b, dq_b, w_b, acceleration, feedback, viscous in rows:
                 add(model_term(q_b, dq_b, acceleration, feedback), viscous, out=w_b)
+            _integral_rate(x, reference, w, gains, dz)
 
         return step
 
 
 class ComputedTorqueController(_ModelBased):
-    """u = M̂(q)(ddq_d - K_d de - K_p e) + Ĉ(q, dq) dq + ĝ(q) + F̂_v dq (``computed-torque``).
+    """u = M̂(q)(ddq_d - K_d de - K_p e - K_i ∫e) + Ĉ(q, dq) dq + ĝ(q) + F̂_v dq
+    (``computed-torque``; K_i = 0 by default).
 
     Args:
         robot: The arm; the controller's model is its URDF's × ``config.model_error``.
@@ -174,9 +231,7 @@ class ComputedTorqueController(_ModelBased):
         self, robot: Robot, config: ComputedTorqueConfig | None = None, *, batch: int = 1
     ) -> None:
         super().__init__(robot, config, batch=batch)
-        self.Kp = self.config.Kp
-        self.Kd = self.config.Kd
-        self._gains = np.stack([self.Kp, self.Kd, self.damping])
+        self._gains[2] = self.damping
 
     def bind(self, io: ControlIO):
         nominal, data, rnea = self.nominal, self.data, pin.rnea
@@ -188,7 +243,8 @@ class ComputedTorqueController(_ModelBased):
 
 
 class PdGravityController(_ModelBased):
-    """u = -K_p e - K_d de + ĝ(q) (``pd-gravity``); see :class:`PdGravityConfig`."""
+    """u = -K_p e - K_d de - K_i ∫e + ĝ(q) (``pd-gravity``; K_i = 0 by default); see
+    :class:`PdGravityConfig`."""
 
     name: ClassVar[str] = "pd-gravity"
     Config: ClassVar[type[PdGravityConfig]] = PdGravityConfig
@@ -197,9 +253,6 @@ class PdGravityController(_ModelBased):
         self, robot: Robot, config: PdGravityConfig | None = None, *, batch: int = 1
     ) -> None:
         super().__init__(robot, config, batch=batch)
-        self.Kp = self.config.Kp
-        self.Kd = self.config.Kd
-        self._gains = np.stack([self.Kp, self.Kd, np.zeros(robot.nv)])
 
     def bind(self, io: ControlIO):
         nominal, data, gravity, add = self.nominal, self.data, pin.computeGeneralizedGravity, np.add

@@ -127,4 +127,7 @@ def make_controller(
         controller = law(robot, scenario.controller, batch=batch, theta0=start)
     if getattr(scenario.controller, "physical", False):
         controller.keep_physical()  # adds the witness φ to the state before z(0) is made
+    clip_at = getattr(controller, "clip_at", None)
+    if clip_at is not None and scenario.plant.saturation:  # the integral's anti-windup
+        clip_at(robot.effort_limit)
     return controller

@@ -182,6 +182,9 @@ def _gains_used(controller, law_config) -> dict[str, Any]:
             value = getattr(controller, key, None)
         if value is not None and not isinstance(value, str):
             gains[key] = np.asarray(value, dtype=float).tolist()
+    Ki = getattr(law_config, "Ki", None)  # the baselines' integral action, when it acts
+    if Ki is not None and np.any(np.asarray(Ki) > 0):
+        gains["Ki"] = np.asarray(Ki, dtype=float).tolist()
     return gains
 
 

@@ -63,6 +63,7 @@ from ..control.model_based import (
     ComputedTorqueController,
     PassiveController,
     PdGravityController,
+    _integral_rate,
     _pd,
 )
 from ..control.sliding import sliding_kernel
@@ -185,7 +186,8 @@ def _regress(q, dq, z, ref, control):  # pragma: no cover
 def _command(q, dq, z, dz, ref, target, control):  # pragma: no cover
     """The law's torque w (``control[16]``) and dz: the regressor law's own kernel on the
     Y of :func:`_regress` (``target``: what sign(E) compares F_est with), or the PD
-    kernel and Pinocchio's RNEA for the model-based laws, or zero."""
+    kernel and Pinocchio's RNEA for the model-based laws (and their integral's rate), or
+    zero."""
     kind, law, surface, S = control[0], control[1], control[3], control[4]
     Y, at, gains, rates, w = control[12], control[13], control[14], control[15], control[16]
     rnea, nominal, pd_gains = control[17], control[18], control[19]
@@ -196,7 +198,7 @@ def _command(q, dq, z, dz, ref, target, control):  # pragma: no cover
     elif kind == _PASSIVE:
         w[:] = 0.0
     else:
-        _pd(q, dq, ref, pd_gains, terms)
+        _pd(q, dq, z, ref, pd_gains, terms)
         for b in range(B):
             if kind == _COMPUTED_TORQUE:
                 _call5(
@@ -222,6 +224,7 @@ def _command(q, dq, z, dz, ref, target, control):  # pragma: no cover
                 )
                 for j in range(nv):
                     w[b, j] += terms[1, b, j]
+        _integral_rate(q, ref, w, pd_gains, dz)
 
 
 @numba.njit(cache=True)
@@ -406,7 +409,7 @@ def control_pack(controller: Controller, polarized: bool = False) -> tuple | Non
     surface_gains, surface, raw, spec = dummy2, np.zeros((5, B, nv)), np.zeros((B, 3, 1, 1)), None
     options, transform, selected, Y = np.zeros(2), dummy2, dummy3, np.zeros((B, nv, 1))
     at, gains, rates = np.zeros(3, dtype=np.int64), dummy2, np.zeros(1)
-    nominal, pd_gains, terms = 0, np.zeros((3, nv)), np.zeros((3, B, nv))
+    nominal, pd_gains, terms = 0, np.zeros((5, nv)), np.zeros((3, B, nv))
     law, regress, lanes = 0, calls["triple"], 0
     if isinstance(controller, (ArsmcController, ComparedController, SlotineLiController)):
         index = _law_index(controller)
