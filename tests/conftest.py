@@ -318,6 +318,13 @@ SLOW: dict[str, str | dict[str, tuple[str, ...]]] = {
             "test_markdown_numbers_are_the_metrics",
         ),
     },
+    "test_tuning": {
+        "tuned and matched comparisons of every law on the paper's arm and panda (27 runs)": (
+            "test_no_law_is_tuned_above_its_matched_error",
+            "test_every_law_gets_the_same_budget_of_trials",
+            "test_tuning_computed_torque_with_integral_action_beats_its_matched_gains_on_panda",
+        ),
+    },
     "test_reproduce": {
         "arsmc reproduce --quick end to end (one module fixture)": (
             "test_reproduce_writes_the_report_and_its_figures",

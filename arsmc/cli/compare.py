@@ -6,7 +6,14 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from .common import add_common_options, output_folder, progress_bar, staged_output, write_text
+from .common import (
+    add_common_options,
+    at_least,
+    output_folder,
+    progress_bar,
+    staged_output,
+    write_text,
+)
 
 if TYPE_CHECKING:
     from ..study.compare import Comparison
@@ -33,10 +40,45 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--gains",
-        choices=("matched", "defaults"),
+        choices=("matched", "defaults", "tuned"),
         default="matched",
         help="matched: the same error dynamics for every law (default); defaults: each "
-        "law's own default gains",
+        "law's own default gains; tuned: each law's best of --budget trials of the same "
+        "search on the scenario",
+    )
+    parser.add_argument(
+        "--budget",
+        type=at_least(1),
+        default=20,
+        metavar="N",
+        help="trials per law of --gains tuned, the matched one included (default 20)",
+    )
+    parser.add_argument(
+        "--seed",
+        type=at_least(0),
+        default=0,
+        metavar="S",
+        help="seed of the --gains tuned search (default 0)",
+    )
+    parser.add_argument(
+        "--executor",
+        choices=("local", "dask", "inline"),
+        default="local",
+        help="where --gains tuned runs its trials: local processes (default), a Dask "
+        "cluster, or this process",
+    )
+    parser.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="address of a running Dask scheduler (with --executor dask)",
+    )
+    parser.add_argument(
+        "--workers",
+        type=at_least(1),
+        default=None,
+        metavar="N",
+        help="worker processes of the search (local, Dask LocalCluster); default: all cores",
     )
     parser.add_argument(
         "--omega-n",
@@ -136,6 +178,10 @@ def run(args: argparse.Namespace) -> int:
     controllers = args.controllers
     if controllers is None and len(scenarios) <= 1:
         controllers = "arsmc,compared"
+    if args.gains == "tuned":
+        from ..study.sweep.executors import check_executor
+
+        check_executor(args.executor, args.scheduler, args.workers)  # before anything runs
     plan = plan_comparison(
         scenarios or [None],
         controllers,
@@ -143,14 +189,23 @@ def run(args: argparse.Namespace) -> int:
         gains=args.gains,
         omega_n=args.omega_n,
         damping=args.damping,
+        budget=args.budget,
+        seed=args.seed,
+        executor=args.executor,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=None if args.quiet else print,
     )
     out = output_folder(args.out or _default_out(scenarios, args.overrides))
     rule = _rule(plan, args)
     if not args.quiet:
-        print(rule)
+        for line in _meaning(plan, args):
+            print(line)
         for run_ in plan:
             if run_.gains:
                 print(f"{run_.label}: {_gain_text(run_.gains)}")
+            if run_.tuning is not None:
+                print(f"{run_.label}: {_tuning_text(run_.tuning)}")
             if run_.note:
                 print(run_.note)
     with staged_output(out, OUTPUTS) as stage:  # out is replaced whole, or left as it was
@@ -168,7 +223,9 @@ def run(args: argparse.Namespace) -> int:
         written.append(
             write_text(
                 stage / "metrics.md",
-                _markdown(comparison, table.to_markdown(), rule, args.overrides),
+                _markdown(
+                    comparison, table.to_markdown(), rule, args.overrides, _meaning(plan, args)
+                ),
             )
         )
     if not args.quiet:
@@ -179,7 +236,31 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _meaning(plan, args) -> list[str]:
+    """The report's lines on what the gains mean: the rule, what the mode's matching
+    means, what a sampled verdict rests on (when a run is sampled)."""
+    from ..study.compare import GAIN_MEANINGS, SAMPLED_VERDICT
+
+    lines = [_rule(plan, args)]
+    lines.append("gains " + GAIN_MEANINGS[args.gains].format(budget=args.budget, seed=args.seed))
+    if any(r.scenario.get("simulator", {}).get("mode") == "sampled" for r in plan):
+        lines.append(SAMPLED_VERDICT[0].upper() + SAMPLED_VERDICT[1:])
+    return lines
+
+
+def _tuning_text(tuning) -> str:
+    matched = tuning.matched_cost
+    return (
+        f"tuned cost {tuning.cost:.4g} rad (matched {matched:.4g} rad), "
+        f"{tuning.used} of {tuning.budget} trials, {tuning.used - tuning.feasible} infeasible"
+    )
+
+
 def _rule(plan, args) -> str:
+    if args.gains == "tuned":
+        from ..study.compare import gain_rule
+
+        return "gains tuned from the matched ones: " + gain_rule(args.omega_n, args.damping)
     if args.gains == "defaults":
         return "gains: each law's own defaults (--gains defaults), and what the scenario sets"
     if not any(run_.gains for run_ in plan):
@@ -196,11 +277,15 @@ def _gain_text(gains: dict[str, list[float]]) -> str:
 
 
 def _markdown(
-    comparison: Comparison, table: str, rule: str = "", overrides: list[str] | None = None
+    comparison: Comparison,
+    table: str,
+    rule: str = "",
+    overrides: list[str] | None = None,
+    meaning: list[str] | None = None,
 ) -> str:
     lines = ["# Comparison", ""]
-    if rule:
-        lines += [rule[0].upper() + rule[1:] + ".", ""]
+    for line in meaning or ([rule] if rule else []):
+        lines += [line[0].upper() + line[1:] + ".", ""]
     if overrides:
         lines += ["Every run with " + ", ".join(f"`--set {o}`" for o in overrides) + ".", ""]
     lines += [
@@ -210,8 +295,26 @@ def _markdown(
     for run in comparison.runs:
         simulator = run.scenario["simulator"]
         step = f"dt = {simulator['dt']:g} s" + (f" ({run.note})" if run.note else "")
+        matched = run.gains if run.tuning is None else run.tuning.trials[0].gains
         lines.append(
             f"| {run.label} | {run.controller} | {_what(run)} | {step} "
-            f"| {_gain_text(run.gains) or '-'} |"
+            f"| {_gain_text(matched) or '-'} |"
         )
+    tuned = [(run, run.tuning) for run in comparison.runs if run.tuning is not None]
+    if tuned:
+        lines += [
+            "",
+            "Tuning: cost = the worst joint's tail max |e| [rad] (inf: infeasible).",
+            "",
+            "| run | tuned cost [rad] | matched cost [rad] | trials used / budget "
+            "| infeasible | torque limit [N m] | tuned gains |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for run, t in tuned:
+            infeasible = t.used - t.feasible
+            limit = ", ".join(f"{x:.4g}" for x in t.torque_limit)
+            lines.append(
+                f"| {run.label} | {t.cost:.4g} | {t.matched_cost:.4g} | {t.used} / {t.budget} "
+                f"| {infeasible} | {limit} | {_gain_text(t.gains)} |"
+            )
     return "\n".join(lines) + "\n\nMetrics, one row per joint:\n\n" + table

@@ -14,7 +14,13 @@ Gains. By default (``gains = "matched"``) every law's feedback gains that the sc
 file and the overrides do not set are matched to the same closed-loop error dynamics
 (:mod:`arsmc.study.matching`: the same ω_n and damping, integral action where the law has
 it); :attr:`PlannedRun.gains` lists what was set. ``gains = "defaults"`` keeps each
-law's own defaults. The paper's case (a), run when no file is given, counts as set.
+law's own defaults. ``gains = "tuned"`` starts from the matched gains and searches every
+law's open feedback gains (and the baselines' integral gain ``Ki``) on the scenario
+itself, with the same procedure and the same budget of trials for every law
+(:mod:`arsmc.study.tuning`); :attr:`PlannedRun.tuning` holds the search. The paper's
+case (a), run when no file is given, counts as set. :data:`GAIN_MEANINGS` says in one
+line what each mode's gains mean, :data:`SAMPLED_VERDICT` what a sampled run's verdict
+rests on.
 """
 
 from __future__ import annotations
@@ -25,7 +31,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -47,6 +53,7 @@ from ..run.simulation import build, simulate
 from ..run.step_size import choose_step, velocity_rate
 from ..sim.settings import SimulatorSettings
 from .matching import MATCHED_KEYS, RULE, matched_gains, reference_inertia
+from .tuning import INTEGRAL_KEYS, Problem, Tuning, tune
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -54,7 +61,9 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 __all__ = [
+    "GAIN_MEANINGS",
     "GAIN_MODES",
+    "SAMPLED_VERDICT",
     "Comparison",
     "PlannedRun",
     "gain_rule",
@@ -65,8 +74,28 @@ __all__ = [
     "velocity_rate",
 ]
 
-GAIN_MODES = ("matched", "defaults")
+GAIN_MODES = ("matched", "defaults", "tuned")
 """How :func:`plan_comparison` sets the gains a scenario leaves open."""
+
+GAIN_MEANINGS = {
+    "matched": "matched: every law has the same disturbance-free error dynamics "
+    "(an exact model, no disturbance); under a disturbance each law meets it with what its "
+    "form gives it",
+    "defaults": "defaults: each law's own default gains, as arsmc simulate runs it",
+    "tuned": "tuned: each law's best of {budget} trials of the same search on this scenario "
+    "(seed {seed}): its matched gains, then Latin hypercubes in log factors of them "
+    "(and of Ki for the baselines), cost the worst joint's tail max |e|, a run that diverges, "
+    "is refused or goes over the shared torque limit infeasible",
+}
+"""What each gains mode's gains mean, one line each (``{budget}``, ``{seed}``: tuned)."""
+
+SAMPLED_VERDICT = (
+    "a sampled run's verdict rests on the linear test of the sampled loop (at the initial "
+    "states and the postures along the reference) and on the run itself, the scenario's "
+    "whole duration under its own conditions: gains the test refuses do not run, a run "
+    "that diverges is a row saying so"
+)
+"""What a sampled run's verdict rests on, for the report of a comparison in sampled mode."""
 
 _SETTINGS = {f.name for f in fields(SimulatorSettings)}
 
@@ -81,7 +110,9 @@ class PlannedRun:
         scenario: The resolved scenario (what is run).
         source: The scenario file, or None for the paper's case (a).
         note: How the step size was chosen, when it differs from the scenario's.
-        gains: The gains matched to the common error dynamics (empty if none were).
+        gains: The gains matched to the common error dynamics, or tuned (empty if none
+            were).
+        tuning: The search of ``gains = "tuned"`` (None otherwise).
     """
 
     label: str
@@ -90,6 +121,7 @@ class PlannedRun:
     source: str | None
     note: str = ""
     gains: dict[str, list[float]] = field(default_factory=dict)
+    tuning: Tuning | None = None
 
 
 @dataclass
@@ -212,8 +244,15 @@ def plan_comparison(
     gains: str = "matched",
     omega_n: float = 10.0,
     damping: float = 1.0,
+    budget: int = 20,
+    seed: int = 0,
+    executor: str = "local",
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: Callable[[str], None] | None = None,
 ) -> list[PlannedRun]:
-    """The runs of a comparison, each resolved and built once to check it.
+    """The runs of a comparison, each resolved and built once to check it; with
+    ``gains = "tuned"`` each law's gains are searched here (runs of the scenario).
 
     Args:
         scenarios: Scenario files (None: the paper's case (a)).
@@ -221,19 +260,30 @@ def plan_comparison(
             each. None runs each scenario with its own controller.
         overrides: ``SECTION.KEY=VALUE`` strings applied to every run.
         gains: ``"matched"``: the gains no file or override sets are matched to the
-            same error dynamics (:func:`gain_rule`); ``"defaults"``: each law's own.
+            same error dynamics (:func:`gain_rule`); ``"defaults"``: each law's own;
+            ``"tuned"``: the matched gains and the baselines' ``Ki``, searched
+            (:func:`arsmc.study.tuning.tune`).
         omega_n: Natural frequency of the matched error dynamics [rad/s].
         damping: Damping ratio of the matched error dynamics [-].
+        budget: Trials per law of the tuned search, the matched one included.
+        seed: Seed of the tuned search.
+        executor: Where the search's trials run: ``"local"``, ``"dask"``, ``"inline"``.
+        workers: The executor's worker processes (default: every core).
+        scheduler: A running Dask scheduler's address (``executor = "dask"``).
+        progress: Called with a line as each round of the search starts.
 
     Raises:
         ConfigError: Any bad file, key or controller name, before anything runs.
     """
     if gains not in GAIN_MODES:
         raise ConfigError("--gains", f"expected one of {', '.join(GAIN_MODES)}, got '{gains}'")
+    if gains == "tuned" and (isinstance(budget, bool) or not isinstance(budget, int) or budget < 1):
+        raise ConfigError("--budget", f"expected a whole number of trials >= 1, got {budget!r}")
     scenarios = list(scenarios) or [None]
     if controllers is not None:
         controllers = parse_controllers(controllers)
-    planned = []
+    planned: list[PlannedRun] = []
+    problems: list[Problem] = []
     for path in scenarios:
         source = None if path is None else str(path)
         laws = None if controllers is None else tuple(controllers)
@@ -246,7 +296,7 @@ def plan_comparison(
             scenario, dropped, robot = _with_law(base, name, robot, source)
             experiment = build(scenario, robot=robot, source=source)  # bad keys fail now
             matched = {}
-            if gains == "matched":
+            if gains in ("matched", "tuned"):
                 matched = match_gains(experiment, raw, omega_n, damping)
                 if matched:
                     scenario.setdefault("controller", {"name": name}).update(matched)
@@ -265,6 +315,19 @@ def plan_comparison(
                 label = stem if len(scenarios) > 1 else name
             SimulatorSettings(**{k: v for k, v in simulator.items() if k in _SETTINGS})
             planned.append(PlannedRun(label, name, scenario, source, note, matched))
+            if gains == "tuned":
+                problems.append(_problem(planned[-1], experiment, raw, omega_n))
+    if gains == "tuned":
+        tunings = tune(
+            problems,
+            budget,
+            seed,
+            executor=executor,
+            workers=workers,
+            scheduler=scheduler,
+            progress=progress,
+        )
+        planned = [_tuned(run, tuning) for run, tuning in zip(planned, tunings, strict=True)]
     seen: dict[str, int] = {}
     unique = []
     for run in planned:
@@ -272,6 +335,31 @@ def plan_comparison(
         label = run.label if count == 1 else f"{run.label} ({count})"
         unique.append(replace(run, label=label))
     return unique
+
+
+def _problem(run: PlannedRun, experiment: Experiment, raw: dict, omega_n: float) -> Problem:
+    """The tuning problem of a planned run: its matched gains, and ``Ki`` where the law
+    takes it and the user left it open (its scale ω_n K_p)."""
+    given = raw.get("controller", {})
+    integral = None
+    if "Ki" in INTEGRAL_KEYS.get(run.controller, ()) and "Ki" not in given:
+        stiffness = np.asarray(cast(Any, experiment.controller).Kp, dtype=float)
+        integral = [omega_n * float(k) for k in stiffness]
+    dt_given = "dt" in raw.get("simulator", {})
+    return Problem(run.label, run.controller, run.scenario, run.gains, integral, dt_given)
+
+
+def _tuned(run: PlannedRun, tuning: Tuning) -> PlannedRun:
+    """The planned run at its tuned gains and their step."""
+    best = tuning.best
+    scenario = copy.deepcopy(run.scenario)
+    scenario.setdefault("controller", {"name": run.controller}).update(best.gains)
+    before = float(run.scenario["simulator"]["dt"])
+    scenario["simulator"] = dict(best.simulator)
+    note = run.note
+    if best.dt != before:
+        note = "; ".join(part for part in (note, f"dt = {best.dt:g} s for the tuned gains") if part)
+    return replace(run, scenario=scenario, note=note, gains=dict(best.gains), tuning=tuning)
 
 
 def run_comparison(

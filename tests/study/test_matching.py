@@ -96,6 +96,6 @@ def test_compare_states_the_rule_and_writes_matched_gains(tmp_path, capsys):
     assert "Gains matched (omega_n = 12 rad/s" in markdown
     ct = next(line for line in markdown.splitlines() if line.startswith("| computed-torque |"))
     assert "Kp = [144, " in ct and "Kd" not in ct  # --set keeps Kd = 30
-    assert main(["compare", "--gains", "tuned"]) == 2  # a bad command line: one line, exit 2
+    assert main(["compare", "--gains", "best"]) == 2  # a bad command line: one line, exit 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "--gains: invalid choice: 'tuned'" in err[0]
+    assert len(err) == 1 and "--gains: invalid choice: 'best'" in err[0]
