@@ -120,7 +120,10 @@ def _description() -> str:
         "scenario and --set leave open are matched to the same closed-loop error dynamics "
         "e'' + 2 zeta omega_n e' + omega_n^2 e = 0 (sliding laws: Lambda = 2 zeta "
         "omega_n, beta = omega_n^2, S decays at omega_n; computed torque: Kp = "
-        "omega_n^2, Kd = 2 zeta omega_n); --gains defaults keeps each law's own."
+        "omega_n^2, Kd = 2 zeta omega_n); --gains defaults keeps each law's own; --gains "
+        "tuned gives each law its best of --budget trials of the same seeded search on the "
+        "scenario itself (factors on the matched gains and on the baselines' Ki, cost the "
+        "worst joint's tail max |e|), the trials run on the sweep engine's executors."
     )
 
 
@@ -260,7 +263,7 @@ def _rule(plan, args) -> str:
     if args.gains == "tuned":
         from ..study.compare import gain_rule
 
-        return "gains tuned from the matched ones: " + gain_rule(args.omega_n, args.damping)
+        return "the tuned search starts from the " + gain_rule(args.omega_n, args.damping)
     if args.gains == "defaults":
         return "gains: each law's own defaults (--gains defaults), and what the scenario sets"
     if not any(run_.gains for run_ in plan):

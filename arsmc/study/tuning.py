@@ -17,8 +17,8 @@ the same way with the same number of trials (the budget):
   (``Kp``-like factors 10^±:data:`SPAN`, ``Ki`` 10^:data:`INTEGRAL_SPAN`), then
   around the best trial so far in a box halved in width each round. A Latin hypercube
   covers every factor's range evenly with few trials whatever their number (a grid of
-  three factors at 20 trials has under three values each); the rounds spend half the
-  budget on the region the first ones found. Draws come from
+  three factors at 20 trials has under three values each); the later rounds spend the
+  rest of the budget on the region the first one found. Draws come from
   ``numpy.random.default_rng([seed, round])``: a seed gives the same trials, and
   laws with as many factors the same draws.
 * **A trial** is one run of the scenario itself (its reference, disturbance,
