@@ -53,6 +53,7 @@ from ..run.simulation import build, simulate
 from ..run.step_size import choose_step, velocity_rate
 from ..sim.settings import SimulatorSettings
 from .matching import MATCHED_KEYS, RULE, matched_gains, reference_inertia
+from .sweep.executors import Executor, check_executor
 from .tuning import INTEGRAL_KEYS, Problem, Tuning, tune
 
 if sys.version_info >= (3, 11):
@@ -246,7 +247,7 @@ def plan_comparison(
     damping: float = 1.0,
     budget: int = 20,
     seed: int = 0,
-    executor: str = "local",
+    executor: str | Executor = "local",
     workers: int | None = None,
     scheduler: str | None = None,
     progress: Callable[[str], None] | None = None,
@@ -267,7 +268,8 @@ def plan_comparison(
         damping: Damping ratio of the matched error dynamics [-].
         budget: Trials per law of the tuned search, the matched one included.
         seed: Seed of the tuned search.
-        executor: Where the search's trials run: ``"local"``, ``"dask"``, ``"inline"``.
+        executor: Where the search's trials run: ``"local"``, ``"dask"``, ``"inline"``,
+            or an executor to use.
         workers: The executor's worker processes (default: every core).
         scheduler: A running Dask scheduler's address (``executor = "dask"``).
         progress: Called with a line as each round of the search starts.
@@ -277,8 +279,11 @@ def plan_comparison(
     """
     if gains not in GAIN_MODES:
         raise ConfigError("--gains", f"expected one of {', '.join(GAIN_MODES)}, got '{gains}'")
-    if gains == "tuned" and (isinstance(budget, bool) or not isinstance(budget, int) or budget < 1):
-        raise ConfigError("--budget", f"expected a whole number of trials >= 1, got {budget!r}")
+    if gains == "tuned":
+        if isinstance(budget, bool) or not isinstance(budget, int) or budget < 1:
+            raise ConfigError("--budget", f"expected a whole number of trials >= 1, got {budget!r}")
+        if isinstance(executor, str):  # an unknown executor or scheduler, before any run
+            check_executor(executor, scheduler, workers)
     scenarios = list(scenarios) or [None]
     if controllers is not None:
         controllers = parse_controllers(controllers)
