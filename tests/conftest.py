@@ -324,6 +324,9 @@ SLOW: dict[str, str | dict[str, tuple[str, ...]]] = {
             "test_every_law_gets_the_same_budget_of_trials",
             "test_tuning_computed_torque_with_integral_action_beats_its_matched_gains_on_panda",
         ),
+        "worker processes and a Dask LocalCluster started for three trials": (
+            "test_the_trials_are_the_same_on_every_executor_of_the_sweep_engine",
+        ),
     },
     "test_reproduce": {
         "arsmc reproduce --quick end to end (one module fixture)": (

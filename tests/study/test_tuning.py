@@ -193,3 +193,15 @@ def test_the_report_says_what_the_gains_and_a_sampled_verdict_rest_on(tmp_path, 
         assert cells[3] == "2 / 2"
         assert float(cells[1]) <= float(cells[2])
         assert "Ki = [" in cells[6]
+
+
+@pytest.mark.parametrize("executor", ["local", "dask"])
+def test_the_trials_are_the_same_on_every_executor_of_the_sweep_engine(panda_ct_scenario, executor):
+    if executor == "dask":
+        pytest.importorskip("dask.distributed")
+    problem = _problem(panda_ct_scenario)
+    inline = tune([problem], 3, seed=1, executor="inline")[0]
+    other = tune([problem], 3, seed=1, executor=executor, workers=2)[0]
+    assert [(t.factors, t.cost, t.status) for t in other.trials] == [
+        (t.factors, t.cost, t.status) for t in inline.trials
+    ]
