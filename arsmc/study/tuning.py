@@ -13,8 +13,9 @@ the same way with the same number of trials (the budget):
   torque), and the matched point has ``Ki = 0``.
 * **The search.** Trial 0 is the matched point. The others come in rounds
   (:data:`ROUNDS`, their sizes as equal as the budget allows): each round is a Latin
-  hypercube in the logarithms of the factors, over the whole box in round 1
-  (``Kp``-like factors 10^±:data:`SPAN`, ``Ki`` 10^:data:`INTEGRAL_SPAN`), then
+  hypercube in the logarithms of the factors, over the whole box in round 1 (a
+  matched gain's factor within :data:`SPAN` decades either way, ``Ki``'s within
+  :data:`INTEGRAL_SPAN` decades), then
   around the best trial so far in a box halved in width each round. A Latin hypercube
   covers every factor's range evenly with few trials whatever their number (a grid of
   three factors at 20 trials has under three values each); the later rounds spend the
