@@ -244,6 +244,7 @@ def sampled_paper(
 SLOW: dict[str, str | dict[str, tuple[str, ...]]] = {
     "test_corpus": "tracking runs of every vendor arm, continuous and sampled at 1 kHz",
     "test_mujoco": "the same loops on MuJoCo and on arsmc, then show and view of the result",
+    "test_vendor_verdicts": "sampled runs of a 7-DOF vendor arm (the Jaco v2), 2 s each",
     "test_properties": "hypothesis: a hundred generated scenarios and URDFs through the CLI",
     "test_api_reference": {
         "sphinx-build of the whole documentation, every module imported": (
