@@ -254,7 +254,7 @@ def test_committed_reproduction_is_a_full_generated_report():
 
 
 def test_ci_runs_the_static_checks_before_the_tests():
-    """The cheap checks first, then mypy, then the README's own test command."""
+    """The cheap checks first, then mypy beside the README's own test command."""
     lines = [line.strip() for line in (ROOT / ".ci" / "run").read_text().splitlines()]
     steps = [line for line in lines if line.split(" ")[0] in ("ruff", "mypy", "pytest")]
     block = re.search(r"```bash\n(.*?)```", (ROOT / "README.md").read_text(), re.S)
@@ -262,4 +262,7 @@ def test_ci_runs_the_static_checks_before_the_tests():
     test_line = block.group(1).splitlines()[1].split("#")[0]
     readme_tests = test_line.split("&&")[1].strip()
     assert readme_tests.startswith("pytest")
-    assert steps == ["ruff check .", "ruff format --check .", "mypy arsmc", readme_tests]
+    assert steps[:2] == ["ruff check .", "ruff format --check ."]
+    # mypy starts in the background just before the tests, and its status is checked
+    assert [s.split(">")[0].strip() for s in steps[2:]] == ["mypy arsmc", readme_tests]
+    assert steps[2].endswith("&") and 'wait "$mypy_job"' in " ".join(lines)

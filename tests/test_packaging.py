@@ -41,5 +41,5 @@ def test_a_hung_test_dumps_every_threads_traceback(pytestconfig):
     silent in a futex) prints where every thread waits, well after the slowest test
     finishes (about 60 s: test_reproduce's report fixture)."""
     assert pytestconfig.pluginmanager.has_plugin("faulthandler")
-    timeout = pytestconfig.getini("faulthandler_timeout")
+    timeout = float(pytestconfig.getini("faulthandler_timeout"))  # a str in some pytests
     assert 120 <= timeout <= 600  # twice the slowest test at least; a hang speaks in minutes
