@@ -18,18 +18,20 @@ lost Dask worker) is yielded with its exception, and the sweep records its runs 
 from __future__ import annotations
 
 import contextlib
-import multiprocessing
 import os
 import signal
 import uuid
 from abc import ABC, abstractmethod
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from ...core.errors import SweepError
+
+# multiprocessing and concurrent.futures are imported where a local pool starts: the
+# command line's parser reads EXECUTORS, and every command would pay for them.
+if TYPE_CHECKING:
+    from concurrent.futures import ProcessPoolExecutor
 
 __all__ = [
     "EXECUTORS",
@@ -98,6 +100,8 @@ _PRELOAD = ["numpy", "scipy.interpolate", "scipy.optimize", "pinocchio", "numba"
 
 
 def _context():
+    import multiprocessing
+
     methods = multiprocessing.get_all_start_methods()
     if "forkserver" in methods:  # safe with threads, and forks from preloaded modules
         context = multiprocessing.get_context("forkserver")
@@ -180,6 +184,8 @@ class LocalExecutor(Executor):
         return f"local, {self.workers} process{'es' if self.workers > 1 else ''}"
 
     def _pool(self) -> ProcessPoolExecutor:
+        from concurrent.futures import ProcessPoolExecutor
+
         if self._executor is None:
             self._executor = ProcessPoolExecutor(
                 max_workers=self.workers,
@@ -212,6 +218,9 @@ class LocalExecutor(Executor):
             self._executor = None
 
     def run(self, fn: Callable[..., Any], tasks: Sequence[tuple]) -> Iterator[Outcome]:
+        from concurrent.futures import FIRST_COMPLETED, wait
+        from concurrent.futures.process import BrokenProcessPool
+
         waiting = deque(enumerate(tasks))
         suspects: deque[tuple[int, tuple]] = deque()  # in flight when a worker died
         running: dict[Any, tuple[int, tuple]] = {}
