@@ -91,16 +91,30 @@ class ArmCheck:
     runs: list[RunCheck] = field(default_factory=list)
 
 
-def corpus_scenario(name: str, law: str, mode: str, duration: float = DURATION) -> dict:
+def corpus_scenario(
+    name: str,
+    law: str,
+    mode: str,
+    duration: float = DURATION,
+    robot: dict[str, Any] | None = None,
+) -> dict:
     """The scenario of one corpus run: the arm's defaults, ``law`` in ``mode``, 5 s.
 
     The Kelly arm, whose defaults are the paper's case (a), gets the default reference
     and plant of any arm (a sinusoid fitted inside its limits, no disturbance, the
     URDF's friction); it keeps the paper's gains except in sampled mode (module
     docstring), where it takes those derived for any arm.
+
+    Args:
+        name: The arm's name (``arsmc robots``), or a label when ``robot`` is given.
+        law: ``controller.name``.
+        mode: ``simulator.mode``: ``continuous`` or ``sampled`` (at 1 kHz).
+        duration: Length of the run [s].
+        robot: The ``[robot]`` table (e.g. a vendor file's ``source`` and
+            ``xacro_args``); None: ``{"source": name}``.
     """
     scenario: dict[str, Any] = {
-        "robot": {"source": name},
+        "robot": dict(robot) if robot is not None else {"source": name},
         "controller": {"name": law},
         "simulator": {"duration": duration, "mode": mode},
     }
@@ -140,17 +154,31 @@ def check_arm(
     name: str,
     duration: float = DURATION,
     runs: tuple[tuple[str, str, str, bool], ...] = RUNS,
+    robot_table: dict[str, Any] | None = None,
 ) -> ArmCheck:
-    """Load the arm ``name`` and make its runs (see the module docstring)."""
+    """Load the arm ``name`` and make its runs (see the module docstring).
+
+    Args:
+        name: The arm's name (``arsmc robots``), or a label when ``robot_table`` is given.
+        duration: Length of each run [s].
+        runs: (label, law, mode, must track) of each run.
+        robot_table: The ``[robot]`` table of a file that does not load by name (its
+            ``source``, ``xacro_args``, ...); None: the arm ``name``.
+    """
+    from ..run.sections import RobotConfig
     from ..run.simulation import simulate
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        robot = load_robot(name)
-    entry = known_robots()[name]
+        if robot_table is None:
+            robot = load_robot(name)
+            origin = known_robots()[name].origin
+        else:
+            robot = RobotConfig.from_table(dict(robot_table), None, None).load()
+            origin = str(robot_table.get("source", ""))
     check = ArmCheck(
         name,
-        entry.origin,
+        origin,
         robot.nv,
         robot.locked_joints,
         tuple(str(w.message) for w in caught),
@@ -161,7 +189,8 @@ def check_arm(
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 result = simulate(
-                    corpus_scenario(name, law, mode, duration), raise_on_divergence=False
+                    corpus_scenario(name, law, mode, duration, robot_table),
+                    raise_on_divergence=False,
                 )
         except ArsmcError as exc:
             check.runs.append(RunCheck(label, "error", message=str(exc)))
