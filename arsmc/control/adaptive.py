@@ -101,8 +101,15 @@ class SlidingConfig(LawConfig):
         return cls.mine(generic)
 
 
-def parameter_basis(robot: Robot, name: str) -> ParameterBasis:
-    """The coordinates θ̂ is adapted in (``controller.basis``, decisions §10)."""
+def parameter_basis(robot: Robot, name: str, coulomb: bool = True) -> ParameterBasis:
+    """The coordinates θ̂ is adapted in (``controller.basis``, decisions §10).
+
+    Args:
+        robot: The arm.
+        name: ``auto``, ``paper``, ``base`` or ``base-split``.
+        coulomb: The base sets have a Coulomb term per joint with URDF friction; False
+            leaves them out (:func:`~arsmc.model.parameters.base_parameters`).
+    """
     if name == "auto":
         name = "paper" if paper.is_paper_arm(robot) else "base"
     if name == "paper":
@@ -111,7 +118,7 @@ def parameter_basis(robot: Robot, name: str) -> ParameterBasis:
         except ValueError as exc:
             raise ConfigError("controller.basis", str(exc)) from None
     if name in ("base", "base-split"):
-        return base_parameters(robot, split_gravity=name == "base-split")
+        return base_parameters(robot, split_gravity=name == "base-split", coulomb=coulomb)
     raise ConfigError("controller.basis", f"expected one of {', '.join(BASES)}, got '{name}'")
 
 
@@ -140,6 +147,9 @@ def identified_theta0(path: str, basis: ParameterBasis) -> np.ndarray:
         raise ConfigError(
             "controller.theta0", f"{file}: not an identification.json of arsmc identify"
         ) from None
+    if list(names) != list(basis.names) and set(basis.names) <= set(names):
+        by_name = dict(zip(names, values, strict=True))  # a basis without Coulomb terms
+        return np.array([by_name[n] for n in basis.names], dtype=float)
     if list(names) != list(basis.names):
         raise ConfigError(
             "controller.theta0",
@@ -172,6 +182,13 @@ class AdaptiveSliding(Controller):
     F0: np.ndarray
     """F_est(0) (B, nv), for a law with an ``F_est`` part."""
 
+    @classmethod
+    def models_coulomb(cls, config: SlidingConfig) -> bool:
+        """Whether θ̂ has the URDF's Coulomb terms (base sets only): True unless the law
+        estimates Coulomb friction as part of its perturbation (the proposed law with
+        the oracle, whose target F̃ = τ_d - F_c holds all of it)."""
+        return True
+
     def __init__(
         self,
         robot: Robot,
@@ -185,7 +202,8 @@ class AdaptiveSliding(Controller):
         if config is None:
             config = cast(SlidingConfig, self.Config.for_robot(robot))
         self.config = config
-        basis = parameter_basis(robot, config.basis) if basis is None else basis
+        if basis is None:
+            basis = parameter_basis(robot, config.basis, self.models_coulomb(config))
         self.basis = basis
         self.surface = SlidingSurface(config.Lambda, config.beta, batch)
         self.regressor = BasisRegressor(robot.model, basis, batch, config.coulomb_smoothing)

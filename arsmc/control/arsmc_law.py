@@ -135,6 +135,15 @@ class ArsmcController(AdaptiveSliding):
     Config: ClassVar[type[ArsmcConfig]] = ArsmcConfig
     config: ArsmcConfig
 
+    @classmethod
+    def models_coulomb(cls, config: SlidingConfig) -> bool:
+        """False with the oracle: its F̃ = τ_d - F_c (eq. 6) is the whole Coulomb torque,
+        so F_est compensates all of it and a Coulomb term in Y θ̂ would compensate it a
+        second time (on the FR3's 2e-3 kg m² last joint, 0.2 N m of URDF friction, the
+        tail error was 16 % of the amplitude with it, 5 % without). The observer's
+        residual is what the model leaves, so with it the model keeps its Coulomb terms."""
+        return getattr(config, "estimator", "oracle") != "oracle"
+
     def _setup_law(self, robot: Robot) -> None:
         config, nv = self.config, robot.nv
         self.Kp = config.Kp

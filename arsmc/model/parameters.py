@@ -69,6 +69,7 @@ def base_parameters(
     samples: int | None = None,
     seed: int = 0,
     tol: float = 1e-9,
+    coulomb: bool = True,
 ) -> ParameterBasis:
     """A minimal identifiable parameter set of a robot plus its friction terms.
 
@@ -84,17 +85,20 @@ def base_parameters(
             column of the full regressor (and at least 20).
         seed: Seed of the random states; the same seed gives the same basis.
         tol: Relative threshold on |R_ii| / |R_00| below which a column is dependent.
+        coulomb: Append a Coulomb term for each joint whose URDF gives friction; False
+            leaves Coulomb friction out of the model, for a law that treats it as part
+            of the perturbation it estimates (the paper's θ has no Coulomb entries).
     """
-    key = (_fingerprint(robot), split_gravity, known_zeros, samples, seed, tol)
+    key = (_fingerprint(robot), split_gravity, known_zeros, samples, seed, tol, coulomb)
     if key not in _CACHE:
-        basis = _reduce(robot, split_gravity, known_zeros, samples, seed, tol)
+        basis = _reduce(robot, split_gravity, known_zeros, samples, seed, tol, coulomb)
         for array in (basis.selection, basis.to_basis, basis.values):
             array.setflags(write=False)
         _CACHE[key] = basis
     return _CACHE[key]
 
 
-def _reduce(robot, split_gravity, known_zeros, samples, seed, tol) -> ParameterBasis:
+def _reduce(robot, split_gravity, known_zeros, samples, seed, tol, coulomb) -> ParameterBasis:
     nv = robot.nv
     names_full = standard_parameter_names(robot.model, split_gravity)
     values_full = standard_parameters(robot.model, robot.damping, robot.coulomb, split_gravity)
@@ -123,7 +127,8 @@ def _reduce(robot, split_gravity, known_zeros, samples, seed, tol) -> ParameterB
     rigid_cols = candidates[independent]
 
     friction_cols = [n_rigid + j for j in range(nv)]
-    friction_cols += [n_rigid + nv + j for j in range(nv) if robot.coulomb[j] != 0.0]
+    if coulomb:
+        friction_cols += [n_rigid + nv + j for j in range(nv) if robot.coulomb[j] != 0.0]
     selection = np.concatenate([rigid_cols, friction_cols]).astype(int)
 
     K = np.zeros((len(selection), n_full))
