@@ -61,6 +61,7 @@ if TYPE_CHECKING:
     from ..model.robot import Robot
 
 __all__ = [
+    "INERTIA_FLOOR",
     "adaptation_rates",
     "computed_torque_gains",
     "diagonal",
@@ -73,6 +74,14 @@ __all__ = [
     "sliding_gains",
     "smallest_inertia",
 ]
+
+
+INERTIA_FLOOR = 1e-9
+"""Floor of m_j relative to the arm's largest, against a joint that moves (nearly) no
+mass [-]. The gains follow each joint's own inertia: a floor at 1e-3 of the largest gave
+the IRB 2400's inferred wrist (7.6e-5 kg m², 41 kg m² at the shoulder) a K_p 27 times its
+inertia per millisecond, which no 1 kHz loop runs, and PD plus gravity a K_d that RK4
+needs 0.1 ms for."""
 
 
 def diagonal(key: str, value: ArrayLike, size: int, *, allow_zero: bool = False) -> np.ndarray:
@@ -111,11 +120,11 @@ def reference_postures(robot: Robot, samples: int = 16) -> list[np.ndarray]:
 
 def joint_inertia(robot: Robot, postures: Sequence[FloatArray] | None = None) -> np.ndarray:
     """m_j: the largest M(q)_jj over the postures (the default reference's if None),
-    floored at 1e-3 max_j m_j [kg m² or kg]."""
+    floored at :data:`INERTIA_FLOOR` max_j m_j [kg m² or kg]."""
     postures = reference_postures(robot) if postures is None else postures
     diagonals = np.array([np.diag(robot.mass_matrix(q)) for q in postures])
     m = diagonals.max(axis=0)
-    return np.maximum(m, 1e-3 * m.max())
+    return np.maximum(m, INERTIA_FLOOR * m.max())
 
 
 def smallest_inertia(robot: Robot, postures: Sequence[FloatArray] | None = None) -> float:
