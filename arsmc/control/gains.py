@@ -61,13 +61,19 @@ if TYPE_CHECKING:
     from ..model.robot import Robot
 
 __all__ = [
+    "COMPUTED_TORQUE_OMEGA",
     "INERTIA_FLOOR",
+    "MODEL_ERROR",
+    "PD_OMEGA",
+    "REFERENCE_OMEGA",
+    "TRACKING_SHARE",
     "adaptation_rates",
     "computed_torque_gains",
     "diagonal",
     "estimate_factors",
     "friction_gain",
     "joint_inertia",
+    "model_error_torque",
     "pd_gravity_gains",
     "positive_scalar",
     "reference_postures",
@@ -82,6 +88,23 @@ mass [-]. The gains follow each joint's own inertia: a floor at 1e-3 of the larg
 the IRB 2400's inferred wrist (7.6e-5 kg m², 41 kg m² at the shoulder) a K_p 27 times its
 inertia per millisecond, which no 1 kHz loop runs, and PD plus gravity a K_d that RK4
 needs 0.1 ms for."""
+
+
+MODEL_ERROR = 1.2
+"""The baselines' default ``model_error`` and the nominal θ̂(0)'s ``theta0_scale`` [-]."""
+
+TRACKING_SHARE = 0.05
+"""Steady error the baselines' default gains allow for what their model leaves, as a
+fraction of the joint's amplitude: half the corpus's tolerance of 0.1 [-]."""
+
+COMPUTED_TORQUE_OMEGA = 10.0
+"""Smallest ω_n of computed torque's default error dynamics [rad/s]."""
+
+PD_OMEGA = 15.0
+"""Smallest ω_n of PD plus gravity's default gains on each joint's inertia [rad/s]."""
+
+REFERENCE_OMEGA = 1.0
+"""ω of the default sinusoid [rad/s] (decisions §1)."""
 
 
 def diagonal(key: str, value: ArrayLike, size: int, *, allow_zero: bool = False) -> np.ndarray:
@@ -165,12 +188,84 @@ def adaptation_rates(theta0: ArrayLike) -> np.ndarray:
     return 0.02 * np.maximum(theta, floor)
 
 
-def computed_torque_gains(robot: Robot) -> dict[str, float]:
-    """K_p = 100 1/s², K_d = 20 1/s on every joint: ω_n = 10 rad/s, critically damped."""
-    return {"Kp": 100.0, "Kd": 20.0}
+def model_error_torque(
+    robot: Robot,
+    postures: Sequence[FloatArray] | None = None,
+    factor: float = MODEL_ERROR,
+    feedforward: bool = True,
+) -> np.ndarray:
+    """What a fixed model with the default model error leaves uncompensated, per posture
+    and joint, on the default reference (amplitude A_j at ω = 1 rad/s) [N m or N].
+
+    The model's inertias are the URDF's × f, its friction × min(f, 1/f)
+    (:func:`estimate_factors`): (f - 1) |g(q)| + (f - 1) |M(q)| A ω² + (1 - min(f, 1/f))
+    (F_c + b A ω), each term at its worst sign. Without ``feedforward`` (a law that
+    compensates gravity alone) the whole |M(q)| A ω² and F_c + b A ω are left.
+
+    Returns:
+        (postures, nv) torques.
+    """
+    postures = reference_postures(robot) if postures is None else postures
+    amplitude = _amplitude(robot)
+    acceleration = amplitude * REFERENCE_OMEGA**2
+    inertia, friction = estimate_factors(factor)
+    missing = (1.0 - friction if feedforward else 1.0) * (
+        np.asarray(robot.coulomb, dtype=float)
+        + np.asarray(robot.damping, dtype=float) * amplitude * REFERENCE_OMEGA
+    )
+    share = inertia - 1.0 if feedforward else 1.0
+    rows = []
+    for q in postures:
+        M = robot.mass_matrix(q)
+        gravity = (inertia - 1.0) * np.abs(robot.gravity(q))
+        rows.append(gravity + share * np.abs(M) @ acceleration + missing)
+    return np.array(rows)
+
+
+def _amplitude(robot: Robot) -> np.ndarray:
+    from ..signals.joint_ranges import fit_sinusoid
+
+    return np.maximum(fit_sinusoid(robot)[0], 1e-9)
+
+
+def computed_torque_gains(robot: Robot) -> dict[str, np.ndarray]:
+    """K_p,j = max(ω_n², a_j / (f ε A_j)), K_d,j = 2 √K_p,j: critically damped, ω_n =
+    10 rad/s at least.
+
+    Computed torque has no integral action: what its model leaves, a = M⁻¹ Δτ
+    (:func:`model_error_torque` through the true inverse inertia, worst posture), stays
+    as a steady error a_j / (f K_p,j) (its feedback is scaled by the model's f). K_p is
+    raised on the joints where that error would exceed ε = :data:`TRACKING_SHARE` of the
+    amplitude A_j: on the FR3's and the WX250s' light last joints the Coulomb friction the
+    model under-estimates (0.17 of 0.1-0.2 N m) alone left 1.0-1.1 amplitudes with
+    ω_n = 10 rad/s.
+    """
+    postures = reference_postures(robot)
+    torque = model_error_torque(robot, postures)
+    acceleration = np.max(
+        [np.abs(np.linalg.inv(robot.mass_matrix(q))) @ t for q, t in zip(postures, torque)],
+        axis=0,
+    )
+    Kp = np.maximum(
+        COMPUTED_TORQUE_OMEGA**2,
+        acceleration / (MODEL_ERROR * TRACKING_SHARE * _amplitude(robot)),
+    )
+    return {"Kp": Kp, "Kd": 2.0 * np.sqrt(Kp)}
 
 
 def pd_gravity_gains(robot: Robot) -> dict[str, np.ndarray]:
-    """K_p,j = ω_n² m_j, K_d,j = 2 ω_n m_j with ω_n = 15 rad/s."""
-    m = joint_inertia(robot)
-    return {"Kp": 225.0 * m, "Kd": 30.0 * m}
+    """K_p,j = max(ω_n² m_j, τ_j / (ε A_j)), K_d,j = 2 √(K_p,j m_j): ω_n = 15 rad/s
+    at least, critically damped on the joint's own inertia m_j.
+
+    PD plus gravity has neither integral action nor a model of inertia or friction: the
+    torque it does not feed forward, τ_j (:func:`model_error_torque` without the
+    inertial model, worst posture), is met by K_p e alone, a steady error τ_j / K_p,j.
+    K_p is raised where that would exceed ε = :data:`TRACKING_SHARE` of the amplitude
+    A_j (the FR3's 0.2 N m of Coulomb friction on a 2e-3 kg m² wrist left 0.85
+    amplitudes with ω_n = 15 rad/s).
+    """
+    postures = reference_postures(robot)
+    m = joint_inertia(robot, postures)
+    torque = model_error_torque(robot, postures, feedforward=False).max(axis=0)
+    Kp = np.maximum(PD_OMEGA**2 * m, torque / (TRACKING_SHARE * _amplitude(robot)))
+    return {"Kp": Kp, "Kd": 2.0 * np.sqrt(Kp * m)}

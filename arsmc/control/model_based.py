@@ -16,7 +16,7 @@ import pinocchio as pin
 
 from ..core.config import JOINTS, NUMBER, LawConfig, joints, number, option
 from .base import Controller
-from .gains import computed_torque_gains, estimate_factors, pd_gravity_gains
+from .gains import MODEL_ERROR, computed_torque_gains, estimate_factors, pd_gravity_gains
 
 if TYPE_CHECKING:
     from ..core.arrays import FloatArray
@@ -51,7 +51,7 @@ def scaled_model(model: pin.Model, factor: float, friction: float | None = None)
 @numba.njit(cache=True)
 def _pd(x, dq, ref, gains, out):  # pragma: no cover
     """out[0] = ddq_d - K_d de - K_p e (computed torque), out[1] = -K_p e - K_d de (PD);
-    out[2] = F̂_v dq. ``gains`` rows: K_p, K_d, F̂_v."""
+    out[2] = F̂_v dq + F̂_c sign(dq_d). ``gains`` rows: K_p, K_d, F̂_v, F̂_c."""
     B, n = dq.shape
     for b in range(B):
         for j in range(n):
@@ -60,7 +60,8 @@ def _pd(x, dq, ref, gains, out):  # pragma: no cover
             feedback = -gains[0, j] * e - gains[1, j] * de
             out[0, b, j] = ref[2, j] + feedback
             out[1, b, j] = feedback
-            out[2, b, j] = gains[2, j] * dq[b, j]
+            direction = (ref[1, j] > 0.0) - (ref[1, j] < 0.0)
+            out[2, b, j] = gains[2, j] * dq[b, j] + gains[3, j] * direction
 
 
 _MODEL_ERROR = option(
@@ -87,7 +88,7 @@ class ComputedTorqueConfig(LawConfig):
 
     @classmethod
     def defaults(cls, robot: Any) -> dict[str, Any]:
-        return {**computed_torque_gains(robot), "model_error": 1.2}
+        return {**computed_torque_gains(robot), "model_error": MODEL_ERROR}
 
 
 @dataclass(frozen=True, eq=False)
@@ -109,7 +110,7 @@ class PdGravityConfig(LawConfig):
 
     @classmethod
     def defaults(cls, robot: Any) -> dict[str, Any]:
-        return {**pd_gravity_gains(robot), "model_error": 1.2}
+        return {**pd_gravity_gains(robot), "model_error": MODEL_ERROR}
 
 
 @dataclass(frozen=True, eq=False)
@@ -134,6 +135,7 @@ class _ModelBased(Controller):
         self.nominal = nominal
         self.data = nominal.createData()
         self.damping = np.asarray(nominal.damping, dtype=float).copy()
+        self.coulomb = np.asarray(nominal.friction, dtype=float).copy()
 
     def initial_state(self, q0: FloatArray, dq0: FloatArray) -> FloatArray:
         return np.zeros((self.batch, 0))
@@ -159,7 +161,11 @@ class _ModelBased(Controller):
 
 
 class ComputedTorqueController(_ModelBased):
-    """u = M̂(q)(ddq_d - K_d de - K_p e) + Ĉ(q, dq) dq + ĝ(q) + F̂_v dq (``computed-torque``).
+    """u = M̂(q)(ddq_d - K_d de - K_p e) + Ĉ(q, dq) dq + ĝ(q) + F̂_v dq + F̂_c sign(dq_d)
+    (``computed-torque``).
+
+    The model's Coulomb friction is fed forward along the reference's direction of motion
+    (sign(dq_d)), not the measured one, so the law adds no switching of its own.
 
     Args:
         robot: The arm; the controller's model is its URDF's × ``config.model_error``.
@@ -176,7 +182,7 @@ class ComputedTorqueController(_ModelBased):
         super().__init__(robot, config, batch=batch)
         self.Kp = self.config.Kp
         self.Kd = self.config.Kd
-        self._gains = np.stack([self.Kp, self.Kd, self.damping])
+        self._gains = np.stack([self.Kp, self.Kd, self.damping, self.coulomb])
 
     def bind(self, io: ControlIO):
         nominal, data, rnea = self.nominal, self.data, pin.rnea
@@ -199,7 +205,7 @@ class PdGravityController(_ModelBased):
         super().__init__(robot, config, batch=batch)
         self.Kp = self.config.Kp
         self.Kd = self.config.Kd
-        self._gains = np.stack([self.Kp, self.Kd, np.zeros(robot.nv)])
+        self._gains = np.stack([self.Kp, self.Kd, np.zeros(robot.nv), np.zeros(robot.nv)])
 
     def bind(self, io: ControlIO):
         nominal, data, gravity, add = self.nominal, self.data, pin.computeGeneralizedGravity, np.add

@@ -36,6 +36,10 @@ FRICTION_MARGIN = 2.0
 it by a factor 3 per step, and the decay itself is far faster than anything tracked."""
 
 
+_BASELINE_RATES = {"pd-gravity": "M⁻¹ K_d", "computed-torque": "f K_d"}
+"""What :func:`velocity_rate` measures for the model-based laws, for the step's note."""
+
+
 def _postures(experiment, samples: int) -> list[np.ndarray]:
     robot = experiment.robot
     duration = experiment.settings.duration
@@ -46,15 +50,25 @@ def _postures(experiment, samples: int) -> list[np.ndarray]:
 
 
 def velocity_rate(experiment: Experiment, samples: int = 16) -> float | None:
-    """Fastest rate of a sliding law's velocity feedback, max |eig((M + K_a)⁻¹ K)| [1/s].
+    """Fastest rate of a law's velocity feedback [1/s].
 
-    K is the gain on S (``Kp``), K_a the acceleration feedback (K_D of the proposed law,
-    zero otherwise), M the true inertia at q(0) and along the reference. None for laws
-    without S.
+    A sliding law: max |eig((M + K_a)⁻¹ K)| with K the gain on S (``Kp``), K_a the
+    acceleration feedback (K_D of the proposed law, zero otherwise), M the true inertia at
+    q(0) and along the reference. PD plus gravity: max |eig(M⁻¹ K_d)|. Computed torque:
+    f max K_d, its model's inertia f M acting on K_d (both bound the error dynamics'
+    eigenvalues, critically damped or not). None for other laws.
     """
     from ..control import AdaptiveSliding
+    from ..control.model_based import ComputedTorqueController, PdGravityController
 
     controller = experiment.controller
+    if isinstance(controller, ComputedTorqueController):
+        return controller.config.model_error * float(np.max(controller.Kd))
+    if isinstance(controller, PdGravityController):
+        return max(
+            float(np.abs(np.linalg.eigvals(np.linalg.solve(M, np.diag(controller.Kd)))).max())
+            for M in (experiment.robot.mass_matrix(q) for q in _postures(experiment, samples))
+        )
     if not isinstance(controller, AdaptiveSliding):
         return None
     gain = getattr(controller, "Kp", getattr(controller, "K", None))
@@ -120,7 +134,8 @@ def choose_step(experiment: Experiment, user_set_dt: bool) -> tuple[dict[str, An
     rate = None if sampled else velocity_rate(experiment)
     if rate and RK4_MARGIN / rate < bound:
         bound = RK4_MARGIN / rate
-        reasons.append(f"max |eig((M + K_D)⁻¹ K_p)| = {rate:.0f} 1/s")
+        law = "(M + K_D)⁻¹ K_p" if controller not in _BASELINE_RATES else _BASELINE_RATES[controller]
+        reasons.append(f"max |eig({law})| = {rate:.0f} 1/s")
     friction = friction_rate(experiment)
     if friction and FRICTION_MARGIN / friction < bound:
         bound = FRICTION_MARGIN / friction
