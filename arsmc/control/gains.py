@@ -69,6 +69,7 @@ __all__ = [
     "TRACKING_SHARE",
     "adaptation_rates",
     "computed_torque_gains",
+    "coulomb_gain",
     "diagonal",
     "estimate_factors",
     "friction_gain",
@@ -93,9 +94,12 @@ needs 0.1 ms for."""
 MODEL_ERROR = 1.2
 """The baselines' default ``model_error`` and the nominal θ̂(0)'s ``theta0_scale`` [-]."""
 
-TRACKING_SHARE = 0.05
-"""Steady error the baselines' default gains allow for what their model leaves, as a
-fraction of the joint's amplitude: half the corpus's tolerance of 0.1 [-]."""
+TRACKING_SHARE = 0.025
+"""Error the default gains allow for what a law's model leaves, as a fraction of the
+joint's amplitude [-]: a quarter of the corpus's tolerance of 0.1, because the friction
+part of it changes sign where the joint reverses, and the error swings from one side to
+the other with some overshoot (computed torque, designed for 0.05 on a 2e-3 kg m² wrist
+with 0.2 N m of Coulomb friction, peaked at 0.10 in the reversal)."""
 
 COMPUTED_TORQUE_OMEGA = 10.0
 """Smallest ω_n of computed torque's default error dynamics [rad/s]."""
@@ -161,6 +165,20 @@ def friction_gain(robot: Robot) -> np.ndarray:
     return np.asarray(robot.damping, dtype=float).copy()
 
 
+def coulomb_gain(robot: Robot, Lambda: float = 20.0) -> np.ndarray:
+    """The K_p on S that turns a joint against its Coulomb friction: F_c,j / (Λ ε A_j)
+    [N m s/rad], ε = :data:`TRACKING_SHARE`, A_j the default reference's amplitude.
+
+    Where the reference reverses, the Coulomb torque flips by 2 F_c before the joint
+    does, while the compensation (F_est, or θ̂'s Coulomb term) still pushes the old way:
+    the joint sticks until K_p S outgrows it, and the error meanwhile grows as S / Λ.
+    With K_p = 50 m_j, a 2e-3 kg m² wrist with the FR3's 0.2 N m of Coulomb friction
+    lagged 0.07 rad at the reversal, 0.23 of its 0.3 rad amplitude; this gain keeps it
+    near 0.015 rad.
+    """
+    return np.asarray(robot.coulomb, dtype=float) / (Lambda * TRACKING_SHARE * _amplitude(robot))
+
+
 def estimate_factors(factor: float) -> tuple[float, float]:
     """(inertia factor, friction factor) of a model error ``factor``: (f, min(f, 1/f))."""
     return factor, min(factor, 1.0 / factor)
@@ -172,10 +190,11 @@ def sliding_gains(robot: Robot) -> dict[str, float | np.ndarray]:
     m = joint_inertia(robot, postures)
     nv = robot.nv
     KD = np.full(nv, 0.3 * smallest_inertia(robot, postures))
+    Lambda = 20.0
     return {
-        "Lambda": 20.0,
+        "Lambda": Lambda,
         "beta": 100.0,
-        "Kp": 50.0 * (m + KD) + friction_gain(robot),
+        "Kp": np.maximum(50.0 * (m + KD) + friction_gain(robot), coulomb_gain(robot, Lambda)),
         "KD": KD,
         "Gamma": 5000.0 * m,
     }
@@ -243,7 +262,10 @@ def computed_torque_gains(robot: Robot) -> dict[str, np.ndarray]:
     postures = reference_postures(robot)
     torque = model_error_torque(robot, postures)
     acceleration = np.max(
-        [np.abs(np.linalg.inv(robot.mass_matrix(q))) @ t for q, t in zip(postures, torque)],
+        [
+            np.abs(np.linalg.inv(robot.mass_matrix(q))) @ t
+            for q, t in zip(postures, torque, strict=True)
+        ],
         axis=0,
     )
     Kp = np.maximum(

@@ -16,7 +16,15 @@ import pinocchio as pin
 
 from ..core.config import JOINTS, NUMBER, LawConfig, joints, number, option
 from .base import Controller
-from .gains import MODEL_ERROR, computed_torque_gains, estimate_factors, pd_gravity_gains
+from .gains import (
+    MODEL_ERROR,
+    TRACKING_SHARE,
+    computed_torque_gains,
+    estimate_factors,
+    model_error_torque,
+    pd_gravity_gains,
+    reference_postures,
+)
 
 if TYPE_CHECKING:
     from ..core.arrays import FloatArray
@@ -31,6 +39,7 @@ __all__ = [
     "PdGravityConfig",
     "PdGravityController",
     "scaled_model",
+    "structure_note",
 ]
 
 
@@ -51,7 +60,7 @@ def scaled_model(model: pin.Model, factor: float, friction: float | None = None)
 @numba.njit(cache=True)
 def _pd(x, dq, ref, gains, out):  # pragma: no cover
     """out[0] = ddq_d - K_d de - K_p e (computed torque), out[1] = -K_p e - K_d de (PD);
-    out[2] = F̂_v dq + F̂_c sign(dq_d). ``gains`` rows: K_p, K_d, F̂_v, F̂_c."""
+    out[2] = F̂_v dq + F̂_c sign(dq). ``gains`` rows: K_p, K_d, F̂_v, F̂_c."""
     B, n = dq.shape
     for b in range(B):
         for j in range(n):
@@ -60,7 +69,7 @@ def _pd(x, dq, ref, gains, out):  # pragma: no cover
             feedback = -gains[0, j] * e - gains[1, j] * de
             out[0, b, j] = ref[2, j] + feedback
             out[1, b, j] = feedback
-            direction = (ref[1, j] > 0.0) - (ref[1, j] < 0.0)
+            direction = (dq[b, j] > 0.0) - (dq[b, j] < 0.0)
             out[2, b, j] = gains[2, j] * dq[b, j] + gains[3, j] * direction
 
 
@@ -161,11 +170,12 @@ class _ModelBased(Controller):
 
 
 class ComputedTorqueController(_ModelBased):
-    """u = M̂(q)(ddq_d - K_d de - K_p e) + Ĉ(q, dq) dq + ĝ(q) + F̂_v dq + F̂_c sign(dq_d)
+    """u = M̂(q)(ddq_d - K_d de - K_p e) + Ĉ(q, dq) dq + ĝ(q) + F̂_v dq + F̂_c sign(dq)
     (``computed-torque``).
 
-    The model's Coulomb friction is fed forward along the reference's direction of motion
-    (sign(dq_d)), not the measured one, so the law adds no switching of its own.
+    The model's Coulomb friction acts along the measured velocity, as the plant's does:
+    fed forward along the reference's (sign(dq_d)) it flipped before the joint reversed,
+    and the z1's 2 N m wrist then lagged 0.17 of its amplitude (0.04 along sign(dq)).
 
     Args:
         robot: The arm; the controller's model is its URDF's × ``config.model_error``.
@@ -238,3 +248,46 @@ class PassiveController(Controller):
             w[:] = 0.0
 
         return step
+
+
+def structure_note(controller: Controller, robot: Robot) -> str:
+    """Why a model-based law will not track the default reference within twice
+    :data:`~arsmc.control.gains.TRACKING_SHARE` of its amplitude at its gains, or "".
+
+    Neither computed torque nor PD plus gravity has integral action: what its model leaves
+    (:func:`~arsmc.control.gains.model_error_torque` at the law's ``model_error``: the
+    model's gravity and inertia error, the friction it under-estimates or, for PD plus
+    gravity, does not model) is met by K_p e alone, a steady error of about a / (f K_p)
+    (computed torque, a = M⁻¹ Δτ) or τ / K_p (PD plus gravity). The default gains keep it
+    within :data:`~arsmc.control.gains.TRACKING_SHARE`; gains set lower may not.
+    """
+    if not isinstance(controller, _ModelBased):
+        return ""
+    from ..signals.joint_ranges import fit_sinusoid
+
+    config = controller.config
+    postures = reference_postures(robot)
+    pd = isinstance(controller, PdGravityController)
+    torque = model_error_torque(robot, postures, config.model_error, feedforward=not pd)
+    if pd:
+        error = torque.max(axis=0) / controller.Kp
+    else:
+        inverse = [np.abs(np.linalg.inv(robot.mass_matrix(q))) for q in postures]
+        acceleration = np.max([M @ t for M, t in zip(inverse, torque, strict=True)], axis=0)
+        error = acceleration / (config.model_error * controller.Kp)
+    share = error / np.maximum(fit_sinusoid(robot)[0], 1e-9)
+    j = int(np.argmax(share))
+    if share[j] <= 2 * TRACKING_SHARE:
+        return ""
+    what = (
+        "models neither inertia nor friction"
+        if pd
+        else f"its model has {config.model_error:g} times the inertias, at most the URDF's friction"
+    )
+    return (
+        f"{controller.name} has no integral action and {what}: on joint "
+        f"'{robot.joint_names[j]}' what its model leaves holds a steady error near "
+        f"{error[j]:.3g} {robot.units[j]} at K_p = {controller.Kp[j]:.4g}, {share[j]:.2f} of "
+        "the default reference's amplitude; raise controller.Kp (its default does) or use "
+        "a law with integral action"
+    )

@@ -17,6 +17,7 @@ from typing import Any, Protocol, cast
 import numpy as np
 
 from ..control.base import Controller
+from ..control.model_based import structure_note
 from ..control.sensors import actuators_from, sensors_from
 from ..core.errors import (
     ConfigError,
@@ -247,6 +248,9 @@ def build(
 
     controller = make_controller(config, robot, batch, theta0)
     _check_oracle(controller, plant_config)
+    limitation = structure_note(controller, robot)
+    if limitation:
+        warnings.warn(limitation, stacklevel=2)
 
     info: dict[str, Any] = {
         "controller": controller.name,

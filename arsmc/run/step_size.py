@@ -134,7 +134,7 @@ def choose_step(experiment: Experiment, user_set_dt: bool) -> tuple[dict[str, An
     rate = None if sampled else velocity_rate(experiment)
     if rate and RK4_MARGIN / rate < bound:
         bound = RK4_MARGIN / rate
-        law = "(M + K_D)⁻¹ K_p" if controller not in _BASELINE_RATES else _BASELINE_RATES[controller]
+        law = _BASELINE_RATES.get(controller, "(M + K_D)⁻¹ K_p")
         reasons.append(f"max |eig({law})| = {rate:.0f} 1/s")
     friction = friction_rate(experiment)
     if friction and FRICTION_MARGIN / friction < bound:
