@@ -14,9 +14,9 @@ Defaults. For the paper's arm they are the paper's (§5, :mod:`arsmc.signals.pap
 configuration (``defaults(robot)``) chooses. For any other arm they are derived from
 its model over the postures its default reference visits (the reference's range, not
 only home; :func:`reference_postures`, :func:`joint_inertia`, :func:`smallest_inertia`)
-and from the URDF's damping (:func:`friction_gain`), with m_j the largest M(q)_jj over
-those postures (floored at 1e-3 max_j m_j so that light wrist joints still get a
-usable gain):
+and from the URDF's damping and friction (:func:`friction_gain`, :func:`coulomb_gain`),
+with m_j the largest M(q)_jj over those postures, each joint's own
+(:data:`INERTIA_FLOOR`):
 
 - Λ_j = 20 1/s, β_j = 100 1/s²: once S = 0, e'' + Λ e' + β e = 0 is critically damped
   at ω_n = 10 rad/s, the error dynamics of the computed-torque default. S reaches
@@ -29,14 +29,20 @@ usable gain):
 - K_p,j = 50 (m_j + K_D,j) + b_j, b_j the URDF's damping of joint j: S decays at about
   50 1/s, and the gain on S dominates any error of the viscous estimate up to
   100 % of b_j (an estimate above b_j is negative damping, which on a 1e-4 kg m²
-  wrist with b = 2 N m s/rad is far faster than 50 (m_j + K_D,j)),
+  wrist with b = 2 N m s/rad is far faster than 50 (m_j + K_D,j)); and at least
+  :func:`coulomb_gain`, so that the joint turns against its Coulomb friction where
+  the reference reverses,
 - Γ_j = 5000 m_j (the paper's Γ is about 6000 times its arm's inertia),
 - γ_i = 0.02 max(|θ̂_i(0)|, 1e-3 max_k |θ̂_k(0)|): each parameter adapts at a rate in
   proportion to its own size. A uniform γ = 1 lets the light wrist links'
   estimates run away (kinova diverges in 0.8 s); with 0.5 |θ̂(0)| kinova drifts
   off after 4 s (the published θ̂ law does not identify, decisions §11). λ_min = 1,
-- computed torque: ω_n = 10 rad/s, critically damped (K_p = 100, K_d = 20 per joint),
-- PD + gravity: K_p,j = ω_n² m_j, K_d,j = 2 ω_n m_j with ω_n = 15 rad/s.
+- computed torque: critically damped, ω_n at least 10 rad/s and high enough that what
+  its model leaves stays within :data:`TRACKING_SHARE` (:func:`computed_torque_gains`),
+- PD + gravity: K_p,j at least ω_n² m_j with ω_n = 15 rad/s and high enough that what
+  it does not model stays within :data:`TRACKING_SHARE`, critically damped on m_j
+  (:func:`pd_gravity_gains`). Neither has integral action; gains below these are run
+  with a warning saying so (:func:`arsmc.control.model_based.structure_note`).
 
 Model error. The nominal θ̂(0) (``theta0_scale``) and the baselines' model
 (``model_error``) over-estimate the inertias by their factor f but never the friction:
