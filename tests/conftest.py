@@ -302,6 +302,14 @@ SLOW: dict[str, str | dict[str, tuple[str, ...]]] = {
             "test_an_output_that_is_a_file_is_bad_input",  # the same module fixture's run
         ),
     },
+    "test_default_gains": {
+        "a 6-DOF arm of 1.5 s under every default law, four laws on each of three arms": (
+            "test_shipped_vendor_arms_track_under_every_default",
+        ),
+        "an inferred industrial arm sampled at 1 kHz with the observer": (
+            "test_an_inferred_industrial_arm_runs_the_default_law_sampled_at_1_khz",
+        ),
+    },
     "test_simulator": {
         "arsmc simulate end to end": (
             "test_cli_simulate_writes_results_and_speaks_errors",
