@@ -303,8 +303,11 @@ def test_cli_diverged_run_exits_1_and_saves_the_partial_result(tmp_path, capsys)
 
 
 def test_stiff_urdf_damping_gets_a_smaller_step_or_a_warning():
-    """xarm7's URDF damping on light links decays at ~1.5e4 1/s: RK4 at 1 ms cannot."""
-    result = simulate({"robot": {"source": "xarm7"}, "simulator": {"duration": 0.05}})
+    """xarm7's URDF damping on light links decays at ~1.5e4 1/s: RK4 at 1 ms cannot. The
+    passive arm, so that the plant's decay alone sets the step (the default law's K_p,
+    which turns the 1 N m of Coulomb friction on its 1e-4 kg m² wrists, is faster still)."""
+    passive = {"controller": {"name": "none"}}
+    result = simulate({"robot": {"source": "xarm7"}, "simulator": {"duration": 0.05}, **passive})
     assert result.scenario["simulator"]["dt"] == 1e-4  # 2 / 1.46e4 = 1.37e-4, rounded down
     assert "dt = 0.0001 s instead of 0.001 s" in result.info["step_note"]
     assert "RK4 needs a smaller step; set simulator.dt to choose" in result.info["step_note"]
@@ -313,7 +316,7 @@ def test_stiff_urdf_damping_gets_a_smaller_step_or_a_warning():
     # A step the user sets is kept, and warned about.
     with pytest.warns(UserWarning, match="beyond the RK4 stability limit") as record:
         result = simulate(
-            {"robot": {"source": "xarm7"}, "simulator": {"duration": 0.3, "dt": 1e-3}},
+            {"robot": {"source": "xarm7"}, "simulator": {"duration": 0.3, "dt": 1e-3}, **passive},
             raise_on_divergence=False,
         )
     message = str(record[0].message)
