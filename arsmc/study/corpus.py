@@ -5,10 +5,11 @@ the proposed law and Slotine-Li in continuous time, the proposed law sampled at 
 (with the momentum observer, since a digital controller has no oracle; where the
 sampled loop cannot run the default gains, simulate scales them down and says so),
 computed torque and PD plus gravity) and measures, per joint, the largest tracking
-error over the second half against that joint's reference amplitude. The tracking laws
-pass when every joint stays within :data:`TOLERANCE` of its amplitude; the model-based
-baselines pass when they finish without diverging (their default model error leaves
-them a steady error by design). :func:`robots_table` writes the table of
+error over the second half against that joint's reference amplitude. Every law passes
+when every joint stays within :data:`TOLERANCE` of its amplitude: the model-based
+baselines too, whose default gains hold what their model leaves (the default model
+error, the friction it under-estimates) within a quarter of it
+(:mod:`arsmc.control.gains`). :func:`robots_table` writes the table of
 docs/robots.md (``arsmc robots --table docs/robots.md``); the tests check the same rows.
 
 Every arm runs with the defaults a user gets, with one exception, said in the table:
@@ -51,8 +52,8 @@ RUNS: tuple[tuple[str, str, str, bool], ...] = (
     ("arsmc", "arsmc", "continuous", True),
     ("slotine-li", "slotine-li", "continuous", True),
     ("arsmc sampled 1 kHz", "arsmc", "sampled", True),
-    ("computed-torque", "computed-torque", "continuous", False),
-    ("pd-gravity", "pd-gravity", "continuous", False),
+    ("computed-torque", "computed-torque", "continuous", True),
+    ("pd-gravity", "pd-gravity", "continuous", True),
 )
 """(label, law, mode, must track) of each run."""
 
@@ -65,7 +66,7 @@ class RunCheck:
         label: Column label. status: ``"ok"``, ``"diverged"`` or ``"error"``.
         worst: Largest error over the second half / amplitude, over joints [-].
         joint: The joint where it occurs. dt: The step used [s]. seconds: Wall time [s].
-        tracks: Within :data:`TOLERANCE` (tracking laws) or finished (baselines).
+        tracks: Finished within :data:`TOLERANCE` (or finished, for a run not held to it).
         message: Why it failed, if it did.
     """
 
@@ -237,8 +238,8 @@ def robots_table(names: list[str] | None = None, duration: float = DURATION) -> 
         "Every arm that arsmc loads by name, as its vendor ships it, under each law's "
         "defaults: the largest tracking error over the second half of a "
         f"{duration:g} s run of the default reference, as a fraction of that joint's "
-        f"reference amplitude (worst joint; tracking laws must stay within {TOLERANCE:g}, "
-        "computed torque and PD plus gravity must finish; a cell in bold fails). The step "
+        f"reference amplitude (worst joint; every law must stay within {TOLERANCE:g}; a "
+        "cell in bold fails). The step "
         "is 1 ms unless the arm needs a smaller one (chosen by `arsmc simulate`). "
         "pybullet's and airo-models' arms are listed when those packages are installed.",
         "",

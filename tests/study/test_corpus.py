@@ -2,9 +2,9 @@
 
 Each arm gets 5 s of its default reference under the proposed law and Slotine-Li
 (continuous), the proposed law sampled at 1 kHz, computed torque and PD plus gravity
-(:mod:`arsmc.study.corpus`, the same runs as docs/robots.md). The tracking laws must keep
-every joint within 10 % of that joint's reference amplitude over the second half; the
-model-based baselines must finish without diverging.
+(:mod:`arsmc.study.corpus`, the same runs as docs/robots.md). Every law, the model-based
+baselines too, must keep every joint within 10 % of that joint's reference amplitude over
+the second half.
 """
 
 from __future__ import annotations
