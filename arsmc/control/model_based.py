@@ -132,7 +132,9 @@ class PassiveConfig(LawConfig):
 class _ModelBased(Controller):
     """The experimenter hands these laws a model: the URDF's scaled by ``model_error``."""
 
-    _gains: np.ndarray  # rows K_p, K_d, F̂_v of the subclass
+    _gains: np.ndarray  # rows K_p, K_d, F̂_v, F̂_c of the subclass
+    Kp: np.ndarray
+    Kd: np.ndarray
     config: ComputedTorqueConfig | PdGravityConfig
 
     def __init__(self, robot, config=None, *, batch: int = 1) -> None:
