@@ -218,32 +218,43 @@ def model_error_torque(
     postures: Sequence[FloatArray] | None = None,
     factor: float = MODEL_ERROR,
     feedforward: bool = True,
+    velocity: ArrayLike | None = None,
+    acceleration: ArrayLike | None = None,
 ) -> np.ndarray:
-    """What a fixed model with the default model error leaves uncompensated, per posture
-    and joint, on the default reference (amplitude A_j at ω = 1 rad/s) [N m or N].
+    """What a fixed model with model error ``factor`` leaves uncompensated, per posture
+    and joint, on a reference [N m or N].
 
     The model's inertias are the URDF's × f, its friction × min(f, 1/f)
-    (:func:`estimate_factors`): (f - 1) |g(q)| + (f - 1) |M(q)| A ω² + (1 - min(f, 1/f))
-    (F_c + b A ω), each term at its worst sign. Without ``feedforward`` (a law that
-    compensates gravity alone) the whole |M(q)| A ω² and F_c + b A ω are left.
+    (:func:`estimate_factors`): (f - 1) |g(q)| + (f - 1) |M(q)| a + (1 - min(f, 1/f))
+    (F_c + b v), each term at its worst sign, with v and a the reference's largest speed
+    and acceleration per joint. Without ``feedforward`` (a law that compensates gravity
+    alone) the whole |M(q)| a and F_c + b v are left.
+
+    Args:
+        robot: The arm (its URDF friction).
+        postures: Configurations along the reference; None: the default reference's.
+        factor: The model error f [-].
+        feedforward: The law feeds the model's inertia and friction forward.
+        velocity: v per joint [rad/s or m/s]; None: the default sinusoid's, A ω.
+        acceleration: a per joint [rad/s² or m/s²]; None: the default sinusoid's, A ω².
 
     Returns:
         (postures, nv) torques.
     """
     postures = reference_postures(robot) if postures is None else postures
     amplitude = _amplitude(robot)
-    acceleration = amplitude * REFERENCE_OMEGA**2
+    speed = amplitude * REFERENCE_OMEGA if velocity is None else np.abs(velocity)
+    peak = amplitude * REFERENCE_OMEGA**2 if acceleration is None else np.abs(acceleration)
     inertia, friction = estimate_factors(factor)
     missing = (1.0 - friction if feedforward else 1.0) * (
-        np.asarray(robot.coulomb, dtype=float)
-        + np.asarray(robot.damping, dtype=float) * amplitude * REFERENCE_OMEGA
+        np.asarray(robot.coulomb, dtype=float) + np.asarray(robot.damping, dtype=float) * speed
     )
     share = inertia - 1.0 if feedforward else 1.0
     rows = []
     for q in postures:
         M = robot.mass_matrix(q)
         gravity = (inertia - 1.0) * np.abs(robot.gravity(q))
-        rows.append(gravity + share * np.abs(M) @ acceleration + missing)
+        rows.append(gravity + share * np.abs(M) @ peak + missing)
     return np.array(rows)
 
 

@@ -252,8 +252,10 @@ class PassiveController(Controller):
         return step
 
 
-def structure_note(controller: Controller, robot: Robot) -> str:
-    """Why a model-based law will not track the default reference within twice
+def structure_note(
+    controller: Controller, robot: Robot, reference: Any = None, duration: float = 0.0
+) -> str:
+    """Why a model-based law will not track a reference within twice
     :data:`~arsmc.control.gains.TRACKING_SHARE` of its amplitude at its gains, or "".
 
     Neither computed torque nor PD plus gravity has integral action: what its model leaves
@@ -261,23 +263,44 @@ def structure_note(controller: Controller, robot: Robot) -> str:
     model's gravity and inertia error, the friction it under-estimates or, for PD plus
     gravity, does not model) is met by K_p e alone, a steady error of about a / (f K_p)
     (computed torque, a = M⁻¹ Δτ) or τ / K_p (PD plus gravity). The default gains keep it
-    within :data:`~arsmc.control.gains.TRACKING_SHARE`; gains set lower may not.
+    within :data:`~arsmc.control.gains.TRACKING_SHARE` on the default reference; gains set
+    lower, or a faster reference, may not.
+
+    Args:
+        controller: The law (any; only computed torque and PD plus gravity are judged).
+        robot: The arm.
+        reference: The run's reference (a :class:`~arsmc.signals.references.Reference`),
+            sampled over ``duration``; None: the default sinusoid. A joint the reference
+            does not move is not judged.
+        duration: The run's length [s].
     """
     if not isinstance(controller, _ModelBased):
         return ""
     from ..signals.joint_ranges import fit_sinusoid
 
     config = controller.config
-    postures = reference_postures(robot)
+    if reference is None:
+        postures = reference_postures(robot)
+        amplitude = fit_sinusoid(robot)[0]
+        velocity = acceleration = None
+    else:
+        samples = reference.sample_many(np.linspace(0.0, duration, 65))
+        postures = [robot.configuration(q) for q in samples[::2, 0]]
+        amplitude = np.ptp(samples[:, 0], axis=0) / 2
+        velocity = np.abs(samples[:, 1]).max(axis=0)
+        acceleration = np.abs(samples[:, 2]).max(axis=0)
     pd = isinstance(controller, PdGravityController)
-    torque = model_error_torque(robot, postures, config.model_error, feedforward=not pd)
+    torque = model_error_torque(robot, postures, config.model_error, not pd, velocity, acceleration)
     if pd:
         error = torque.max(axis=0) / controller.Kp
     else:
         inverse = [np.abs(np.linalg.inv(robot.mass_matrix(q))) for q in postures]
         acceleration = np.max([M @ t for M, t in zip(inverse, torque, strict=True)], axis=0)
         error = acceleration / (config.model_error * controller.Kp)
-    share = error / np.maximum(fit_sinusoid(robot)[0], 1e-9)
+    moving = amplitude > 1e-9
+    if not np.any(moving):
+        return ""
+    share = np.where(moving, error / np.where(moving, amplitude, 1.0), 0.0)
     j = int(np.argmax(share))
     if share[j] <= 2 * TRACKING_SHARE:
         return ""
@@ -288,8 +311,8 @@ def structure_note(controller: Controller, robot: Robot) -> str:
     )
     return (
         f"{controller.name} has no integral action and {what}: on joint "
-        f"'{robot.joint_names[j]}' what its model leaves holds a steady error near "
+        f"'{robot.joint_names[j]}' what its model leaves holds a steady error up to "
         f"{error[j]:.3g} {robot.units[j]} at K_p = {controller.Kp[j]:.4g}, {share[j]:.2f} of "
-        "the default reference's amplitude; raise controller.Kp (its default does) or use "
-        "a law with integral action"
+        "the reference's amplitude; raise controller.Kp (its default does on the default "
+        "reference) or use a law with integral action"
     )

@@ -248,7 +248,7 @@ def build(
 
     controller = make_controller(config, robot, batch, theta0)
     _check_oracle(controller, plant_config)
-    limitation = structure_note(controller, robot)
+    limitation = structure_note(controller, robot, reference, settings.duration)
     if limitation:
         warnings.warn(limitation, stacklevel=2)
 

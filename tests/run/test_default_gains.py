@@ -109,7 +109,7 @@ def test_gains_set_too_low_for_the_friction_say_why_the_baseline_cannot_track(li
         for a in np.linspace(-0.3, 0.3, 7)
     )
     assert "on joint 'j1'" in note
-    assert float(note.split("steady error near ")[1].split(" ")[0]) >= worst * 0.95
+    assert float(note.split("steady error up to ")[1].split(" ")[0]) >= worst * 0.95
     default = build({"robot": {"source": str(light_wrist)}, "controller": {"name": "pd-gravity"}})
     assert structure_note(default.controller, robot) == ""
     result, caught = _run(light_wrist, "computed-torque", Kp=100.0, Kd=20.0)
