@@ -220,6 +220,8 @@ def model_error_torque(
     feedforward: bool = True,
     velocity: ArrayLike | None = None,
     acceleration: ArrayLike | None = None,
+    coulomb: ArrayLike | None = None,
+    external: ArrayLike | None = None,
 ) -> np.ndarray:
     """What a fixed model with model error ``factor`` leaves uncompensated, per posture
     and joint, on a reference [N m or N].
@@ -228,7 +230,9 @@ def model_error_torque(
     (:func:`estimate_factors`): (f - 1) |g(q)| + (f - 1) |M(q)| a + (1 - min(f, 1/f))
     (F_c + b v), each term at its worst sign, with v and a the reference's largest speed
     and acceleration per joint. Without ``feedforward`` (a law that compensates gravity
-    alone) the whole |M(q)| a and F_c + b v are left.
+    alone) the whole |M(q)| a and F_c + b v are left. Where the plant's Coulomb friction
+    is not the URDF's, the part left is |F_c,plant - min(f, 1/f) F_c,URDF|; a torque
+    no model knows (a disturbance) is left whole.
 
     Args:
         robot: The arm (its URDF friction).
@@ -237,6 +241,8 @@ def model_error_torque(
         feedforward: The law feeds the model's inertia and friction forward.
         velocity: v per joint [rad/s or m/s]; None: the default sinusoid's, A ω.
         acceleration: a per joint [rad/s² or m/s²]; None: the default sinusoid's, A ω².
+        coulomb: The plant's Coulomb friction per joint [N m or N]; None: the URDF's.
+        external: Peak torque per joint that no model has, e.g. a disturbance [N m or N].
 
     Returns:
         (postures, nv) torques.
@@ -246,9 +252,12 @@ def model_error_torque(
     speed = amplitude * REFERENCE_OMEGA if velocity is None else np.abs(velocity)
     peak = amplitude * REFERENCE_OMEGA**2 if acceleration is None else np.abs(acceleration)
     inertia, friction = estimate_factors(factor)
-    missing = (1.0 - friction if feedforward else 1.0) * (
-        np.asarray(robot.coulomb, dtype=float) + np.asarray(robot.damping, dtype=float) * speed
-    )
+    urdf = np.asarray(robot.coulomb, dtype=float)
+    plant = urdf if coulomb is None else np.asarray(coulomb, dtype=float)
+    kept = friction if feedforward else 0.0
+    missing = np.abs(plant - kept * urdf) + (1.0 - kept) * np.asarray(robot.damping) * speed
+    if external is not None:
+        missing = missing + np.abs(np.asarray(external, dtype=float))
     share = inertia - 1.0 if feedforward else 1.0
     rows = []
     for q in postures:

@@ -253,7 +253,12 @@ class PassiveController(Controller):
 
 
 def structure_note(
-    controller: Controller, robot: Robot, reference: Any = None, duration: float = 0.0
+    controller: Controller,
+    robot: Robot,
+    reference: Any = None,
+    duration: float = 0.0,
+    coulomb: FloatArray | None = None,
+    external: FloatArray | None = None,
 ) -> str:
     """Why a model-based law will not track a reference within twice
     :data:`~arsmc.control.gains.TRACKING_SHARE` of its amplitude at its gains, or "".
@@ -273,6 +278,8 @@ def structure_note(
             sampled over ``duration``; None: the default sinusoid. A joint the reference
             does not move is not judged.
         duration: The run's length [s].
+        coulomb: The plant's Coulomb friction per joint [N m]; None: the URDF's.
+        external: Peak torque per joint no model has (the disturbance) [N m].
     """
     if not isinstance(controller, _ModelBased):
         return ""
@@ -290,7 +297,9 @@ def structure_note(
         velocity = np.abs(samples[:, 1]).max(axis=0)
         acceleration = np.abs(samples[:, 2]).max(axis=0)
     pd = isinstance(controller, PdGravityController)
-    torque = model_error_torque(robot, postures, config.model_error, not pd, velocity, acceleration)
+    torque = model_error_torque(
+        robot, postures, config.model_error, not pd, velocity, acceleration, coulomb, external
+    )
     if pd:
         error = torque.max(axis=0) / controller.Kp
     else:
@@ -309,10 +318,12 @@ def structure_note(
         if pd
         else f"its model has {config.model_error:g} times the inertias, at most the URDF's friction"
     )
+    if external is not None and np.any(external):
+        what += ", and no model has the disturbance"
     return (
         f"{controller.name} has no integral action and {what}: on joint "
         f"'{robot.joint_names[j]}' what its model leaves holds a steady error up to "
         f"{error[j]:.3g} {robot.units[j]} at K_p = {controller.Kp[j]:.4g}, {share[j]:.2f} of "
-        "the reference's amplitude; raise controller.Kp (its default does on the default "
-        "reference) or use a law with integral action"
+        "the reference's amplitude; raise controller.Kp, or use a law with integral action "
+        "(the sliding laws)"
     )

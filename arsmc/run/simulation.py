@@ -75,6 +75,15 @@ __all__ = [
 ]
 
 
+def _disturbance_peak(plant: Plant, duration: float) -> np.ndarray | None:
+    """The largest |τ_d| per joint over the run (65 samples), None without one."""
+    if plant.disturbance.is_zero:
+        return None
+    times = np.linspace(0.0, duration, 65)
+    peak = np.max([np.abs(plant.disturbance(float(t))) for t in times], axis=0)
+    return peak * float(np.max(np.abs(plant.disturbance_scale)))
+
+
 def make_disturbance(config: PlantConfig, nv: int) -> dist.Disturbance:
     """The disturbance τ_d that ``[plant]`` describes."""
     kind = config.disturbance
@@ -248,7 +257,14 @@ def build(
 
     controller = make_controller(config, robot, batch, theta0)
     _check_oracle(controller, plant_config)
-    limitation = structure_note(controller, robot, reference, settings.duration)
+    limitation = structure_note(
+        controller,
+        robot,
+        reference,
+        settings.duration,
+        coulomb=plant.coulomb,
+        external=_disturbance_peak(plant, settings.duration),
+    )
     if limitation:
         warnings.warn(limitation, stacklevel=2)
 

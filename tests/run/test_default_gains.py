@@ -145,3 +145,24 @@ def test_shipped_vendor_arms_track_under_every_default(name):
         result, _ = _run(name, law, mode, duration=1.5)
         assert result.status == "ok", (law, mode, result.message)
         assert np.all(_tail_share(result) <= TOLERANCE), (law, mode, _tail_share(result))
+
+
+def test_a_disturbance_no_model_has_is_said_with_the_steady_error_it_leaves(light_wrist):
+    """A 0.5 N m step on the wrist: computed torque at its default K_p holds it with
+    K_p e through M̂, a steady error a / (f K_p), a = M⁻¹ τ_d, on top of its model error."""
+    scenario = {
+        "robot": {"source": str(light_wrist)},
+        "controller": {"name": "computed-torque"},
+        "plant": {"disturbance": "step", "disturbance_amplitude": [0.0, 0.0, 0.5]},
+    }
+    with pytest.warns(UserWarning, match="no model has the disturbance") as record:
+        experiment = build(scenario)
+    note = next(str(w.message) for w in record if "no integral action" in str(w.message))
+    assert "on joint 'j3'" in note
+    robot = experiment.robot
+    kp = experiment.controller.Kp[2]
+    inverse = np.linalg.inv(robot.mass_matrix(robot.configuration(np.zeros(3))))
+    alone = abs(inverse[2, 2]) * 0.5 / (1.2 * kp)  # the disturbance's share alone
+    stated = float(note.split("steady error up to ")[1].split(" ")[0])
+    assert stated > alone
+    assert stated < alone + 2 * TRACKING_SHARE * 0.3  # and the model error within its share
