@@ -25,7 +25,7 @@ from ..model.basis_regressor import BasisRegressor
 from ..model.parameters import base_parameters
 from ..signals import paper
 from .base import ControlIO, Controller, StateLayout
-from .gains import adaptation_rates, diagonal, sliding_gains
+from .gains import MODEL_ERROR, adaptation_rates, diagonal, sliding_gains
 from .sliding import SlidingSurface
 
 if TYPE_CHECKING:
@@ -92,7 +92,7 @@ class SlidingConfig(LawConfig):
             **sliding_gains(robot),
             "basis": "auto",
             "theta0": "nominal",
-            "theta0_scale": 1.2,
+            "theta0_scale": MODEL_ERROR,
             "coulomb_smoothing": 0.0,
             "physical": False,
         }
