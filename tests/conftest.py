@@ -244,6 +244,7 @@ def sampled_paper(
 SLOW: dict[str, str | dict[str, tuple[str, ...]]] = {
     "test_corpus": "tracking runs of every vendor arm, continuous and sampled at 1 kHz",
     "test_mujoco": "the same loops on MuJoCo and on arsmc, then show and view of the result",
+    "test_vendor_verdicts": "sampled runs of a 7-DOF vendor arm (the Jaco v2), 2 s each",
     "test_properties": "hypothesis: a hundred generated scenarios and URDFs through the CLI",
     "test_api_reference": {
         "sphinx-build of the whole documentation, every module imported": (
@@ -324,6 +325,16 @@ SLOW: dict[str, str | dict[str, tuple[str, ...]]] = {
             "test_compare_writes_tables_plots_and_results",
             "test_csv_numbers_are_the_metrics",
             "test_markdown_numbers_are_the_metrics",
+        ),
+    },
+    "test_tuning": {
+        "tuned and matched comparisons of every law on the paper's arm and panda (27 runs)": (
+            "test_no_law_is_tuned_above_its_matched_error",
+            "test_every_law_gets_the_same_budget_of_trials",
+            "test_tuning_computed_torque_with_integral_action_beats_its_matched_gains_on_panda",
+        ),
+        "worker processes and a Dask LocalCluster started for three trials": (
+            "test_the_trials_are_the_same_on_every_executor_of_the_sweep_engine",
         ),
     },
     "test_reproduce": {

@@ -3,6 +3,17 @@
 Their model is handed to them (``nominal``): a Pinocchio model whose parameters are
 the experimenter's estimate, e.g. the URDF's scaled by a model-error factor. They
 never see the plant's own model.
+
+Integral action. Both baselines take ``Ki`` (default 0: no integral, no state), the
+standard fair form under a constant disturbance: with K_i > 0 the law integrates
+e = q - q_d into its state (``integral``) and adds -K_i ∫e beside -K_p e, so a
+constant disturbance leaves no steady error (without it PD plus gravity keeps
+e = -f/K_p, computed torque e = -(M̂⁻¹f)/K_p). Anti-windup is conditional
+integration (clamping): where the drives clip (``plant.saturation``), joint j's
+integral stops while the law's torque w_j is beyond its effort limit and e_j would
+push it further out (w_j e_j < 0, since -K_i ∫e enters u_j with a positive factor,
+M̂_jj for computed torque); it resumes as soon as the command comes back inside or
+the error turns. Where the drives do not clip the integral runs free.
 """
 
 from __future__ import annotations
@@ -15,7 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..core.config import JOINTS, NUMBER, LawConfig, joints, number, option
-from .base import Controller
+from .base import Controller, StateLayout
 from .gains import (
     MODEL_ERROR,
     TRACKING_SHARE,
@@ -58,19 +69,40 @@ def scaled_model(model: pin.Model, factor: float, friction: float | None = None)
 
 
 @numba.njit(cache=True)
-def _pd(x, dq, ref, gains, out):  # pragma: no cover
-    """out[0] = ddq_d - K_d de - K_p e (computed torque), out[1] = -K_p e - K_d de (PD);
-    out[2] = F̂_v dq + F̂_c sign(dq). ``gains`` rows: K_p, K_d, F̂_v, F̂_c."""
+def _pd(x, dq, z, ref, gains, out):  # pragma: no cover
+    """out[0] = ddq_d - K_d de - K_p e - K_i ∫e (computed torque), out[1] = -K_p e -
+    K_d de - K_i ∫e (PD); out[2] = F̂_v dq + F̂_c sign(dq). ``gains`` rows: K_p, K_d,
+    F̂_v, K_i, the clip limit, F̂_c; z (B, nv) holds ∫e, or (B, 0) for a law without
+    integral action."""
     B, n = dq.shape
+    integral = z.shape[1] > 0
     for b in range(B):
         for j in range(n):
             e = x[b, j] - ref[0, j]
             de = dq[b, j] - ref[1, j]
             feedback = -gains[0, j] * e - gains[1, j] * de
+            if integral:
+                feedback -= gains[3, j] * z[b, j]
             out[0, b, j] = ref[2, j] + feedback
             out[1, b, j] = feedback
             direction = (dq[b, j] > 0.0) - (dq[b, j] < 0.0)
-            out[2, b, j] = gains[2, j] * dq[b, j] + gains[3, j] * direction
+            out[2, b, j] = gains[2, j] * dq[b, j] + gains[5, j] * direction
+
+
+@numba.njit(cache=True)
+def _integral_rate(x, ref, w, gains, dz):  # pragma: no cover
+    """d∫e/dt = e into dz (B, nv), held at 0 on a joint whose torque w is beyond the
+    clip limit (``gains`` row 4, inf where the drives do not clip) while e pushes it
+    further out: conditional integration (module doc). Nothing for dz of width 0."""
+    B, n = dz.shape
+    for b in range(B):
+        for j in range(n):
+            e = x[b, j] - ref[0, j]
+            limit = gains[4, j]
+            if (w[b, j] > limit and e < 0.0) or (w[b, j] < -limit and e > 0.0):
+                dz[b, j] = 0.0
+            else:
+                dz[b, j] = e
 
 
 _MODEL_ERROR = option(
@@ -85,6 +117,8 @@ class ComputedTorqueConfig(LawConfig):
     Attributes:
         Kp: Stiffness of the commanded error dynamics [1/s²].
         Kd: Damping of the commanded error dynamics [1/s].
+        Ki: Integral gain of the commanded error dynamics [1/s³]; 0 (the default)
+            is the law without integral action (module doc: the anti-windup).
         model_error: Factor f on the inertias of the controller's model; its friction is
             the URDF's × min(f, 1/f), never over-estimated [-].
     """
@@ -93,11 +127,14 @@ class ComputedTorqueConfig(LawConfig):
 
     Kp: np.ndarray = option("stiffness per joint [1/s^2]", JOINTS, joints("positive"))
     Kd: np.ndarray = option("damping per joint [1/s]", JOINTS, joints("non-negative"))
+    Ki: np.ndarray = option(
+        "integral gain per joint [1/s^3] (0: no integral action)", JOINTS, joints("non-negative")
+    )
     model_error: float = _MODEL_ERROR
 
     @classmethod
     def defaults(cls, robot: Any) -> dict[str, Any]:
-        return {**computed_torque_gains(robot), "model_error": MODEL_ERROR}
+        return {**computed_torque_gains(robot), "Ki": 0.0, "model_error": MODEL_ERROR}
 
 
 @dataclass(frozen=True, eq=False)
@@ -107,6 +144,8 @@ class PdGravityConfig(LawConfig):
     Attributes:
         Kp: Proportional gain per joint [N m/rad].
         Kd: Derivative gain per joint [N m s/rad].
+        Ki: Integral gain per joint [N m/(rad s)]; 0 (the default) is the law without
+            integral action (module doc: the anti-windup).
         model_error: Factor f on the inertias of the controller's model; its friction is
             the URDF's × min(f, 1/f), never over-estimated [-].
     """
@@ -115,11 +154,16 @@ class PdGravityConfig(LawConfig):
 
     Kp: np.ndarray = option("proportional gain per joint [N m/rad]", JOINTS, joints("positive"))
     Kd: np.ndarray = option("derivative gain per joint [N m s/rad]", JOINTS, joints("non-negative"))
+    Ki: np.ndarray = option(
+        "integral gain per joint [N m/(rad s)] (0: no integral action)",
+        JOINTS,
+        joints("non-negative"),
+    )
     model_error: float = _MODEL_ERROR
 
     @classmethod
     def defaults(cls, robot: Any) -> dict[str, Any]:
-        return {**pd_gravity_gains(robot), "model_error": MODEL_ERROR}
+        return {**pd_gravity_gains(robot), "Ki": 0.0, "model_error": MODEL_ERROR}
 
 
 @dataclass(frozen=True, eq=False)
@@ -132,9 +176,7 @@ class PassiveConfig(LawConfig):
 class _ModelBased(Controller):
     """The experimenter hands these laws a model: the URDF's scaled by ``model_error``."""
 
-    _gains: np.ndarray  # rows K_p, K_d, F̂_v, F̂_c of the subclass
-    Kp: np.ndarray
-    Kd: np.ndarray
+    _gains: np.ndarray  # rows K_p, K_d, F̂_v, K_i, clip limit, F̂_c (the subclass sets F̂_v, F̂_c)
     config: ComputedTorqueConfig | PdGravityConfig
 
     def __init__(self, robot, config=None, *, batch: int = 1) -> None:
@@ -147,16 +189,35 @@ class _ModelBased(Controller):
         self.data = nominal.createData()
         self.damping = np.asarray(nominal.damping, dtype=float).copy()
         self.coulomb = np.asarray(nominal.friction, dtype=float).copy()
+        self.Kp, self.Kd = config.Kp, config.Kd
+        self.Ki = np.zeros(robot.nv) if config.Ki is None else np.asarray(config.Ki, float)
+        if np.any(self.Ki > 0.0):
+            self.layout = StateLayout((("integral", self.nv),))
+        self._gains = np.stack(
+            [
+                self.Kp,
+                self.Kd,
+                np.zeros(robot.nv),
+                self.Ki,
+                np.full(robot.nv, np.inf),
+                np.zeros(robot.nv),
+            ]
+        )
+
+    def clip_at(self, limit: FloatArray) -> None:
+        """The drives clip the torque at ``limit`` (nv,) [N m]: the integral's
+        anti-windup acts there (module doc). Called before the first ``bind``."""
+        self._gains[4] = np.asarray(limit, dtype=float)
 
     def initial_state(self, q0: FloatArray, dq0: FloatArray) -> FloatArray:
-        return np.zeros((self.batch, 0))
+        return np.zeros((self.batch, self.state_size))
 
     def _bind_rows(self, io, model_term):
         """``step``: the PD terms in one compiled call, then per run w = model_term(q_b,
         dq_b, terms_b) + the law's row (``self._row``: 0 commanded acceleration, 1 PD
-        torque) of the model's viscous torque."""
+        torque) of the model's viscous torque, then the integral's rate from w."""
         terms = np.zeros((3, self.batch, self.nv))
-        gains, x, dq = self._gains, io.x, io.dq
+        gains, x, dq, z, w, dz = self._gains, io.x, io.dq, io.z, io.w, io.dz
         rows = [
             (io.q[b], dq[b], io.w[b], terms[0, b], terms[1, b], terms[2, b])
             for b in range(self.batch)
@@ -164,16 +225,17 @@ class _ModelBased(Controller):
         add = np.add
 
         def step(t, reference):
-            _pd(x, dq, reference, gains, terms)
+            _pd(x, dq, z, reference, gains, terms)
             for q_b, dq_b, w_b, acceleration, feedback, viscous in rows:
                 add(model_term(q_b, dq_b, acceleration, feedback), viscous, out=w_b)
+            _integral_rate(x, reference, w, gains, dz)
 
         return step
 
 
 class ComputedTorqueController(_ModelBased):
-    """u = M̂(q)(ddq_d - K_d de - K_p e) + Ĉ(q, dq) dq + ĝ(q) + F̂_v dq + F̂_c sign(dq)
-    (``computed-torque``).
+    """u = M̂(q)(ddq_d - K_d de - K_p e - K_i ∫e) + Ĉ(q, dq) dq + ĝ(q) + F̂_v dq
+    + F̂_c sign(dq) (``computed-torque``; K_i = 0 by default).
 
     The model's Coulomb friction acts along the measured velocity, as the plant's does:
     fed forward along the reference's (sign(dq_d)) it flipped before the joint reversed,
@@ -192,9 +254,8 @@ class ComputedTorqueController(_ModelBased):
         self, robot: Robot, config: ComputedTorqueConfig | None = None, *, batch: int = 1
     ) -> None:
         super().__init__(robot, config, batch=batch)
-        self.Kp = self.config.Kp
-        self.Kd = self.config.Kd
-        self._gains = np.stack([self.Kp, self.Kd, self.damping, self.coulomb])
+        self._gains[2] = self.damping
+        self._gains[5] = self.coulomb
 
     def bind(self, io: ControlIO):
         nominal, data, rnea = self.nominal, self.data, pin.rnea
@@ -206,7 +267,8 @@ class ComputedTorqueController(_ModelBased):
 
 
 class PdGravityController(_ModelBased):
-    """u = -K_p e - K_d de + ĝ(q) (``pd-gravity``); see :class:`PdGravityConfig`."""
+    """u = -K_p e - K_d de - K_i ∫e + ĝ(q) (``pd-gravity``; K_i = 0 by default); see
+    :class:`PdGravityConfig`."""
 
     name: ClassVar[str] = "pd-gravity"
     Config: ClassVar[type[PdGravityConfig]] = PdGravityConfig
@@ -215,9 +277,6 @@ class PdGravityController(_ModelBased):
         self, robot: Robot, config: PdGravityConfig | None = None, *, batch: int = 1
     ) -> None:
         super().__init__(robot, config, batch=batch)
-        self.Kp = self.config.Kp
-        self.Kd = self.config.Kd
-        self._gains = np.stack([self.Kp, self.Kd, np.zeros(robot.nv), np.zeros(robot.nv)])
 
     def bind(self, io: ControlIO):
         nominal, data, gravity, add = self.nominal, self.data, pin.computeGeneralizedGravity, np.add
@@ -263,13 +322,14 @@ def structure_note(
     """Why a model-based law will not track a reference within twice
     :data:`~arsmc.control.gains.TRACKING_SHARE` of its amplitude at its gains, or "".
 
-    Neither computed torque nor PD plus gravity has integral action: what its model leaves
+    Without integral action (``Ki = 0``, the default) neither computed torque nor PD plus
+    gravity removes a steady error: what its model leaves
     (:func:`~arsmc.control.gains.model_error_torque` at the law's ``model_error``: the
     model's gravity and inertia error, the friction it under-estimates or, for PD plus
     gravity, does not model) is met by K_p e alone, a steady error of about a / (f K_p)
     (computed torque, a = M⁻¹ Δτ) or τ / K_p (PD plus gravity). The default gains keep it
     within :data:`~arsmc.control.gains.TRACKING_SHARE` on the default reference; gains set
-    lower, or a faster reference, may not.
+    lower, or a faster reference, may not. A joint with integral action is not judged.
 
     Args:
         controller: The law (any; only computed torque and PD plus gravity are judged).
@@ -306,7 +366,7 @@ def structure_note(
         inverse = [np.abs(np.linalg.inv(robot.mass_matrix(q))) for q in postures]
         acceleration = np.max([M @ t for M, t in zip(inverse, torque, strict=True)], axis=0)
         error = acceleration / (config.model_error * controller.Kp)
-    moving = amplitude > 1e-9
+    moving = (amplitude > 1e-9) & ~(controller.Ki > 0.0)  # integral action: no steady error
     if not np.any(moving):
         return ""
     share = np.where(moving, error / np.where(moving, amplitude, 1.0), 0.0)
@@ -324,6 +384,6 @@ def structure_note(
         f"{controller.name} has no integral action and {what}: on joint "
         f"'{robot.joint_names[j]}' what its model leaves holds a steady error up to "
         f"{error[j]:.3g} {robot.units[j]} at K_p = {controller.Kp[j]:.4g}, {share[j]:.2f} of "
-        "the reference's amplitude; raise controller.Kp, or use a law with integral action "
-        "(the sliding laws)"
+        "the reference's amplitude; raise controller.Kp, or give it integral action "
+        "(controller.Ki)"
     )
