@@ -53,7 +53,7 @@ def test_computed_torque_keeps_m_inverse_f_over_kp_without_ki_and_none_with_it(r
     # M̂(ddq_d - K_p e) + ... = M ddq - f at rest: e = M(q)⁻¹ f / K_p
     expected = np.linalg.solve(robot.mass_matrix(q), FORCE) / Kp
     np.testing.assert_allclose(q - without.q_d[-1], expected, rtol=1e-4)
-    with_ki = simulate(_scenario("computed-torque", Ki=5 * Kp.tolist()[0]))
+    with_ki = simulate(_scenario("computed-torque", Ki=(5 * Kp).tolist()))  # per joint
     error = with_ki.q[-1] - with_ki.q_d[-1]
     assert np.all(np.abs(error) < 1e-6 * np.abs(expected)), error
 
