@@ -69,7 +69,7 @@ def test_bad_scenarios_name_their_key(data, key, message):
         (
             {"controller": {"name": "pd-gravity", "Lambda": 3.0}},
             "controller.Lambda",
-            "the pd-gravity law does not take 'Lambda'; it takes Kp, Kd, model_error",
+            "the pd-gravity law does not take 'Lambda'; it takes Kp, Kd, Ki, model_error",
         ),
         (
             {"controller": {"name": "slotine-li", "estimator": "observer"}},
