@@ -27,7 +27,15 @@ import pinocchio as pin
 
 from ..core.config import JOINTS, NUMBER, LawConfig, joints, number, option
 from .base import Controller, StateLayout
-from .gains import computed_torque_gains, estimate_factors, pd_gravity_gains
+from .gains import (
+    MODEL_ERROR,
+    TRACKING_SHARE,
+    computed_torque_gains,
+    estimate_factors,
+    model_error_torque,
+    pd_gravity_gains,
+    reference_postures,
+)
 
 if TYPE_CHECKING:
     from ..core.arrays import FloatArray
@@ -42,6 +50,7 @@ __all__ = [
     "PdGravityConfig",
     "PdGravityController",
     "scaled_model",
+    "structure_note",
 ]
 
 
@@ -62,8 +71,9 @@ def scaled_model(model: pin.Model, factor: float, friction: float | None = None)
 @numba.njit(cache=True)
 def _pd(x, dq, z, ref, gains, out):  # pragma: no cover
     """out[0] = ddq_d - K_d de - K_p e - K_i ∫e (computed torque), out[1] = -K_p e -
-    K_d de - K_i ∫e (PD); out[2] = F̂_v dq. ``gains`` rows: K_p, K_d, F̂_v, K_i, the
-    clip limit; z (B, nv) holds ∫e, or (B, 0) for a law without integral action."""
+    K_d de - K_i ∫e (PD); out[2] = F̂_v dq + F̂_c sign(dq). ``gains`` rows: K_p, K_d,
+    F̂_v, K_i, the clip limit, F̂_c; z (B, nv) holds ∫e, or (B, 0) for a law without
+    integral action."""
     B, n = dq.shape
     integral = z.shape[1] > 0
     for b in range(B):
@@ -75,7 +85,8 @@ def _pd(x, dq, z, ref, gains, out):  # pragma: no cover
                 feedback -= gains[3, j] * z[b, j]
             out[0, b, j] = ref[2, j] + feedback
             out[1, b, j] = feedback
-            out[2, b, j] = gains[2, j] * dq[b, j]
+            direction = (dq[b, j] > 0.0) - (dq[b, j] < 0.0)
+            out[2, b, j] = gains[2, j] * dq[b, j] + gains[5, j] * direction
 
 
 @numba.njit(cache=True)
@@ -123,7 +134,7 @@ class ComputedTorqueConfig(LawConfig):
 
     @classmethod
     def defaults(cls, robot: Any) -> dict[str, Any]:
-        return {**computed_torque_gains(robot), "Ki": 0.0, "model_error": 1.2}
+        return {**computed_torque_gains(robot), "Ki": 0.0, "model_error": MODEL_ERROR}
 
 
 @dataclass(frozen=True, eq=False)
@@ -152,7 +163,7 @@ class PdGravityConfig(LawConfig):
 
     @classmethod
     def defaults(cls, robot: Any) -> dict[str, Any]:
-        return {**pd_gravity_gains(robot), "Ki": 0.0, "model_error": 1.2}
+        return {**pd_gravity_gains(robot), "Ki": 0.0, "model_error": MODEL_ERROR}
 
 
 @dataclass(frozen=True, eq=False)
@@ -165,7 +176,7 @@ class PassiveConfig(LawConfig):
 class _ModelBased(Controller):
     """The experimenter hands these laws a model: the URDF's scaled by ``model_error``."""
 
-    _gains: np.ndarray  # rows K_p, K_d, F̂_v, K_i, clip limit (the subclass sets F̂_v)
+    _gains: np.ndarray  # rows K_p, K_d, F̂_v, K_i, clip limit, F̂_c (the subclass sets F̂_v, F̂_c)
     config: ComputedTorqueConfig | PdGravityConfig
 
     def __init__(self, robot, config=None, *, batch: int = 1) -> None:
@@ -177,12 +188,20 @@ class _ModelBased(Controller):
         self.nominal = nominal
         self.data = nominal.createData()
         self.damping = np.asarray(nominal.damping, dtype=float).copy()
+        self.coulomb = np.asarray(nominal.friction, dtype=float).copy()
         self.Kp, self.Kd = config.Kp, config.Kd
         self.Ki = np.zeros(robot.nv) if config.Ki is None else np.asarray(config.Ki, float)
         if np.any(self.Ki > 0.0):
             self.layout = StateLayout((("integral", self.nv),))
         self._gains = np.stack(
-            [self.Kp, self.Kd, np.zeros(robot.nv), self.Ki, np.full(robot.nv, np.inf)]
+            [
+                self.Kp,
+                self.Kd,
+                np.zeros(robot.nv),
+                self.Ki,
+                np.full(robot.nv, np.inf),
+                np.zeros(robot.nv),
+            ]
         )
 
     def clip_at(self, limit: FloatArray) -> None:
@@ -216,7 +235,11 @@ class _ModelBased(Controller):
 
 class ComputedTorqueController(_ModelBased):
     """u = M̂(q)(ddq_d - K_d de - K_p e - K_i ∫e) + Ĉ(q, dq) dq + ĝ(q) + F̂_v dq
-    (``computed-torque``; K_i = 0 by default).
+    + F̂_c sign(dq) (``computed-torque``; K_i = 0 by default).
+
+    The model's Coulomb friction acts along the measured velocity, as the plant's does:
+    fed forward along the reference's (sign(dq_d)) it flipped before the joint reversed,
+    and the z1's 2 N m wrist then lagged 0.17 of its amplitude (0.04 along sign(dq)).
 
     Args:
         robot: The arm; the controller's model is its URDF's × ``config.model_error``.
@@ -232,6 +255,7 @@ class ComputedTorqueController(_ModelBased):
     ) -> None:
         super().__init__(robot, config, batch=batch)
         self._gains[2] = self.damping
+        self._gains[5] = self.coulomb
 
     def bind(self, io: ControlIO):
         nominal, data, rnea = self.nominal, self.data, pin.rnea
@@ -285,3 +309,81 @@ class PassiveController(Controller):
             w[:] = 0.0
 
         return step
+
+
+def structure_note(
+    controller: Controller,
+    robot: Robot,
+    reference: Any = None,
+    duration: float = 0.0,
+    coulomb: FloatArray | None = None,
+    external: FloatArray | None = None,
+) -> str:
+    """Why a model-based law will not track a reference within twice
+    :data:`~arsmc.control.gains.TRACKING_SHARE` of its amplitude at its gains, or "".
+
+    Without integral action (``Ki = 0``, the default) neither computed torque nor PD plus
+    gravity removes a steady error: what its model leaves
+    (:func:`~arsmc.control.gains.model_error_torque` at the law's ``model_error``: the
+    model's gravity and inertia error, the friction it under-estimates or, for PD plus
+    gravity, does not model) is met by K_p e alone, a steady error of about a / (f K_p)
+    (computed torque, a = M⁻¹ Δτ) or τ / K_p (PD plus gravity). The default gains keep it
+    within :data:`~arsmc.control.gains.TRACKING_SHARE` on the default reference; gains set
+    lower, or a faster reference, may not. A joint with integral action is not judged.
+
+    Args:
+        controller: The law (any; only computed torque and PD plus gravity are judged).
+        robot: The arm.
+        reference: The run's reference (a :class:`~arsmc.signals.references.Reference`),
+            sampled over ``duration``; None: the default sinusoid. A joint the reference
+            does not move is not judged.
+        duration: The run's length [s].
+        coulomb: The plant's Coulomb friction per joint [N m]; None: the URDF's.
+        external: Peak torque per joint no model has (the disturbance) [N m].
+    """
+    if not isinstance(controller, _ModelBased):
+        return ""
+    from ..signals.joint_ranges import fit_sinusoid
+
+    config = controller.config
+    if reference is None:
+        postures = reference_postures(robot)
+        amplitude = fit_sinusoid(robot)[0]
+        velocity = acceleration = None
+    else:
+        samples = reference.sample_many(np.linspace(0.0, duration, 65))
+        postures = [robot.configuration(q) for q in samples[::2, 0]]
+        amplitude = np.ptp(samples[:, 0], axis=0) / 2
+        velocity = np.abs(samples[:, 1]).max(axis=0)
+        acceleration = np.abs(samples[:, 2]).max(axis=0)
+    pd = isinstance(controller, PdGravityController)
+    torque = model_error_torque(
+        robot, postures, config.model_error, not pd, velocity, acceleration, coulomb, external
+    )
+    if pd:
+        error = torque.max(axis=0) / controller.Kp
+    else:
+        inverse = [np.abs(np.linalg.inv(robot.mass_matrix(q))) for q in postures]
+        acceleration = np.max([M @ t for M, t in zip(inverse, torque, strict=True)], axis=0)
+        error = acceleration / (config.model_error * controller.Kp)
+    moving = (amplitude > 1e-9) & ~(controller.Ki > 0.0)  # integral action: no steady error
+    if not np.any(moving):
+        return ""
+    share = np.where(moving, error / np.where(moving, amplitude, 1.0), 0.0)
+    j = int(np.argmax(share))
+    if share[j] <= 2 * TRACKING_SHARE:
+        return ""
+    what = (
+        "models neither inertia nor friction"
+        if pd
+        else f"its model has {config.model_error:g} times the inertias, at most the URDF's friction"
+    )
+    if external is not None and np.any(external):
+        what += ", and no model has the disturbance"
+    return (
+        f"{controller.name} has no integral action and {what}: on joint "
+        f"'{robot.joint_names[j]}' what its model leaves holds a steady error up to "
+        f"{error[j]:.3g} {robot.units[j]} at K_p = {controller.Kp[j]:.4g}, {share[j]:.2f} of "
+        "the reference's amplitude; raise controller.Kp, or give it integral action "
+        "(controller.Ki)"
+    )

@@ -409,7 +409,7 @@ def control_pack(controller: Controller, polarized: bool = False) -> tuple | Non
     surface_gains, surface, raw, spec = dummy2, np.zeros((5, B, nv)), np.zeros((B, 3, 1, 1)), None
     options, transform, selected, Y = np.zeros(2), dummy2, dummy3, np.zeros((B, nv, 1))
     at, gains, rates = np.zeros(3, dtype=np.int64), dummy2, np.zeros(1)
-    nominal, pd_gains, terms = 0, np.zeros((5, nv)), np.zeros((3, B, nv))
+    nominal, pd_gains, terms = 0, np.zeros((6, nv)), np.zeros((3, B, nv))
     law, regress, lanes = 0, calls["triple"], 0
     if isinstance(controller, (ArsmcController, ComparedController, SlotineLiController)):
         index = _law_index(controller)
