@@ -1,8 +1,8 @@
 """The sampled verdict on a vendor arm as shipped: the Kinova Jaco v2 of Drake's models
 (tests/data/vendor/drake-models-jaco), whose 0.001 kg last link makes its sampled loop
-stiff. With the default law and the momentum observer at 1 kHz, arsmc must either run it
-without diverging or refuse it before handing back a result, saying why and what the
-verdict rests on; a shorter control period that the verdict passes must run.
+stiff. With the default law and the momentum observer, sampled at 1 and 2 kHz, the
+verdict passes and the run tracks; gains its sampled loop cannot run are refused before a
+result is handed back, saying what the verdict rests on.
 """
 
 from __future__ import annotations
@@ -34,26 +34,28 @@ def _sampled(control_dt: float, duration: float) -> dict:
     }
 
 
+@pytest.mark.parametrize("control_dt", [1e-3, 5e-4])
 @pytest.mark.filterwarnings("ignore")  # its meshes are not shipped here
-def test_the_default_law_at_1_khz_runs_or_is_refused_saying_why():
-    try:
-        result = simulate(_sampled(1e-3, 2.0))
-    except RealizabilityError as refused:
-        message = str(refused)
-        # what the verdict rests on: the linear test along the reference, then the run
-        assert "linearized sampled loop" in message and "postures along the reference" in message
-        assert "nonlinear sampled run" in message and "diverged at t =" in message
-        assert "use other gains" in message
-    else:  # a pass: the run it is about does not diverge
-        assert result.status == "ok"
-        assert np.all(np.isfinite(result.q))
-
-
-@pytest.mark.filterwarnings("ignore")
-def test_at_2_khz_the_verdict_passes_and_the_run_tracks():
-    result = simulate(_sampled(5e-4, 2.0))
+def test_the_default_law_runs_sampled_and_tracks(control_dt):
+    """The verdict passes the defaults (they follow the 0.001 kg link) and the run it is
+    about tracks: every joint within 10 % of its reference amplitude over the tail."""
+    result = simulate(_sampled(control_dt, 2.0))
     assert result.status == "ok"
-    # every joint within 10 % of its reference amplitude over the run's tail
+    assert result.info["verdict"]  # what the pass rests on is recorded
     amplitude = np.ptp(result.q_d, axis=0) / 2
     tail = np.asarray(result.metrics["max_abs_error_tail"])
     assert np.all(np.isfinite(tail)) and np.all(tail < 0.1 * amplitude), tail / amplitude
+
+
+@pytest.mark.filterwarnings("ignore")
+def test_gains_the_sampled_loop_cannot_run_are_refused_saying_why():
+    """K_p = 100 on every joint, the 0.001 kg link's included (its default is about 1e-4):
+    refused before a result is handed back, naming what the verdict rests on."""
+    scenario = _sampled(1e-3, 1.0)
+    scenario["controller"]["Kp"] = [100.0] * 7
+    with pytest.raises(RealizabilityError) as refused:
+        simulate(scenario)
+    message = str(refused.value)
+    assert "cannot run sampled at control_dt = 0.001 s" in message
+    assert "linearized sampled loop" in message
+    assert "postures along the reference" in message
