@@ -17,7 +17,11 @@ from typing import Any, Protocol, cast
 import numpy as np
 
 from ..control.base import Controller
-from ..control.model_based import structure_note
+from ..control.model_based import (
+    ComputedTorqueController,
+    PdGravityController,
+    structure_note,
+)
 from ..control.sensors import actuators_from, sensors_from
 from ..core.errors import (
     ConfigError,
@@ -76,8 +80,13 @@ __all__ = [
 
 
 def _disturbance_peak(plant: Plant, duration: float) -> np.ndarray | None:
-    """The largest |τ_d| per joint over the run (65 samples), None without one."""
-    if plant.disturbance.is_zero:
+    """The largest |τ_d| per joint over the run (65 samples), None without one.
+
+    A disturbance that is the user's own function is not sampled ahead of its run (it may
+    keep state, read a file or wait on something; it is called as the run reaches each
+    time): None, and the structure note counts the friction alone.
+    """
+    if plant.disturbance.is_zero or isinstance(plant.disturbance, dist.FunctionDisturbance):
         return None
     times = np.linspace(0.0, duration, 65)
     peak = np.max([np.abs(plant.disturbance(float(t))) for t in times], axis=0)
@@ -260,14 +269,16 @@ def build(
 
     controller = make_controller(config, robot, batch, theta0)
     _check_oracle(controller, plant_config)
-    limitation = structure_note(
-        controller,
-        robot,
-        reference,
-        settings.duration,
-        coulomb=plant.coulomb,
-        external=_disturbance_peak(plant, settings.duration),
-    )
+    limitation = ""
+    if isinstance(controller, ComputedTorqueController | PdGravityController):  # judged
+        limitation = structure_note(
+            controller,
+            robot,
+            reference,
+            settings.duration,
+            coulomb=plant.coulomb,
+            external=_disturbance_peak(plant, settings.duration),
+        )
     if limitation:
         warnings.warn(limitation, stacklevel=2)
 

@@ -11,12 +11,12 @@ import json
 
 import numpy as np
 import pytest
+from urdf_text import joint, link, urdf
 
 from arsmc.control.arsmc_law import ArsmcConfig, ArsmcController
 from arsmc.control.slotine_li import SlotineLiController
 from arsmc.model.parameters import base_parameters
 from arsmc.model.robot import load_robot
-from tests.urdf_text import joint, link, urdf
 
 FRICTION = '<dynamics damping="0.003" friction="0.2"/>'
 AXIS = '<axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="20" velocity="2"/>'

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from urdf_text import joint, link, urdf
 
 from arsmc.control.gains import (
     TRACKING_SHARE,
@@ -26,7 +27,6 @@ from arsmc.control.model_based import structure_note
 from arsmc.model.robot import load_robot
 from arsmc.run.simulation import build, simulate
 from arsmc.study.corpus import TOLERANCE, corpus_scenario
-from tests.urdf_text import joint, link, urdf
 
 FRICTION = '<dynamics damping="0.003" friction="0.2"/>'
 AXIS = '<axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="20" velocity="2"/>'
@@ -166,3 +166,31 @@ def test_a_disturbance_no_model_has_is_said_with_the_steady_error_it_leaves(ligh
     stated = float(note.split("steady error up to ")[1].split(" ")[0])
     assert stated > alone
     assert stated < alone + 2 * TRACKING_SHARE * 0.3  # and the model error within its share
+
+
+@pytest.mark.parametrize("law", ["arsmc", "pd-gravity"])
+def test_a_disturbance_function_is_not_called_before_its_run(tmp_path, law):
+    """The note on what a baseline's model leaves samples a built-in disturbance, never the
+    user's function, which may keep state or wait on something (it is called as the run
+    reaches each time): building the run calls it once, at t = 0, to check its shape."""
+    calls = tmp_path / "calls.txt"
+    (tmp_path / "pushes.py").write_text(
+        "import numpy as np\n"
+        f"CALLS = {str(calls)!r}\n"
+        "def torque(t):\n"
+        "    with open(CALLS, 'a') as f:\n"
+        "        f.write(f'{t}\\n')\n"
+        "    return np.zeros(2)\n"
+    )
+    scenario = {
+        "controller": {"name": law},
+        "plant": {
+            "disturbance": "function",
+            "disturbance_function": f"{tmp_path / 'pushes.py'}:torque",
+        },
+        "simulator": {"duration": 0.01},
+    }
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        build(scenario)
+    assert calls.read_text().split() == ["0.0"]
