@@ -242,7 +242,8 @@ def sampled_paper(
 # A name that is not a test of its module is an error, so a rename cannot move a slow
 # test into the fast tier unseen.
 SLOW: dict[str, str | dict[str, tuple[str, ...]]] = {
-    "test_corpus": "tracking runs of every vendor arm, continuous and sampled at 1 kHz",
+    "test_corpus": "tracking runs of every vendor arm under the sliding laws",
+    "test_corpus_baselines": "tracking runs of every vendor arm: baselines, and sampled at 1 kHz",
     "test_mujoco": "the same loops on MuJoCo and on arsmc, then show and view of the result",
     "test_vendor_verdicts": "sampled runs of a 7-DOF vendor arm (the Jaco v2), 2 s each",
     "test_properties": "hypothesis: a hundred generated scenarios and URDFs through the CLI",
