@@ -243,6 +243,7 @@ def sampled_paper(
 # test into the fast tier unseen.
 SLOW: dict[str, str | dict[str, tuple[str, ...]]] = {
     "test_corpus": "tracking runs of every vendor arm under the sliding laws",
+    "test_corpus_smallest_steps": "the sliding laws on the arms with the smallest steps",
     "test_corpus_baselines": "tracking runs of every vendor arm: baselines, and sampled at 1 kHz",
     "test_mujoco": "the same loops on MuJoCo and on arsmc, then show and view of the result",
     "test_vendor_verdicts": "sampled runs of a 7-DOF vendor arm (the Jaco v2), 2 s each",

@@ -13,6 +13,9 @@ BASELINES = [r for r in RUNS if r[2] == "continuous" and r not in SLIDING]
 """The model-based baselines in continuous time."""
 SAMPLED = [r for r in RUNS if r[2] == "sampled"]
 """The proposed law sampled at 1 kHz."""
+SMALLEST_STEPS = ["xarm6", "xarm7"]
+"""The arms whose sliding laws need the smallest steps (2e-5 s: 1-2 N m of Coulomb
+friction on 1e-4 kg m^2 wrists), about half the corpus's time: a module of their own."""
 
 
 def failures(check, runs) -> list[str]:
