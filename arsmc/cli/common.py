@@ -100,6 +100,41 @@ def at_least(minimum: int):
     return parse
 
 
+def add_executor_options(
+    parser: argparse.ArgumentParser, purpose: str = "", workers: str = "worker processes"
+) -> None:
+    """``--executor``, ``--scheduler`` and ``--workers``: where a command's runs go
+    (:mod:`arsmc.study.sweep.executors`), for ``sweep`` and ``compare --gains tuned``.
+
+    Args:
+        parser: The command's parser.
+        purpose: What the runs are, opening ``--executor``'s help ("" for none).
+        workers: What ``--workers`` counts.
+    """
+    from ..study.sweep.executors import EXECUTORS
+
+    where = "local processes (default), a Dask cluster, or this process"
+    parser.add_argument(
+        "--executor",
+        choices=EXECUTORS,
+        default="local",
+        help=f"{purpose}: {where}" if purpose else where,
+    )
+    parser.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="address of a running Dask scheduler (with --executor dask)",
+    )
+    parser.add_argument(
+        "--workers",
+        type=at_least(1),
+        default=None,
+        metavar="N",
+        help=f"{workers} (local, Dask LocalCluster); default: all cores",
+    )
+
+
 def positive_number(text: str) -> float:
     """An argparse type: a positive finite number."""
     try:

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 
 from .common import (
     add_common_options,
+    add_executor_options,
     at_least,
     output_folder,
     progress_bar,
@@ -60,25 +61,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="S",
         help="seed of the --gains tuned search (default 0)",
     )
-    parser.add_argument(
-        "--executor",
-        choices=("local", "dask", "inline"),
-        default="local",
-        help="where --gains tuned runs its trials: local processes (default), a Dask "
-        "cluster, or this process",
-    )
-    parser.add_argument(
-        "--scheduler",
-        default=None,
-        metavar="ADDRESS",
-        help="address of a running Dask scheduler (with --executor dask)",
-    )
-    parser.add_argument(
-        "--workers",
-        type=at_least(1),
-        default=None,
-        metavar="N",
-        help="worker processes of the search (local, Dask LocalCluster); default: all cores",
+    add_executor_options(
+        parser, "where --gains tuned runs its trials", "worker processes of the search"
     )
     parser.add_argument(
         "--omega-n",

@@ -7,8 +7,14 @@ import sys
 import time
 from pathlib import Path
 
-from ..study.sweep.executors import EXECUTORS
-from .common import add_common_options, add_overrides, at_least, output_folder, path_argument
+from .common import (
+    add_common_options,
+    add_executor_options,
+    add_overrides,
+    at_least,
+    output_folder,
+    path_argument,
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -34,25 +40,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="N",
         help="run the first N runs of the study only",
     )
-    parser.add_argument(
-        "--executor",
-        choices=EXECUTORS,
-        default="local",
-        help="local processes (default), a Dask cluster, or this process",
-    )
-    parser.add_argument(
-        "--scheduler",
-        default=None,
-        metavar="ADDRESS",
-        help="address of a running Dask scheduler (with --executor dask)",
-    )
-    parser.add_argument(
-        "--workers",
-        type=at_least(1),
-        default=None,
-        metavar="N",
-        help="worker processes (local, Dask LocalCluster); default: all cores",
-    )
+    add_executor_options(parser)
     parser.add_argument(
         "--batch",
         type=at_least(1),
