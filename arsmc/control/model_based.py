@@ -18,6 +18,7 @@ the error turns. Where the drives do not clip the integral runs free.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
@@ -317,7 +318,7 @@ def structure_note(
     reference: Any = None,
     duration: float = 0.0,
     coulomb: FloatArray | None = None,
-    external: FloatArray | None = None,
+    external: FloatArray | Callable[[], FloatArray | None] | None = None,
 ) -> str:
     """Why a model-based law will not track a reference within twice
     :data:`~arsmc.control.gains.TRACKING_SHARE` of its amplitude at its gains, or "".
@@ -339,10 +340,14 @@ def structure_note(
             does not move is not judged.
         duration: The run's length [s].
         coulomb: The plant's Coulomb friction per joint [N m]; None: the URDF's.
-        external: Peak torque per joint no model has (the disturbance) [N m].
+        external: Peak torque per joint no model has (the disturbance) [N m], or a
+            function that returns it, called only for a law this judges (sampling a
+            disturbance costs runs of it).
     """
     if not isinstance(controller, _ModelBased):
         return ""
+    if callable(external):
+        external = external()
     from ..signals.joint_ranges import fit_sinusoid
 
     config = controller.config

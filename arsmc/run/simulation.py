@@ -17,11 +17,7 @@ from typing import Any, Protocol, cast
 import numpy as np
 
 from ..control.base import Controller
-from ..control.model_based import (
-    ComputedTorqueController,
-    PdGravityController,
-    structure_note,
-)
+from ..control.model_based import structure_note
 from ..control.sensors import actuators_from, sensors_from
 from ..core.errors import (
     ConfigError,
@@ -269,16 +265,14 @@ def build(
 
     controller = make_controller(config, robot, batch, theta0)
     _check_oracle(controller, plant_config)
-    limitation = ""
-    if isinstance(controller, ComputedTorqueController | PdGravityController):  # judged
-        limitation = structure_note(
-            controller,
-            robot,
-            reference,
-            settings.duration,
-            coulomb=plant.coulomb,
-            external=_disturbance_peak(plant, settings.duration),
-        )
+    limitation = structure_note(
+        controller,
+        robot,
+        reference,
+        settings.duration,
+        coulomb=plant.coulomb,
+        external=lambda: _disturbance_peak(plant, settings.duration),  # for a judged law only
+    )
     if limitation:
         warnings.warn(limitation, stacklevel=2)
 
