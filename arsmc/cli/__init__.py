@@ -14,7 +14,9 @@ docs/errors.md is enforced for every command:
   source, printed once per command however many runs raise it; ``--quiet`` silences
   them (they are still saved with each run);
 * SIGTERM ends a command as Ctrl-C does: the ``finally`` blocks run (child processes
-  stopped, locks released, temporaries removed), then exit status 128 + the signal.
+  stopped, locks released, temporaries removed), then exit status 128 + the signal;
+* SIGUSR1 prints every thread's stack to stderr and changes nothing else (a command
+  that seems stuck says where it is: ``kill -USR1 PID``).
 
 A run that diverged is a result, not an error: ``simulate`` saves it and exits 1.
 """
@@ -317,7 +319,10 @@ def console() -> None:
     signal: every cleanup has run by then (``finally`` blocks, then the atexit hooks).
     """
     import atexit
+    import faulthandler
 
+    with contextlib.suppress(AttributeError, ValueError, OSError):  # no SIGUSR1 (Windows)
+        faulthandler.register(signal.SIGUSR1, all_threads=True)
     status = main()
     if status < 128 and _stdout_closed():  # what was left in the buffer found no reader
         status = 128 + int(signal.SIGPIPE)

@@ -73,6 +73,21 @@ def _wait_for(condition, timeout: float, what: str) -> None:
         time.sleep(0.05)
 
 
+def _finish(process: subprocess.Popen, timeout: float) -> tuple[int, str]:
+    """The process's exit status and stderr once it has exited (its pipes drained as it
+    runs); one still running after ``timeout`` fails the test with the stack of each of
+    its threads, which the CLI prints on SIGUSR1, then is killed."""
+    try:
+        _, err = process.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        process.send_signal(signal.SIGUSR1)
+        time.sleep(2.0)
+        process.kill()
+        _, err = process.communicate()
+        raise AssertionError(f"still running {timeout:g} s after its signal; its stacks:\n{err}")
+    return process.returncode, err
+
+
 def _gone_within(processes: list[psutil.Process], seconds: float) -> list[str]:
     deadline = time.monotonic() + seconds
     while _alive(processes) and time.monotonic() < deadline:
@@ -90,7 +105,8 @@ def saved_result(tmp_path_factory) -> Path:
 
 
 def test_signals_stop_view_its_bridge_and_free_the_port(saved_result):
-    """SIGINT and SIGTERM (two viewers at once): the bridge gone, the port free."""
+    """SIGINT and SIGTERM (two viewers at once): the bridge gone, the port free. SIGUSR1
+    just before prints the viewer's stacks and stops nothing."""
     viewers = {}
     for signum in (signal.SIGINT, signal.SIGTERM):
         port = _free_port()
@@ -110,15 +126,17 @@ def test_signals_stop_view_its_bridge_and_free_the_port(saved_result):
             children[signum] = _descendants(process.pid)
             assert children[signum] and not _port_free(port)
         for signum, (process, _) in viewers.items():
+            process.send_signal(signal.SIGUSR1)  # its stacks on stderr, and it goes on serving
             process.send_signal(signum)
         sent = time.monotonic()
         for signum, (process, port) in viewers.items():
             left = CHILDREN_GONE_WITHIN - (time.monotonic() - sent)
             assert _gone_within(children[signum], max(left, 0.0)) == []
-            process.wait(timeout=CHILDREN_GONE_WITHIN)
-            assert process.returncode == 0  # the viewer serves until stopped: that is normal
+            status, err = _finish(process, CHILDREN_GONE_WITHIN)
+            assert status == 0  # the viewer serves until stopped: that is normal
             assert _port_free(port)
-            assert "Traceback" not in process.stderr.read()
+            assert "Traceback" not in err
+            assert "(most recent call first)" in err  # the stacks SIGUSR1 asked for
     finally:
         for process, _ in viewers.values():
             if process.poll() is None:
@@ -185,14 +203,13 @@ def test_signals_stop_sweeps_their_workers_and_helpers(tmp_path):
             left = CHILDREN_GONE_WITHIN - (time.monotonic() - sent)
             assert _gone_within(children[name], max(left, 0.0)) == [], name
         for name, (process, out, _) in started.items():
-            process.wait(timeout=CHILDREN_GONE_WITHIN)
-            stderr = process.stderr.read()
+            status, stderr = _finish(process, CHILDREN_GONE_WITHIN)
             assert "Traceback" not in stderr, stderr
             if name == "kill":
-                assert process.returncode == -signal.SIGKILL
+                assert status == -signal.SIGKILL
                 assert (out / ".lock").exists()  # left by the killed session
                 continue
-            assert process.returncode == 128 + signals[name], stderr
+            assert status == 128 + signals[name], stderr
             assert stderr.strip().splitlines()[-1] == (
                 f"arsmc sweep: interrupted ({signals[name].name})"
             )
@@ -295,9 +312,8 @@ def test_sigterm_stops_a_sweep_on_a_local_dask_cluster(tmp_path):
         assert (out / ".lock").exists()
         process.send_signal(signum)
         assert _gone_within(children, CHILDREN_GONE_WITHIN) == []
-        process.wait(timeout=CHILDREN_GONE_WITHIN)
-        stderr = process.stderr.read()
-        assert process.returncode == 128 + signum, stderr
+        status, stderr = _finish(process, CHILDREN_GONE_WITHIN)
+        assert status == 128 + signum, stderr
         assert stderr.strip().splitlines() == [f"arsmc sweep: interrupted ({signum.name})"]
         assert not (out / ".lock").exists()
     finally:
