@@ -84,7 +84,9 @@ def _finish(process: subprocess.Popen, timeout: float) -> tuple[int, str]:
         time.sleep(2.0)
         process.kill()
         _, err = process.communicate()
-        raise AssertionError(f"still running {timeout:g} s after its signal; its stacks:\n{err}")
+        raise AssertionError(
+            f"still running {timeout:g} s after its signal; its stacks:\n{err}"
+        ) from None
     return process.returncode, err
 
 
