@@ -107,16 +107,13 @@ class SumOfSines(Disturbance):
         phase: ArrayLike,
         offset: ArrayLike | None = None,
     ) -> None:
-        amplitude = np.atleast_2d(np.asarray(amplitude, dtype=float))
+        # own writeable C copies: the kernel compiles once whatever the caller's arrays are
+        amplitude = np.array(np.atleast_2d(np.asarray(amplitude, dtype=float)))
         super().__init__(amplitude.shape[0])
         self.amplitude = amplitude
-        self.omega = np.ascontiguousarray(
-            np.broadcast_to(np.asarray(omega, float), amplitude.shape)
-        )
-        self.phase = np.ascontiguousarray(
-            np.broadcast_to(np.asarray(phase, float), amplitude.shape)
-        )
-        self.offset = np.zeros(self.nv) if offset is None else np.asarray(offset, dtype=float)
+        self.omega = np.array(np.broadcast_to(np.asarray(omega, float), amplitude.shape))
+        self.phase = np.array(np.broadcast_to(np.asarray(phase, float), amplitude.shape))
+        self.offset = np.zeros(self.nv) if offset is None else np.array(offset, dtype=float)
         self._scratch = np.zeros((3, self.nv))
 
     def value_into(self, t: float, out: np.ndarray) -> None:

@@ -89,9 +89,10 @@ class Sinusoid(Reference):
     def __init__(
         self, offset: ArrayLike, amplitude: ArrayLike, omega: ArrayLike, phase: ArrayLike = 0.0
     ) -> None:
-        offset = np.asarray(offset, dtype=float)
+        # own writeable copies: the kernel compiles once whatever the caller's arrays are
+        offset = np.array(offset, dtype=float)
         super().__init__(offset.shape[0])
-        amplitude = np.asarray(amplitude, dtype=float).reshape(self.nv, -1)
+        amplitude = np.array(amplitude, dtype=float).reshape(self.nv, -1)
         self.offset = offset
         self.amplitude = amplitude
         self.omega = _per_term(omega, amplitude.shape)
@@ -144,7 +145,7 @@ def _per_term(value, shape: tuple[int, int]) -> np.ndarray:
     value = np.asarray(value, dtype=float)
     if value.ndim == 1:
         value = value.reshape(-1, 1)
-    return np.ascontiguousarray(np.broadcast_to(value, shape))
+    return np.array(np.broadcast_to(value, shape))  # a writeable copy
 
 
 def paper_reference(omega: float = 1.0) -> Sinusoid:

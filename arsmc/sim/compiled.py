@@ -515,7 +515,7 @@ def plan(f: ClosedLoop, settings: SimulatorSettings) -> tuple | None:
         plant._coefficients,
         plant.coulomb_smoothing,
         plant._lumped,
-        np.ascontiguousarray(plant.feedback_gain, dtype=float),
+        np.array(plant.feedback_gain, dtype=float),  # writeable: one compiled signature
         forces,
         np.zeros((B, nv)),
         u,

@@ -121,7 +121,7 @@ class SampledController:
         self._queue = np.zeros((actuators.delay, B, nv))
         self._flags = np.zeros(2, dtype=np.int64)  # the delay line's head; 1 once started
         self.ref = np.zeros((3, nv))
-        self._gain = np.ascontiguousarray(controller.acceleration_gain, dtype=float)
+        self._gain = np.array(controller.acceleration_gain, dtype=float)  # writeable, as the pack's
         io = ControlIO(self.q, self.x, self.v, self.z, None, self.w, self.dz, self.S)
         self._control = controller.bind(io)
         self._torque_slot = controller.torque_slot(self.dz)
@@ -176,8 +176,8 @@ class SampledController:
             self.reference.sample_into(t, self.ref)
             period_kernel(
                 self.ref,
-                q,
-                dq,
+                np.ascontiguousarray(q),  # as the compiled loop hands them: one signature
+                np.ascontiguousarray(dq),
                 noise,
                 packs.sense,
                 packs.control,

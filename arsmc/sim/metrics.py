@@ -108,7 +108,8 @@ def compute_metrics(
         theta_hat: θ̂ history (N, p), if any. theta_true: θ in the same basis (p,).
     """
     t = np.asarray(t, dtype=float)
-    error, tau, S = (np.asarray(x, dtype=float) for x in (error, tau, S))
+    # contiguous: the kernel compiles once for recorded arrays and slices of them
+    error, tau, S = (np.ascontiguousarray(x, dtype=float) for x in (error, tau, S))
     valid = np.isfinite(t) & np.isfinite(error).all(axis=1)
     times = t[valid]
     mask = valid.copy()  # the tail of the valid samples

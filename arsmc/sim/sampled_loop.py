@@ -114,7 +114,7 @@ def _run(
     step from grid index g0. Returns the first step not done (early, with ``worst``
     set, if a run diverged)."""
     k1, k2, k3, k4 = k
-    sense, control, observer, act, z, dz = controller
+    sense, control, observer, act, z, dz, q_now, dq_now = controller
     counter, alive, out_t, out_ref, out_state, out_signals, rows = record
     forces = plant[6]
     tau, S = act[9], control[4]
@@ -128,10 +128,14 @@ def _run(
             for b in range(X.shape[0]):  # the record's z: the state the torque came from
                 for c in range(z.shape[1]):
                     X[b, nq + nv + c] = z[b, c]
+                for c in range(nq):
+                    q_now[b, c] = P[b, c]
+                for c in range(nv):
+                    dq_now[b, c] = P[b, nq + c]
             period(
                 references[i],
-                P[:, :nq],
-                P[:, nq:],
+                q_now,
+                dq_now,
                 noises[i],
                 sense,
                 control,
@@ -229,7 +233,18 @@ def integrate(
         plant.new_forces(),
         np.zeros((B, nv)),
     )
-    controller = (packs.sense, packs.control, packs.observer, packs.act, sampled.z, sampled.dz)
+    # the period's q and dq in buffers of their own: contiguous, as the Python path hands
+    # them (sampled.py's __call__), so that the period compiles once for both
+    measured = (np.zeros((B, nq)), np.zeros((B, nv)))
+    controller = (
+        packs.sense,
+        packs.control,
+        packs.observer,
+        packs.act,
+        sampled.z,
+        sampled.dz,
+        *measured,
+    )
     counter = np.array([rec.i], dtype=np.int64)
     record = (counter, rec.alive, rec.t, rec.reference, rec.state, rec.signals, rec._rows)
     report = _reporting(progress, rec, steps)
