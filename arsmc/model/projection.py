@@ -60,7 +60,9 @@ def _link(phi, pi, dpi):  # pragma: no cover - compiled
     """π (10,) and ∂π/∂φ (10, 10) of one link from its log-Cholesky φ (10,).
 
     U = e^α [[e^d1, s12, s13, t1], [0, e^d2, s23, t2], [0, 0, e^d3, t3], [0, 0, 0, 1]],
-    pseudo-inertia P = U Uᵀ = [[Σ, h], [hᵀ, m]], I = tr(Σ) 1 - Σ.
+    pseudo-inertia P = U Uᵀ = [[Σ, h], [hᵀ, m]], I = tr(Σ) 1 - Σ; ∂P = ∂U Uᵀ + U ∂Uᵀ.
+    The products and copies are loops: an array assigned to a slice (``a[:] = b``) costs
+    Numba 4-5 s to compile (its broadcasting and shape-error code), once per kernel.
     """
     scale = math.exp(phi[0])
     U = np.zeros((4, 4))
@@ -69,18 +71,28 @@ def _link(phi, pi, dpi):  # pragma: no cover - compiled
     U[0, 3], U[1, 3], U[2, 3] = phi[7], phi[8], phi[9]
     U *= scale
     where = ((0, 0), (0, 0), (1, 1), (2, 2), (0, 1), (1, 2), (0, 2), (0, 3), (1, 3), (2, 3))
+    P = np.zeros((4, 4))
+    dU = np.zeros((4, 4))
+    out = np.zeros(10)
     for k in range(11):
-        if k == 0:
-            P = U @ U.T
-        else:
-            dU = np.zeros((4, 4))
+        if k > 0:
+            dU[:, :] = 0.0
             if k == 1:
-                dU[:, :] = U
+                for i in range(4):
+                    for j in range(4):
+                        dU[i, j] = U[i, j]
             else:
                 r, c = where[k - 1]
                 dU[r, c] = U[r, c] if k <= 4 else scale
-            P = dU @ U.T + U @ dU.T
-        out = pi if k == 0 else dpi[:, k - 1]
+        for i in range(4):
+            for j in range(4):
+                total = 0.0
+                for m in range(4):
+                    if k == 0:
+                        total += U[i, m] * U[j, m]
+                    else:
+                        total += dU[i, m] * U[j, m] + U[i, m] * dU[j, m]
+                P[i, j] = total
         trace = P[0, 0] + P[1, 1] + P[2, 2]
         out[0] = P[3, 3]
         out[1], out[2], out[3] = P[0, 3], P[1, 3], P[2, 3]
@@ -90,6 +102,11 @@ def _link(phi, pi, dpi):  # pragma: no cover - compiled
         out[7] = -P[0, 2]
         out[8] = -P[1, 2]
         out[9] = trace - P[2, 2]
+        for r in range(10):
+            if k == 0:
+                pi[r] = out[r]
+            else:
+                dpi[r, k - 1] = out[r]
 
 
 @numba.njit(cache=True)
@@ -123,8 +140,16 @@ def _map(phi, spec, K, theta, J):  # pragma: no cover - compiled
             value = math.exp(phi[c])
             pi[entries[1, c]] = value
             dpi[entries[1, c], c] = value
-    theta[:] = K @ pi
-    J[:, :] = K @ dpi
+    for r in range(K.shape[0]):  # theta = K pi, J = K dpi (loops: see _link)
+        total = 0.0
+        for m in range(n_full):
+            total += K[r, m] * pi[m]
+        theta[r] = total
+        for c in range(size):
+            total = 0.0
+            for m in range(n_full):
+                total += K[r, m] * dpi[m, c]
+            J[r, c] = total
 
 
 @numba.njit(cache=True)
@@ -143,8 +168,13 @@ def _project(theta, phi, d, spec, K, W, mu, rate, correction, dtheta, dphi):  # 
         fastest = np.abs(step).max()
         if fastest > rate:
             step *= rate / fastest
-        dphi[b, :] = step
-        dtheta[b, :] = J @ step + correction * (mapped - theta[b])
+        for c in range(size):  # loops: see _link
+            dphi[b, c] = step[c]
+        for r in range(p):
+            total = correction * (mapped[r] - theta[b, r])
+            for c in range(size):
+                total += J[r, c] * step[c]
+            dtheta[b, r] = total
 
 
 __all__ = [
