@@ -433,8 +433,36 @@ def _slow_tests(module: ModuleType) -> tuple[str, ...] | None:
     return names
 
 
+LONGEST_FIRST = (
+    "test_reproduce",
+    "test_simulator",
+    "test_corpus_baselines",
+    "test_corpus_smallest_steps",
+    "test_api_reference",
+    "test_errors",
+    "test_viz",
+    "test_corpus",
+    "test_live",
+    "test_sweep",
+    "test_tuning",
+    "test_signals",
+)
+"""The modules that take longest (each 20-110 s of a worker's time in a CI run), run
+before the others: pytest-xdist hands a worker one module at a time in this order, so
+that the workers end together instead of one finishing a long module alone."""
+
+
+def _run_the_longest_first(items: list[pytest.Item]) -> None:
+    rank = {name: index for index, name in enumerate(LONGEST_FIRST)}
+    unknown = sorted(set(rank) - {path.stem for path in Path(__file__).parent.rglob("test_*.py")})
+    if unknown:
+        raise pytest.UsageError(f"tests/conftest.py LONGEST_FIRST: no module {', '.join(unknown)}")
+    items.sort(key=lambda item: rank.get(item.path.stem, len(rank)))  # stable: else as collected
+
+
 @pytest.hookimpl(tryfirst=True)  # before -m deselects by the marker
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    _run_the_longest_first(items)
     unknown = sorted(set(SLOW) - {path.stem for path in Path(__file__).parent.rglob("test_*.py")})
     if unknown:
         raise pytest.UsageError(f"tests/conftest.py SLOW: no module {', '.join(unknown)}")
