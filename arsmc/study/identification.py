@@ -36,7 +36,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import scipy.signal
 
 from ..core.errors import ConfigError
 
@@ -100,6 +99,8 @@ def _lowpass(x: np.ndarray, dt: float, cutoff: float) -> np.ndarray:
     nyquist = 0.5 / dt
     if cutoff >= nyquist:
         raise ConfigError("--cutoff", f"must be below the Nyquist frequency {nyquist:g} Hz")
+    import scipy.signal  # here: its import takes about a second (its docstrings parsed)
+
     b, a = scipy.signal.butter(4, cutoff / nyquist)
     return scipy.signal.filtfilt(b, a, x, axis=0)
 
