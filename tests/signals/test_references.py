@@ -110,3 +110,28 @@ def test_sum_of_sines_offset():
         amplitude=[[1.0], [2.0]], omega=[[1.0], [1.0]], phase=[[0.0], [0.0]], offset=[5.0, -5.0]
     )
     np.testing.assert_allclose(d(math.pi / 2), [6.0, -3.0])
+
+
+def test_the_sines_kernel_sees_one_type_whatever_arrays_it_is_given():
+    """Read-only or broadcast inputs (a frozen scenario's arrays) are copied: the kernel
+    compiles once, not once per flag combination (it compiled five times in a CI run)."""
+    import numba
+
+    def frozen(values):
+        array = np.array(values, dtype=float)
+        array.setflags(write=False)
+        return array
+
+    given = Sinusoid(frozen([0.1, 0.2]), frozen([1.0, 2.0]), frozen([1.0, 3.0]))
+    plain = Sinusoid([0.1, 0.2], [1.0, 2.0], 1.0, 0.5)
+    arrays = ("offset", "amplitude", "omega", "phase")
+    assert [numba.typeof(getattr(given, a)) for a in arrays] == [
+        numba.typeof(getattr(plain, a)) for a in arrays
+    ]
+    noise = SumOfSines(frozen([[1.0], [2.0]]), frozen([[1.0], [3.0]]), 0.0, frozen([0.0, 1.0]))
+    other = SumOfSines([[1.0], [2.0]], [[1.0], [3.0]], [[0.0], [0.5]])
+    assert [numba.typeof(getattr(noise, a)) for a in arrays] == [
+        numba.typeof(getattr(other, a)) for a in arrays
+    ]
+    expected = [0.1 + np.sin(0.3), 0.2 + 2.0 * np.sin(0.9)]  # q_d = offset + A sin(w t)
+    np.testing.assert_allclose(given.sample(0.3)[0], expected, rtol=1e-12)

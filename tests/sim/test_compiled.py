@@ -156,3 +156,35 @@ def test_divergence_is_caught_in_the_compiled_loop(monkeypatch):
     fast, slow = _both(scenario, monkeypatch)
     assert fast.status == slow.status == "diverged"
     assert fast.message == slow.message
+
+
+@pytest.mark.parametrize(
+    "scenario",
+    [
+        {},
+        {"controller": {"name": "slotine-li"}},
+        {"controller": {"name": "compared"}},
+        {"controller": {"name": "pd-gravity"}},
+        {"robot": {"source": "panda"}, "controller": {"name": "computed-torque"}},
+        {"robot": {"source": "ur5"}},
+    ],
+    ids=["paper", "slotine-li", "compared", "pd-gravity", "computed-torque", "ur5"],
+)
+@pytest.mark.parametrize("batch", [1, 3])
+def test_every_served_run_has_the_paper_runs_compiled_signature(scenario, batch):
+    """The loop is compiled once for all (about 20 s of CPU each time; the install ships
+    the paper run's): every law, arm and batch hands it packs of the same Numba types,
+    read-only inputs (a frozen feedback gain) included."""
+    import numba
+
+    def signature(given, batch=1, frozen=False):
+        ex = build(resolve(given), batch=batch)
+        ex.plant.close_loop(ex.controller.acceleration_gain)
+        if frozen:  # as a caller's read-only array arrives
+            ex.plant.feedback_gain.setflags(write=False)
+        packs = compiled.plan(ClosedLoop(ex.plant, ex.controller, ex.reference), ex.settings)
+        assert packs is not None
+        return numba.typeof(packs[:2])
+
+    assert signature(scenario, batch) == signature({})
+    assert signature(scenario, batch, frozen=True) == signature({})
