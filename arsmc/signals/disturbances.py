@@ -108,7 +108,7 @@ class SumOfSines(Disturbance):
         offset: ArrayLike | None = None,
     ) -> None:
         # own writeable C copies: the kernel compiles once whatever the caller's arrays are
-        amplitude = np.array(np.atleast_2d(np.asarray(amplitude, dtype=float)))
+        amplitude = np.atleast_2d(np.array(amplitude, dtype=float))
         super().__init__(amplitude.shape[0])
         self.amplitude = amplitude
         self.omega = np.array(np.broadcast_to(np.asarray(omega, float), amplitude.shape))

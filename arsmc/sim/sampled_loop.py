@@ -234,7 +234,7 @@ def integrate(
         np.zeros((B, nv)),
     )
     # the period's q and dq in buffers of their own: contiguous, as the Python path hands
-    # them (sampled.py's __call__), so that the period compiles once for both
+    # them (SampledController.__call__), so that the period compiles once for both
     measured = (np.zeros((B, nq)), np.zeros((B, nv)))
     controller = (
         packs.sense,

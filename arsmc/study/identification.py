@@ -99,7 +99,7 @@ def _lowpass(x: np.ndarray, dt: float, cutoff: float) -> np.ndarray:
     nyquist = 0.5 / dt
     if cutoff >= nyquist:
         raise ConfigError("--cutoff", f"must be below the Nyquist frequency {nyquist:g} Hz")
-    import scipy.signal  # here: its import takes about a second (its docstrings parsed)
+    import scipy.signal  # here: its import takes 1-2 s (SciPy parses its docstrings)
 
     b, a = scipy.signal.butter(4, cutoff / nyquist)
     return scipy.signal.filtfilt(b, a, x, axis=0)
