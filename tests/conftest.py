@@ -435,10 +435,10 @@ def _slow_tests(module: ModuleType) -> tuple[str, ...] | None:
 
 LONGEST_FIRST = (
     "test_reproduce",
-    "test_api_reference",
-    "test_corpus_smallest_steps",
     "test_simulator",
     "test_corpus_baselines",
+    "test_corpus_smallest_steps",
+    "test_api_reference",
     "test_errors",
     "test_viz",
     "test_corpus",
@@ -447,12 +447,10 @@ LONGEST_FIRST = (
     "test_tuning",
     "test_signals",
 )
-"""The modules that take longest (each 20-110 s of a worker's time in a CI run), run
-before the others: pytest-xdist hands a worker one module at a time in this order, so
-that the workers end together instead of one finishing a long module alone. The second
-and third need no kernel the first compiles (the sampled loop: about 22 s of CPU) and
-the fourth and fifth do: the other worker then loads it from the cache instead of
-compiling it at the same time."""
+"""The modules that take longest (each 20-110 s of a worker's time in a CI run, longest
+first), run before the others: pytest-xdist hands a worker one module at a time in
+this order, so that the workers end together instead of one finishing a long module
+alone."""
 
 
 def _run_the_longest_first(items: list[pytest.Item]) -> None:
