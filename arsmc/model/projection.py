@@ -153,22 +153,69 @@ def _map(phi, spec, K, theta, J):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
+def _cholesky_solve(A, rhs, L, x):  # pragma: no cover - compiled
+    """x = A⁻¹ rhs for a symmetric positive definite A (n, n), by its Cholesky factor L
+    (lower, overwritten). Loops, not ``np.linalg.solve``: LAPACK's wrapper and its
+    checks took Numba about 10 s to compile."""
+    n = rhs.shape[0]
+    for j in range(n):
+        total = A[j, j]
+        for k in range(j):
+            total -= L[j, k] * L[j, k]
+        if not total > 0.0:
+            raise ValueError("the projection's normal matrix is not positive definite")
+        L[j, j] = math.sqrt(total)
+        for i in range(j + 1, n):
+            total = A[i, j]
+            for k in range(j):
+                total -= L[i, k] * L[j, k]
+            L[i, j] = total / L[j, j]
+    for i in range(n):  # L y = rhs
+        total = rhs[i]
+        for k in range(i):
+            total -= L[i, k] * x[k]
+        x[i] = total / L[i, i]
+    for i in range(n - 1, -1, -1):  # Lᵀ x = y
+        total = x[i]
+        for k in range(i + 1, n):
+            total -= L[k, i] * x[k]
+        x[i] = total / L[i, i]
+
+
+@numba.njit(cache=True)
 def _project(theta, phi, d, spec, K, W, mu, rate, correction, dtheta, dphi):  # pragma: no cover
-    """dφ = (Jᵀ W J + diag μ)⁻¹ Jᵀ W d, scaled to at most ``rate``; dθ̂ = J dφ + k_c (Φ - θ̂)."""
+    """dφ = (Jᵀ W J + diag μ)⁻¹ Jᵀ W d, scaled to at most ``rate``; dθ̂ = J dφ + k_c (Φ - θ̂).
+
+    Jᵀ W J + diag μ is positive definite (W = γ⁻¹ > 0, μ > 0 once the projection has
+    started), so it is solved by its Cholesky factor."""
     p, size = K.shape[0], phi.shape[1]
     mapped = np.zeros(p)
     J = np.zeros((p, size))
+    A = np.zeros((size, size))
+    L = np.zeros((size, size))
+    rhs = np.zeros(size)
+    step = np.zeros(size)
     for b in range(theta.shape[0]):
         _map(phi[b], spec, K, mapped, J)
-        WJ = J * W.reshape(p, 1)
-        A = J.T @ WJ
-        for k in range(size):
-            A[k, k] += mu[k]
-        step = np.linalg.solve(A, WJ.T @ d[b])
-        fastest = np.abs(step).max()
-        if fastest > rate:
-            step *= rate / fastest
-        for c in range(size):  # loops: see _link
+        for i in range(size):  # A = Jᵀ W J + diag μ, rhs = Jᵀ W d (loops: see _link)
+            total = 0.0
+            for r in range(p):
+                total += J[r, i] * W[r] * d[b, r]
+            rhs[i] = total
+            for j in range(i + 1):
+                total = 0.0
+                for r in range(p):
+                    total += J[r, i] * W[r] * J[r, j]
+                A[i, j] = total
+                A[j, i] = total
+            A[i, i] += mu[i]
+        _cholesky_solve(A, rhs, L, step)
+        fastest = 0.0
+        for c in range(size):
+            fastest = max(fastest, abs(step[c]))
+        scale = rate / fastest if fastest > rate else 1.0
+        for c in range(size):
+            step[c] *= scale
             dphi[b, c] = step[c]
         for r in range(p):
             total = correction * (mapped[r] - theta[b, r])
@@ -269,7 +316,7 @@ class PhysicalProjection:
         spec[0, n_free:] = -1
         spec[1, n_free:] = self._offset_friction + self._friction_cols
         self._spec = (spec, self._n_rigid if basis.split_gravity else -1, self.links)
-        self._K = np.ascontiguousarray(basis.to_basis, dtype=float)
+        self._K = np.array(basis.to_basis, dtype=float)  # writeable: one compiled signature
         self._check_zero_pattern(pi)
         gamma = np.asarray(gamma, dtype=float)
         self._weight = 1.0 / np.maximum(gamma, 1e-9 * max(gamma.max(), 1e-300))

@@ -105,3 +105,47 @@ def test_physical_option_keeps_the_model_positive_definite():
     assert np.all(tail < 1.2 * tail_plain + 0.01)
     with pytest.raises(ConfigError, match=r"controller\.physical: unknown key"):
         build(resolve({"controller": {"name": "computed-torque", "physical": True}}))
+
+
+@pytest.mark.parametrize("robot_name", ["kelly_2dof", "panda"])
+def test_the_projected_derivative_is_the_damped_least_squares_step(robot_name):
+    """dφ = (Jᵀ W J + diag μ)⁻¹ Jᵀ W d, scaled to the rate; dθ̂ = J dφ + k_c (Φ - θ̂); at
+    random witnesses and laws' derivatives. The kernel solves the normal equations by its
+    own Cholesky factor: its residual is round-off (backward error under 1e-12), and it
+    agrees with NumPy's solve to what the matrix's condition number allows."""
+    from arsmc.model import projection as module
+
+    scenario = {"controller": {"physical": True}}
+    if robot_name != "kelly_2dof":
+        scenario["robot"] = {"source": robot_name}
+    experiment = build(resolve(scenario))
+    projection = experiment.controller.projection
+    rng = np.random.default_rng(3)
+    B = 3
+    start = experiment.controller.witness0[:1]  # the run's own φ(0), where μ is set
+    phi = start + rng.normal(0.0, 0.2, (B, projection.size))
+    theta = np.array([projection.theta(row) for row in phi]) + rng.normal(0, 1e-3, (B, 1))
+    W = projection._weight
+    for size in (1e-3, 1e3):  # below and above the rate limit
+        d = rng.normal(0.0, size, theta.shape)
+        dtheta, dphi = np.zeros_like(theta), np.zeros_like(phi)
+        projection.derivative(theta, phi, d, dtheta, dphi)
+        for b in range(B):
+            J = projection.jacobian(phi[b])
+            A = J.T @ (W[:, None] * J) + np.diag(projection._mu)
+            rhs = J.T @ (W * d[b])
+            exact = np.linalg.solve(A, rhs)
+            scale = min(1.0, module._RATE / np.abs(exact).max())
+            assert abs(np.abs(dphi[b]).max() - module._RATE) < 1e-9 * module._RATE or scale == 1
+            step = dphi[b] / scale  # the solve, before the rate's scaling
+            residual = np.linalg.norm(A @ step - rhs)
+            norm = np.linalg.norm(A, 2) * np.linalg.norm(step) + np.linalg.norm(rhs)
+            assert residual <= 1e-12 * norm
+            condition = np.linalg.cond(A)
+            np.testing.assert_allclose(
+                step, exact, rtol=0, atol=100 * condition * 2.2e-16 * np.abs(exact).max()
+            )
+            expected = J @ dphi[b] + module._CORRECTION * (projection.theta(phi[b]) - theta[b])
+            np.testing.assert_allclose(
+                dtheta[b], expected, rtol=1e-10, atol=1e-12 * np.abs(expected).max()
+            )
