@@ -24,13 +24,21 @@ the loop is cached on disk like every other kernel. No law has a second
 implementation here: a law is a kernel with the common signature ``kernel(Y, z, dz,
 at, e, S, ddq_r, target, gains, rates, w)``, and the loop calls the same function.
 
-What it serves (:func:`plan`): continuous mode, RK4, configurations that add (nq =
-nv), no torque saturation, the extension built with its dynamics entry points, and a
-controller it knows: the three regressor laws with the ``oracle`` estimator, computed
-torque, PD plus gravity, none. Everything else (a law from outside the package, the
-observer, saturation, continuous joints, Euler) runs the Python path of
-:mod:`arsmc.sim.integrators`, which gives the same results to round-off; so does
-``ARSMC_COMPILED=0``. Sampled mode has its own compiled loop,
+What it serves (:func:`plan`): continuous mode, RK4, joints of one coordinate or
+continuous (:func:`joint_map`), no torque saturation, the extension built with its
+dynamics entry points, and a controller it knows: the three regressor laws with the
+``oracle`` estimator, computed torque, PD plus gravity, none. Everything else (a law
+from outside the package, the observer, saturation, a joint of another kind, Euler)
+runs the Python path of :mod:`arsmc.sim.integrators`, which gives the same results to
+round-off; so does ``ARSMC_COMPILED=0``.
+
+Continuous joints: a continuous joint's configuration is (cos θ, sin θ) and the Python
+path steps it by ``pin.integrate``, a rotation by the stage's angle increment. The loop
+steps the angle θ itself instead (its state holds the joint angles, nv of them, so
+RK4's stages are sums as for any other joint) and makes each stage's configuration
+(cos θ, sin θ) for Pinocchio's calls and the coordinate within π of the reference for
+the law (:func:`_configure`): the same rotations, to round-off. The records keep
+configurations, as the Python path's do. Sampled mode has its own compiled loop,
 :mod:`arsmc.sim.sampled_loop`, on the same :func:`_regress` and :func:`_command`.
 
 Inlined: :func:`_law`, :func:`_regress` and :func:`_command` are inlined into their
@@ -48,7 +56,9 @@ the reference and disturbance tables of the next chunk, marks diverged runs and 
 from __future__ import annotations
 
 import contextlib
+import math
 import os
+import re
 from collections.abc import Callable, Iterable, Sequence
 from typing import TYPE_CHECKING, Any, cast
 
@@ -152,17 +162,18 @@ def _law(index, Y, z, dz, at, e, S, ddq_r, target, gains, rates, w):  # pragma: 
 
 
 @numba.njit(cache=True, inline="always")  # see the module doc, "Inlined"
-def _regress(q, dq, z, ref, control):  # pragma: no cover
-    """A regressor law's first half at (q, dq, z): the sliding surface (S and its rows in
-    ``control``'s buffers), the polarization triple by Pinocchio's C calls, Y by
-    ``combine``. Nothing for the model-based laws (their work is in :func:`_command`)."""
+def _regress(x, q, dq, z, ref, control):  # pragma: no cover
+    """A regressor law's first half at (x, dq, z): the sliding surface (S and its rows in
+    ``control``'s buffers), the polarization triple by Pinocchio's C calls at the
+    configuration q (x itself where the configurations add), Y by ``combine``. Nothing
+    for the model-based laws (their work is in :func:`_command`)."""
     if control[0] != _ADAPTIVE:
         return
     surface_gains, surface, S = control[2], control[3], control[4]
     triple, arms, raw, spec, options = control[5], control[6], control[7], control[8], control[9]
     transform, selected, Y = control[10], control[11], control[12]
     nv = dq.shape[1]
-    sliding_kernel(q, dq, z[:, :nv], ref, surface_gains, S, surface)
+    sliding_kernel(x, dq, z[:, :nv], ref, surface_gains, S, surface)
     if control[22]:  # the polarized pass of the whole batch on lanes, q rows strided
         _call10(
             triple,
@@ -183,11 +194,11 @@ def _regress(q, dq, z, ref, control):  # pragma: no cover
 
 
 @numba.njit(cache=True, inline="always")  # see the module doc, "Inlined"
-def _command(q, dq, z, dz, ref, target, control):  # pragma: no cover
+def _command(x, q, dq, z, dz, ref, target, control):  # pragma: no cover
     """The law's torque w (``control[16]``) and dz: the regressor law's own kernel on the
     Y of :func:`_regress` (``target``: what sign(E) compares F_est with), or the PD
-    kernel and Pinocchio's RNEA for the model-based laws (and their integral's rate), or
-    zero."""
+    kernel on the coordinates x and Pinocchio's RNEA at the configuration q for the
+    model-based laws (and their integral's rate), or zero."""
     kind, law, surface, S = control[0], control[1], control[3], control[4]
     Y, at, gains, rates, w = control[12], control[13], control[14], control[15], control[16]
     rnea, nominal, pd_gains = control[17], control[18], control[19]
@@ -198,7 +209,7 @@ def _command(q, dq, z, dz, ref, target, control):  # pragma: no cover
     elif kind == _PASSIVE:
         w[:] = 0.0
     else:
-        _pd(q, dq, z, ref, pd_gains, terms)
+        _pd(x, dq, z, ref, pd_gains, terms)
         for b in range(B):
             if kind == _COMPUTED_TORQUE:
                 _call5(
@@ -224,34 +235,61 @@ def _command(q, dq, z, dz, ref, target, control):  # pragma: no cover
                 )
                 for j in range(nv):
                     w[b, j] += terms[1, b, j]
-        _integral_rate(q, ref, w, pd_gains, dz)
+        _integral_rate(x, ref, w, pd_gains, dz)
+
+
+@numba.njit(cache=True)
+def _configure(theta, q_d, joints, q, x):  # pragma: no cover
+    """The configurations q (B, nq) of the joint angles theta (B, nv), and the coordinates
+    x (B, nv) the law sees: a continuous joint's (cos, sin) in q and its angle within π
+    of the reference's q_d in x (as :meth:`arsmc.sim.closed_loop.ClosedLoop.coordinates`
+    takes it); any other joint's angle or position in both. ``joints`` (nv, 2): each
+    joint's index in q and 1 if it is continuous."""
+    two_pi = 2.0 * np.pi
+    for b in range(theta.shape[0]):
+        for j in range(theta.shape[1]):
+            value, i = theta[b, j], joints[j, 0]
+            if joints[j, 1]:
+                q[b, i] = math.cos(value)
+                q[b, i + 1] = math.sin(value)
+                value += two_pi * math.floor((q_d[j] - value) / two_pi + 0.5)
+            else:
+                q[b, i] = value
+            x[b, j] = value
 
 
 @numba.njit(cache=True)
 def _stage(X, K, ref, tau_d, torque, nq, nv, plant, control):  # pragma: no cover
     """dX/dt of X into K (as :class:`arsmc.sim.closed_loop.Stage` does); ``torque``: also the
-    applied torque into the plant pack's ``u``."""
+    applied torque into the plant pack's ``u``. With continuous joints X holds the joint
+    angles (nq = nv here) and the plant pack's map gives the configurations that
+    Pinocchio's calls take (:func:`_configure`)."""
     aba, arm, scale, coefficients, smoothing = plant[0], plant[1], plant[2], plant[3], plant[4]
     lumped, gain, forces, drive, u = plant[5], plant[6], plant[7], plant[8], plant[9]
+    joints = plant[11]
     w = control[16]
     B = X.shape[0]
-    q = X[:, :nq]
+    x = X[:, :nq]
+    q = x
+    if joints.shape[0]:  # continuous joints: the configurations of the angles
+        _configure(x, ref[0], joints, plant[12], plant[13])
+        q, x = plant[12], plant[13]
     dq = X[:, nq : nq + nv]
     z = X[:, nq + nv :]
     dz = K[:, 2 * nv :]
     _forces(dq, tau_d, scale, coefficients, smoothing, lumped, forces)
-    _regress(q, dq, z, ref, control)
-    _command(q, dq, z, dz, ref, forces[PERTURBATION], control)
+    _regress(x, q, dq, z, ref, control)
+    _command(x, q, dq, z, dz, ref, forces[PERTURBATION], control)
     for b in range(B):
         for j in range(nv):
             drive[b, j] = w[b, j] + forces[EXTERNAL, b, j]
-    if plant[10]:  # the whole batch on lanes, rows of X and K strided
+    if plant[10]:  # the whole batch on lanes, rows of q, X and K strided
         _call9(
             plant[10],
             arm,
             B,
             q.ctypes.data,
-            X.strides[0] // 8,
+            q.strides[0] // 8,
             dq.ctypes.data,
             X.strides[0] // 8,
             drive.ctypes.data,
@@ -273,6 +311,17 @@ def _stage(X, K, ref, tau_d, torque, nq, nv, plant, control):  # pragma: no cove
             if torque:
                 u[b, j] = w[b, j] - gain[j] * K[b, nv + j]
             K[b, j] = dq[b, j]
+
+
+@numba.njit(cache=True)
+def _stack(q, rest, out):  # pragma: no cover
+    """out = [q | rest] row by row."""
+    m = q.shape[1]
+    for b in range(out.shape[0]):
+        for i in range(m):
+            out[b, i] = q[b, i]
+        for i in range(rest.shape[1]):
+            out[b, m + i] = rest[b, i]
 
 
 @numba.njit(cache=True, nogil=True)  # a live viewer's thread runs while a chunk does
@@ -306,11 +355,15 @@ def _run(
         g = 2 * n - g0
         _stage(X, k1, references[g], disturbances[g], True, nq, nv, plant, control)
         if n % every == 0 and counter[0] < out_t.shape[0]:
+            recorded = X
+            if plant[11].shape[0]:  # the record keeps configurations (from this stage)
+                recorded = plant[14]
+                _stack(plant[12], X[:, nq:], recorded)
             _record(
                 counter[0],
                 t,
                 references[g],
-                X,
+                recorded,
                 k1[:, nv : 2 * nv],
                 u,
                 S,
@@ -377,7 +430,7 @@ def flush_stale(kernels: Sequence[object], modules: Iterable[str], tag: str) -> 
         marker.write_text(digest)
 
 
-flush_stale((_law, _regress, _command, _stage, _run), _INLINED, "compiled")
+flush_stale((_law, _regress, _command, _configure, _stage, _stack, _run), _INLINED, "compiled")
 
 
 def enabled() -> bool:
@@ -494,12 +547,14 @@ def plan(f: ClosedLoop, settings: SimulatorSettings) -> tuple | None:
         enabled()
         and settings.mode == "continuous"
         and settings.integrator == "rk4"
-        and f.euclidean
         and not plant.saturate
         and controller.torque_input is None
     ):
         return None
     B, nv = f.batch, f.nv
+    joints = joint_map(f.model)
+    if joints is None:
+        return None
     arm = native.NativeDynamics.create(plant._loop_model)
     if arm is None:
         return None
@@ -520,8 +575,53 @@ def plan(f: ClosedLoop, settings: SimulatorSettings) -> tuple | None:
         np.zeros((B, nv)),
         u,
         native.addresses()["aba_lanes"] if arm.lanes else 0,
+        joints,
+        np.zeros((B, f.nq)),  # the configurations of a stage's angles
+        np.zeros((B, nv)),  # the coordinates the law sees
+        np.zeros((B, f.nx)),  # a recorded state, configurations first
     )
     return plant_pack, control, [arm, *keep]
+
+
+_UNBOUNDED = re.compile(r"JointModel(RUB[XYZ]|RevoluteUnbounded)")
+"""Pinocchio's continuous joints: the aligned RUBX/Y/Z and RevoluteUnboundedUnaligned."""
+
+
+def joint_map(model) -> np.ndarray | None:
+    """The compiled loop's map of a model's joints (nv, 2): each joint's index in q and 1
+    for a continuous joint ((cos, sin) in q, nq 2, nv 1); empty where every
+    configuration adds (nq = nv); None for any other joint (the Python path)."""
+    if model.nq == model.nv:
+        return np.zeros((0, 2), dtype=np.int64)
+    rows = np.zeros((model.nv, 2), dtype=np.int64)
+    for joint in list(model.joints)[1:]:
+        if joint.nq == 1 and joint.nv == 1:
+            rows[joint.idx_v] = (joint.idx_q, 0)
+        elif joint.nq == 2 and joint.nv == 1 and _UNBOUNDED.match(joint.shortname()):
+            rows[joint.idx_v] = (joint.idx_q, 1)
+        elif joint.nv:
+            return None
+    return rows
+
+
+def _angles(X: FloatArray, joints: np.ndarray, nq: int, out: FloatArray) -> None:
+    """The state X (B, nq + nv + nz), configurations first, as joint angles into ``out``
+    (B, 2 nv + nz): a continuous joint's angle in (-π, π]."""
+    nv = joints.shape[0]
+    index, turns = joints[:, 0], joints[:, 1] == 1
+    out[:, :nv] = X[:, index]
+    out[:, :nv][:, turns] = np.arctan2(X[:, index[turns] + 1], X[:, index[turns]])
+    out[:, nv:] = X[:, nq:]
+
+
+def _configurations(A: FloatArray, joints: np.ndarray, nq: int, out: FloatArray) -> None:
+    """The inverse of :func:`_angles`: the state of angles A as configurations into ``out``."""
+    nv = joints.shape[0]
+    index, turns = joints[:, 0], joints[:, 1] == 1
+    out[:, index] = A[:, :nv]
+    out[:, index[turns]] = np.cos(A[:, :nv][:, turns])
+    out[:, index[turns] + 1] = np.sin(A[:, :nv][:, turns])
+    out[:, nq:] = A[:, nv:]
 
 
 def integrate_compiled(
@@ -537,8 +637,12 @@ def integrate_compiled(
     h, steps, every = settings.dt, settings.steps, settings.output_every
     B, nq, nv = f.batch, f.nq, f.nv
     X0 = X.copy()
+    joints, state = plant_pack[11], X
+    if joints.shape[0]:  # continuous joints: the loop steps their angles (module doc)
+        state = np.zeros((B, f.nk))
+        _angles(X, joints, nq, state)
     k = tuple(np.zeros((B, f.nk)) for _ in range(4))
-    Xs, worst = np.empty_like(X), np.zeros(B)
+    Xs, worst = np.empty_like(state), np.zeros(B)
     counter = np.array([rec.i], dtype=np.int64)
     record = (counter, rec.alive, rec.t, rec.reference, rec.state, rec.signals, rec._rows)
     report = _reporting(progress, rec, steps)
@@ -565,19 +669,27 @@ def integrate_compiled(
             2 * n,
             references,
             disturbances,
-            X,
+            state,
             k,
             Xs,
             worst,
-            nq,
+            nv if joints.shape[0] else nq,
             plant_pack,
             control_pack,
             record,
         )
         rec.i = int(counter[0])
+        if joints.shape[0]:
+            _configurations(state, joints, nq, X)
         if (n_next <= last and n_next <= steps) or _over(worst, settings.divergence_limit):
+            alive = rec.alive.copy()
             rec.check(n_next * h, worst, settings.divergence_limit, X, X0)
             worst[:] = 0.0
+            if joints.shape[0] and not np.array_equal(alive, rec.alive):  # parked at X0
+                parked = alive != rec.alive
+                angles = np.zeros((int(parked.sum()), f.nk))
+                _angles(X[parked], joints, nq, angles)
+                state[parked] = angles
         if progress is not None:
             progress(min(n_next, steps), steps)
             # A callback may change its chunk length as it goes (the live viewer keeps a

@@ -191,10 +191,10 @@ def period(ref, q, dq, noise, sense, control, observer, act, z, dz):  # pragma: 
     )
     measure(q, dq, noise, resolution, source, alpha_v, T, previous, velocity, x, v)
     target = act[12]
-    _regress(x, v, z, ref, control)
+    _regress(x, x, v, z, ref, control)
     if observer[3][1] > 0:  # the observer's θ̂ size: zero when the law has none
         _observe(x, v, z, dz, observer, target)
-    _command(x, v, z, dz, ref, target, control)
+    _command(x, x, v, z, dz, ref, target, control)
     last_v, accel, alpha, gain, flags = act[0], act[1], act[2], act[3], act[4]
     saturate, limit, step, queue, tau = act[5], act[6], act[7], act[8], act[9]
     unsaturated, slot = act[10], act[11]

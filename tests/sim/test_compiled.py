@@ -50,11 +50,32 @@ def _served(scenario) -> bool:
             "simulator": {"duration": 0.3},
         },
         {"robot": {"source": "ur5"}, "simulator": {"duration": 0.2}},
+        {"robot": {"source": "kinova"}, "simulator": {"duration": 0.3}},
+        {
+            "robot": {"source": "double_pendulum_continuous"},
+            "controller": {"name": "pd-gravity"},
+            "reference": {"kind": "sinusoid", "amplitude": [0.5, 0.3], "offset": [3.0, 0.0]},
+            "plant": {"q0": [3.0, 0.0]},
+            "simulator": {"duration": 1.0},
+        },
     ],
-    ids=["paper", "compared", "slotine-li", "pd-gravity", "none", "computed-torque", "ur5"],
+    ids=[
+        "paper",
+        "compared",
+        "slotine-li",
+        "pd-gravity",
+        "none",
+        "computed-torque",
+        "ur5",
+        "kinova",
+        "through pi",
+    ],
 )
 def test_compiled_run_is_the_python_run(scenario, monkeypatch):
-    """To round-off: 1e-10 of each record's size (measured: under 1e-13)."""
+    """To round-off: 1e-10 of each record's size (measured: under 1e-13). Continuous
+    joints too (kinova: four of six; the double pendulum's two, with a reference that
+    crosses ±π): the loop steps their angles, the Python path their (cos, sin) by
+    ``pin.integrate``, which is the same rotation."""
     assert _served(scenario)
     fast, slow = _both(scenario, monkeypatch)
     np.testing.assert_array_equal(fast.t, slow.t)
@@ -119,14 +140,61 @@ def test_a_compiled_batch_is_its_runs(monkeypatch):
     [
         {"controller": {"estimator": "observer"}},
         {"plant": {"saturation": True}},
-        {"robot": {"source": "kinova"}},
         {"simulator": {"integrator": "euler"}},
         {"controller": {"physical": True}},
     ],
-    ids=["observer", "saturation", "continuous joints", "euler", "physical"],
+    ids=["observer", "saturation", "euler", "physical"],
 )
 def test_what_the_compiled_loop_leaves_to_python(scenario):
     assert not _served(scenario)
+
+
+def test_the_joint_map_serves_continuous_joints_and_no_other_kind():
+    """(cos, sin) pairs are mapped; a joint whose configuration is not one angle or one
+    pair (a spherical joint: nq 4, nv 3) leaves the run to the Python path."""
+    import pinocchio as pin
+
+    from arsmc.model.robot import load_robot
+
+    kinova = load_robot("kinova").model
+    joints = compiled.joint_map(kinova)
+    assert joints is not None and joints.shape == (kinova.nv, 2)
+    for joint in list(kinova.joints)[1:]:
+        assert tuple(joints[joint.idx_v]) == (joint.idx_q, int(joint.nq == 2))
+    assert compiled.joint_map(load_robot("panda").model).shape == (0, 2)
+    ball = pin.Model()
+    ball.addJoint(0, pin.JointModelSpherical(), pin.SE3.Identity(), "ball")
+    assert compiled.joint_map(ball) is None
+
+
+def test_a_batch_with_continuous_joints_parks_its_diverged_run(monkeypatch):
+    """Two runs of the double pendulum, uncontrolled, under a speed limit that the one
+    released from rest near the bottom crosses as it swings (t = 0.39 s) and the one
+    thrown from near the top does not: the compiled loop stops the first where the Python
+    path does (its angles parked at its initial configuration) and the other runs on."""
+    scenario = resolve(
+        {
+            "robot": {"source": "double_pendulum_continuous"},
+            "controller": {"name": "none"},
+            "simulator": {"duration": 0.5, "divergence_limit": 8.0},
+        }
+    )
+
+    def run():
+        ex = build(scenario, batch=2)
+        ex.q0 = np.array([ex.robot.configuration(x) for x in ([0.3, 0.1], [3.0, -3.0])])
+        ex.dq0 = np.array([[0.0, 0.0], [6.0, -6.0]])
+        assert ex.q0.shape == (2, 4)
+        return ex.run()
+
+    fast = run()
+    monkeypatch.setenv("ARSMC_COMPILED", "0")
+    slow = run()
+    assert 0.3 < fast.diverged_at[0] < 0.5 and np.isnan(fast.diverged_at[1])
+    np.testing.assert_array_equal(fast.diverged_at, slow.diverged_at)
+    for field in ("q", "dq", "tau"):
+        a, b = getattr(fast, field), getattr(slow, field)
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-10, err_msg=field)
 
 
 def test_progress_between_chunks_sees_the_records(monkeypatch):
