@@ -235,8 +235,9 @@ def test_divergence_is_caught_in_the_compiled_loop(monkeypatch):
         {"controller": {"name": "pd-gravity"}},
         {"robot": {"source": "panda"}, "controller": {"name": "computed-torque"}},
         {"robot": {"source": "ur5"}},
+        {"robot": {"source": "kinova"}},
     ],
-    ids=["paper", "slotine-li", "compared", "pd-gravity", "computed-torque", "ur5"],
+    ids=["paper", "slotine-li", "compared", "pd-gravity", "computed-torque", "ur5", "kinova"],
 )
 @pytest.mark.parametrize("batch", [1, 3])
 def test_every_served_run_has_the_paper_runs_compiled_signature(scenario, batch):
