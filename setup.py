@@ -231,32 +231,50 @@ def _store(cached: Path, modules: list[Path]) -> None:
             print(f"arsmc: the build cache {cached} is not written ({exc})")
 
 
+_WARMUP_RUNS = 2  # len(arsmc.cli.warmup.RUNS): one process each, side by side
+
+
+def _not_warmed(index: int, why: object) -> str:
+    return f"arsmc: warm-up run {index} failed ({why}); its kernels compile at first use"
+
+
 def _warm(build_lib: Path) -> None:
-    """``python -m arsmc.cli.warmup`` on the package in ``build_lib``: its Numba cache, in
-    the modules' ``__pycache__`` folders, goes into the wheel with them."""
+    """``python -m arsmc.cli.warmup N`` on the package in ``build_lib``, one process per
+    run, side by side (each compiles its own loop; Numba writes each kernel's cache
+    file whole): the Numba cache, in the modules' ``__pycache__`` folders, goes into the
+    wheel with them."""
     env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "ARSMC_NATIVE")}
     env["PYTHONPATH"] = os.pathsep.join([str(build_lib), env.get("PYTHONPATH", "")]).rstrip(
         os.pathsep
     )
     env["MPLBACKEND"] = "Agg"
-    try:
-        done = subprocess.run(
-            [sys.executable, "-m", "arsmc.cli.warmup"],
-            cwd=build_lib,
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=900,
-            check=False,
-        )
-    except (OSError, subprocess.SubprocessError) as exc:
-        print(f"arsmc: the kernels were not compiled ahead ({exc}); they compile at first use")
-        return
-    if done.returncode != 0:
-        last = (done.stderr.strip().splitlines() or ["no output"])[-1]
-        print(f"arsmc: the kernels were not compiled ahead ({last}); they compile at first use")
-        return
-    print(done.stdout.strip())
+
+    def run(index: int) -> str:
+        try:
+            done = subprocess.run(
+                [sys.executable, "-m", "arsmc.cli.warmup", str(index)],
+                cwd=build_lib,
+                env=env,
+                capture_output=True,
+                text=True,
+                timeout=900,
+                check=False,
+            )
+        except (OSError, subprocess.SubprocessError) as exc:
+            return _not_warmed(index, exc)
+        if done.returncode != 0:
+            last = (
+                done.stderr.strip().splitlines()
+                or done.stdout.strip().splitlines()
+                or ["no output"]
+            )[-1]
+            return _not_warmed(index, last)
+        return done.stdout.strip()
+
+    workers = max(1, min(_WARMUP_RUNS, os.cpu_count() or 1))
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        for line in pool.map(run, range(_WARMUP_RUNS)):
+            print(line)
 
 
 def _skipped(exc: Exception) -> None:

@@ -214,3 +214,51 @@ def test_the_noise_tables_are_the_python_periods_draws():
     expected = np.array([rng.standard_normal((2, 1, 2)) * sampled._noise_scale for _ in range(6)])
     np.testing.assert_array_equal(first, expected[:3])
     np.testing.assert_array_equal(second, expected[2:6])
+
+
+def test_every_served_sampled_run_has_the_warm_up_runs_types(monkeypatch):
+    """The install compiles the sampled loop once, on the warm-up's run (the paper's arm
+    under computed torque, arsmc/cli/warmup.py), for every later sampled run: each law,
+    arm, batch and [sensors]/[actuators] setting hands the loop arguments of the same
+    Numba types, or a run would compile it again (about 25 s of CPU)."""
+    import numba
+
+    from arsmc.cli.warmup import RUNS
+    from arsmc.run.scenario import apply_overrides
+    from arsmc.sim import sampled_loop
+
+    seen = []
+    run = sampled_loop._run
+
+    def typed(*args):
+        seen.append(tuple(numba.typeof(a) for a in args))
+        return run(*args)
+
+    monkeypatch.setattr(sampled_loop, "_run", typed)
+    warm_up = next(r for r in RUNS if "simulator.mode=sampled" in r)
+    overrides = [warm_up[i + 1] for i, a in enumerate(warm_up) if a == "--set"]
+    cases = [
+        (apply_overrides({}, overrides), 1),
+        ({"robot": {"source": "panda"}, "controller": {"estimator": "observer"}}, 1),
+        ({"robot": {"source": "ur5"}, "controller": {"name": "slotine-li"}}, 3),
+        ({"robot": {"source": "panda"}, "controller": {"name": "pd-gravity", "Ki": 1.0}}, 2),
+        (
+            {
+                "robot": {"source": "panda"},
+                "controller": {"name": "computed-torque"},
+                "sensors": {"counts_per_revolution": 2**17, "position_noise": 1e-5, "seed": 1},
+                "actuators": {"delay": 1, "torque_resolution": 0.01},
+                "plant": {"saturation": True},
+            },
+            1,
+        ),
+    ]
+    first = []
+    for scenario, batch in cases:
+        scenario = resolve(scenario)
+        scenario.setdefault("simulator", {}).update(mode="sampled", control_dt=1e-3, duration=0.02)
+        first.append(len(seen))
+        build(scenario, batch=batch).run()
+        assert len(seen) > first[-1], scenario  # the compiled sampled loop ran it
+    others = [i for i, start in enumerate(first) if any(t != seen[0] for t in seen[start:])]
+    assert not others, f"cases {others} compile the sampled loop for other types"
