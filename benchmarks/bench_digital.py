@@ -37,7 +37,7 @@ import numba
 import numpy as np
 
 import arsmc
-from arsmc.sim import sampled_loop
+from arsmc.sim import compiled
 
 SCENARIO = {
     "robot": {"source": "panda"},
@@ -62,11 +62,11 @@ def _trajectory(digital, n):
 def _regressor_calls(control, observer, x, v):  # pragma: no cover
     """The compiled period's regressor calls, with their arguments, and nothing else."""
     surface = control[3]
-    sampled_loop._triples(control[5], control[6], x, surface[3], surface[4], surface[2], control[7])
+    compiled._triples(control[5], control[6], x, surface[3], surface[4], surface[2], control[7])
     zeros = observer[5]
-    sampled_loop._triples(observer[0], observer[1], x, zeros, v, v, observer[9])
-    sampled_loop._momenta(observer[0], observer[22], observer[2], x, zeros, v, observer[10])
-    sampled_loop._momenta(observer[0], observer[22], observer[2], x, zeros, v, observer[11])
+    compiled._triples(observer[0], observer[1], x, zeros, v, v, observer[9])
+    compiled._momenta(observer[0], observer[22], observer[2], x, zeros, v, observer[10])
+    compiled._momenta(observer[0], observer[22], observer[2], x, zeros, v, observer[11])
 
 
 def _python_controller(scenario):

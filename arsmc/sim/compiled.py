@@ -27,8 +27,10 @@ at, e, S, ddq_r, target, gains, rates, w)``, and the loop calls the same functio
 What it serves (:func:`plan`): continuous mode, RK4, joints of one coordinate or
 continuous (:func:`joint_map`), no torque saturation, the extension built with its
 dynamics entry points, and a controller it knows: the three regressor laws with the
-``oracle`` estimator, computed torque, PD plus gravity, none. Everything else (a law
-from outside the package, the observer, saturation, a joint of another kind, Euler)
+``oracle`` estimator or (joints of one coordinate) the momentum observer
+(:func:`_observe`, the digital period's), computed torque, PD plus gravity, none.
+Everything else (a law from outside the package, saturation, a joint of another kind,
+the observer on continuous joints, Euler)
 runs the Python path of :mod:`arsmc.sim.integrators`, which gives the same results to
 round-off; so does ``ARSMC_COMPILED=0``.
 
@@ -76,6 +78,14 @@ from ..control.model_based import (
     _integral_rate,
     _pd,
 )
+from ..control.observer import (
+    _dot_theta,
+    _drift_triple,
+    _momentum_triple,
+    _observer_rates,
+    _shifted,
+    _steps,
+)
 from ..control.sliding import sliding_kernel
 from ..control.slotine_li import SlotineLiController, slotine_li_law
 from ..model import native
@@ -85,7 +95,10 @@ from .plant import EXTERNAL, PERTURBATION, _forces
 from .recording import _record
 
 if TYPE_CHECKING:
+    import pinocchio as pin
+
     from ..control.base import Controller
+    from ..control.observer import MomentumObserver
     from ..core.arrays import FloatArray
     from .closed_loop import ClosedLoop
     from .recording import Recorder
@@ -239,6 +252,83 @@ def _command(x, q, dq, z, dz, ref, target, control):  # pragma: no cover
 
 
 @numba.njit(cache=True)
+def _momenta(triple, regressor, arms, q, zeros, dq, raw):  # pragma: no cover
+    """raw[b, 0] = R_F(q_b, 0, dq_b), the columns of M̂(q_b) dq_b: one regressor call
+    where the build has it, else the triple (whose second call, R_F(q, 0, 0), is zero
+    on the gravity-free arm and is not read)."""
+    if regressor == 0:
+        _triples(triple, arms, q, zeros, zeros, dq, raw)
+        return
+    for b in range(q.shape[0]):
+        _call5(
+            regressor,
+            arms[0],
+            q[b].ctypes.data,
+            zeros[b].ctypes.data,
+            dq[b].ctypes.data,
+            raw[b].ctypes.data,
+        )
+
+
+@numba.njit(cache=True)
+def _observe(q, dq, z, dz, observer, residual):  # pragma: no cover
+    """The momentum observer's residual r into ``residual`` and the rate of its integral
+    (without the applied torque) into dz: :meth:`MomentumObserver.bind
+    <arsmc.control.observer.MomentumObserver.bind>`'s steps, in compiled code."""
+    triple, here_arms, shifted_arms, at, gain = (
+        observer[0],
+        observer[1],
+        observer[2],
+        observer[3],
+        observer[4],
+    )
+    zeros, h, q_plus, q_minus = observer[5], observer[6], observer[7], observer[8]
+    here, ahead, behind, raw, zero_raw = (
+        observer[9],
+        observer[10],
+        observer[11],
+        observer[12],
+        observer[13],
+    )
+    Y, spec, options, transform, selected = (
+        observer[14],
+        observer[15],
+        observer[16],
+        observer[17],
+        observer[18],
+    )
+    momentum, drift, friction, regressor = observer[19], observer[20], observer[21], observer[22]
+    i_theta, p, i_integral, i_p0 = at[0], at[1], at[2], at[3]
+    nv = dq.shape[1]
+    theta = z[:, i_theta : i_theta + p]
+    # p̂ = M̂(q) dq, and the triple (M̂ dq, Ĉ dq, ĝ) at q
+    _triples(triple, here_arms, q, zeros, dq, dq, here)
+    _momentum_triple(here, raw)
+    combine(raw, zeros, spec, options, transform, selected, Y)
+    _dot_theta(Y, theta, momentum)
+    # Ṁ̂ dq by a central difference of M̂(q ± h dq) dq
+    _steps(dq, h)
+    _shifted(q, dq, h, q_plus, q_minus)
+    _momenta(triple, regressor, shifted_arms, q_plus, zeros, dq, ahead)
+    _momenta(triple, regressor, shifted_arms, q_minus, zeros, dq, behind)
+    _drift_triple(here, ahead, behind, h, raw)
+    combine(raw, zeros, spec, options, transform, selected, Y)
+    _dot_theta(Y, theta, drift)
+    combine(zero_raw, dq, spec, options, transform, selected, Y)
+    _dot_theta(Y, theta, friction)
+    _observer_rates(
+        momentum,
+        z[:, i_p0 : i_p0 + nv],
+        z[:, i_integral : i_integral + nv],
+        gain,
+        drift,
+        friction,
+        residual,
+        dz[:, i_integral : i_integral + nv],
+    )
+
+
+@numba.njit(cache=True)
 def _configure(theta, q_d, joints, q, x):  # pragma: no cover
     """The configurations q (B, nq) of the joint angles theta (B, nv), and the coordinates
     x (B, nv) the law sees: a continuous joint's (cos, sin) in q and its angle within π
@@ -266,7 +356,7 @@ def _stage(X, K, ref, tau_d, torque, nq, nv, plant, control):  # pragma: no cove
     Pinocchio's calls take (:func:`_configure`)."""
     aba, arm, scale, coefficients, smoothing = plant[0], plant[1], plant[2], plant[3], plant[4]
     lumped, gain, forces, drive, u = plant[5], plant[6], plant[7], plant[8], plant[9]
-    joints = plant[11]
+    joints, observer, slot, residual = plant[11], plant[15], plant[16], plant[17]
     w = control[16]
     B = X.shape[0]
     x = X[:, :nq]
@@ -279,7 +369,11 @@ def _stage(X, K, ref, tau_d, torque, nq, nv, plant, control):  # pragma: no cove
     dz = K[:, 2 * nv :]
     _forces(dq, tau_d, scale, coefficients, smoothing, lumped, forces)
     _regress(x, q, dq, z, ref, control)
-    _command(x, q, dq, z, dz, ref, forces[PERTURBATION], control)
+    target = forces[PERTURBATION]  # what sign(E) compares F_est with: the oracle's F̃
+    if observer[3][1] > 0:  # or the momentum observer's residual (its θ̂ size: 0 without)
+        _observe(q, dq, z, dz, observer, residual)
+        target = residual
+    _command(x, q, dq, z, dz, ref, target, control)
     for b in range(B):
         for j in range(nv):
             drive[b, j] = w[b, j] + forces[EXTERNAL, b, j]
@@ -308,9 +402,11 @@ def _stage(X, K, ref, tau_d, torque, nq, nv, plant, control):  # pragma: no cove
             )
     for b in range(B):
         for j in range(nv):
-            if torque:
+            if torque or slot[1]:
                 u[b, j] = w[b, j] - gain[j] * K[b, nv + j]
             K[b, j] = dq[b, j]
+        for j in range(slot[1]):  # the applied torque into the observer's integral
+            dz[b, slot[0] + j] += u[b, j]
 
 
 @numba.njit(cache=True)
@@ -400,8 +496,9 @@ _INLINED = (
     "arsmc.control.compared",
     "arsmc.control.slotine_li",
     "arsmc.control.model_based",
+    "arsmc.control.observer",
 )
-"""Modules whose kernels this module's loop inlines."""
+"""Modules whose kernels this module's loop inlines or calls."""
 
 
 def flush_stale(kernels: Sequence[object], modules: Iterable[str], tag: str) -> None:
@@ -430,7 +527,11 @@ def flush_stale(kernels: Sequence[object], modules: Iterable[str], tag: str) -> 
         marker.write_text(digest)
 
 
-flush_stale((_law, _regress, _command, _configure, _stage, _stack, _run), _INLINED, "compiled")
+flush_stale(
+    (_law, _regress, _command, _momenta, _observe, _configure, _stage, _stack, _run),
+    _INLINED,
+    "compiled",
+)
 
 
 def enabled() -> bool:
@@ -539,6 +640,71 @@ def control_pack(controller: Controller, polarized: bool = False) -> tuple | Non
     return pack, keep
 
 
+def observer_pack(
+    controller: Controller, observer: MomentumObserver | None, B: int, nv: int
+) -> tuple | None:
+    """The momentum observer's pack for :func:`_observe`, with the objects its C handles
+    belong to, an inert one (θ̂ size 0) for a law without, or None where the observer's
+    native triples are not built."""
+    calls = native.addresses()
+    triple, single = calls["triple"], calls["regressor"]
+    if observer is None:
+        none2, none4 = np.zeros((B, nv)), np.zeros((B, 3, nv, 1))
+        at = np.zeros(4, dtype=np.int64)
+        arms = np.zeros(3, dtype=np.int64)
+        return (
+            (triple, arms, arms, at, np.zeros(nv), none2, np.zeros(B), none2, none2)
+            + (none4,) * 5
+            + (
+                np.zeros((B, nv, 1)),
+                np.zeros((2, 1), dtype=np.int64),
+                np.zeros(2),
+                np.zeros((1, 1)),
+                np.zeros((B, nv, 1)),
+                none2,
+                none2,
+                none2,
+                0,
+            ),
+            [],
+        )
+    here, shifted = observer.polarization.native, observer._shifted.native
+    if here is None or shifted is None:
+        return None
+    regressor = observer.regressor
+    sl = controller.layout.slices
+    theta = sl["theta_hat"]
+    starts = (sl["observer_integral"].start, sl["observer_p0"].start)
+    at = np.array([theta.start, theta.stop - theta.start, *starts], dtype=np.int64)
+    pol = observer.polarization
+    pack = (
+        triple,
+        here.handles,
+        shifted.handles,
+        at,
+        np.array(observer.gain, dtype=float),
+        np.zeros((B, nv)),
+        np.zeros(B),
+        np.zeros((B, nv)),
+        np.zeros((B, nv)),
+        pol.new_raw(),
+        pol.new_raw(),
+        pol.new_raw(),
+        pol.new_raw(),
+        pol.new_raw(),
+        regressor.new_output(),
+        np.array(regressor.spec),
+        np.array(regressor.options),
+        np.array(regressor.transform),
+        np.zeros_like(regressor._selected),
+        np.zeros((B, nv)),
+        np.zeros((B, nv)),
+        np.zeros((B, nv)),
+        single,
+    )
+    return pack, [here, shifted]
+
+
 def plan(f: ClosedLoop, settings: SimulatorSettings) -> tuple | None:
     """The compiled loop's plant and controller packs for this run, or None where it
     does not serve (see the module doc; the run then takes the Python path)."""
@@ -548,12 +714,20 @@ def plan(f: ClosedLoop, settings: SimulatorSettings) -> tuple | None:
         and settings.mode == "continuous"
         and settings.integrator == "rk4"
         and not plant.saturate
-        and controller.torque_input is None
     ):
         return None
     B, nv = f.batch, f.nv
     joints = joint_map(f.model)
-    if joints is None:
+    observer = getattr(controller, "observer", None)
+    if joints is None or (
+        controller.torque_input is not None
+        and not (
+            isinstance(controller, ArsmcController)
+            and observer is not None
+            and controller.torque_input == "observer_integral"
+            and joints.shape[0] == 0  # its shifted configurations add (nq = nv)
+        )
+    ):
         return None
     arm = native.NativeDynamics.create(plant._loop_model)
     if arm is None:
@@ -562,6 +736,14 @@ def plan(f: ClosedLoop, settings: SimulatorSettings) -> tuple | None:
     if packed is None:
         return None
     control, keep = packed
+    observed = observer_pack(controller, observer, B, nv)
+    if observed is None:
+        return None
+    observing, observer_keep = observed
+    slot = np.zeros(2, dtype=np.int64)
+    if controller.torque_input is not None:
+        part = controller.layout.slices[controller.torque_input]
+        slot[:] = part.start, part.stop - part.start
     forces, u = plant.new_forces(), np.zeros((B, nv))
     plant_pack = (
         native.addresses()["aba"],
@@ -579,15 +761,18 @@ def plan(f: ClosedLoop, settings: SimulatorSettings) -> tuple | None:
         np.zeros((B, f.nq)),  # the configurations of a stage's angles
         np.zeros((B, nv)),  # the coordinates the law sees
         np.zeros((B, f.nx)),  # a recorded state, configurations first
+        observing,
+        slot,  # where the applied torque goes into dz (the observer's integral), and its size
+        np.zeros((B, nv)),  # the observer's residual
     )
-    return plant_pack, control, [arm, *keep]
+    return plant_pack, control, [arm, *keep, *observer_keep]
 
 
 _UNBOUNDED = re.compile(r"JointModel(RUB[XYZ]|RevoluteUnbounded)")
 """Pinocchio's continuous joints: the aligned RUBX/Y/Z and RevoluteUnboundedUnaligned."""
 
 
-def joint_map(model) -> np.ndarray | None:
+def joint_map(model: pin.Model) -> np.ndarray | None:
     """The compiled loop's map of a model's joints (nv, 2): each joint's index in q and 1
     for a continuous joint ((cos, sin) in q, nq 2, nv 1); empty where every
     configuration adds (nq = nv); None for any other joint (the Python path)."""

@@ -39,7 +39,6 @@ from ..control.arsmc_law import ArsmcController
 from ..control.base import ControlIO, Controller
 from ..control.sensors import VELOCITY_SOURCES, Actuators, Sensors, filter_coefficient, measure
 from ..core.errors import OracleUnavailableError
-from ..model import native
 from ..signals.references import Reference
 from . import compiled
 from .period import _actuate, _advance
@@ -335,7 +334,7 @@ def plan(sampled: SampledController) -> Packs | None:
     B, nv = sampled.batch, sampled.nv
     # the law's S and w are the controller's own buffers
     control = (*control[:4], sampled.S, *control[5:16], sampled.w, *control[17:])
-    observer_pack = _observer_pack(controller, observer, B, nv)
+    observer_pack = compiled.observer_pack(controller, observer, B, nv)
     if observer_pack is None:
         return None
     observer_pack, observer_keep = observer_pack
@@ -370,64 +369,3 @@ def plan(sampled: SampledController) -> Packs | None:
         np.zeros((B, nv)),  # sign(E)'s target: the observer's residual (zero without)
     )
     return Packs(sense, control, observer_pack, act, [*keep, *observer_keep])
-
-
-def _observer_pack(controller, observer, B: int, nv: int) -> tuple | None:
-    """The observer's pack for :func:`_observe` (an inert one, θ̂ size 0, without)."""
-    calls = native.addresses()
-    triple, single = calls["triple"], calls["regressor"]
-    if observer is None:
-        none2, none4 = np.zeros((B, nv)), np.zeros((B, 3, nv, 1))
-        at = np.zeros(4, dtype=np.int64)
-        arms = np.zeros(3, dtype=np.int64)
-        return (
-            (triple, arms, arms, at, np.zeros(nv), none2, np.zeros(B), none2, none2)
-            + (none4,) * 5
-            + (
-                np.zeros((B, nv, 1)),
-                np.zeros((2, 1), dtype=np.int64),
-                np.zeros(2),
-                np.zeros((1, 1)),
-                np.zeros((B, nv, 1)),
-                none2,
-                none2,
-                none2,
-                0,
-            ),
-            [],
-        )
-    here, shifted = observer.polarization.native, observer._shifted.native
-    if here is None or shifted is None:
-        return None
-    regressor = observer.regressor
-    sl = controller.layout.slices
-    theta = sl["theta_hat"]
-    starts = (sl["observer_integral"].start, sl["observer_p0"].start)
-    at = np.array([theta.start, theta.stop - theta.start, *starts], dtype=np.int64)
-    pol = observer.polarization
-    pack = (
-        triple,
-        here.handles,
-        shifted.handles,
-        at,
-        np.array(observer.gain, dtype=float),
-        np.zeros((B, nv)),
-        np.zeros(B),
-        np.zeros((B, nv)),
-        np.zeros((B, nv)),
-        pol.new_raw(),
-        pol.new_raw(),
-        pol.new_raw(),
-        pol.new_raw(),
-        pol.new_raw(),
-        regressor.new_output(),
-        np.array(regressor.spec),
-        np.array(regressor.options),
-        np.array(regressor.transform),
-        np.zeros_like(regressor._selected),
-        np.zeros((B, nv)),
-        np.zeros((B, nv)),
-        np.zeros((B, nv)),
-        single,
-    )
-    return pack, [here, shifted]

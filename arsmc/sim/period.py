@@ -7,9 +7,10 @@ Made of the kernels the Python period calls
 2. the law: for the regressor laws the sliding surface, the polarization triple
    (Pinocchio's ``computeJointTorqueRegressor`` through the native library's C
    function) and ``combine`` (:func:`arsmc.sim.compiled._regress`), then a momentum
-   observer's residual (:func:`_observe`: the observer's own kernels around its seven
-   regressor calls), then the law's own kernel; or the PD kernel and Pinocchio's RNEA
-   for the model-based laws (:func:`arsmc.sim.compiled._command`);
+   observer's residual (:func:`arsmc.sim.compiled._observe`: the observer's own
+   kernels around its seven regressor calls), then the law's own kernel; or the PD
+   kernel and Pinocchio's RNEA for the model-based laws
+   (:func:`arsmc.sim.compiled._command`);
 3. the acceleration estimate, saturation, torque step and delay line
    (:func:`_actuate`), the observer's torque input, and the state's Euler step
    (:func:`_advance`).
@@ -24,18 +25,9 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ..control.observer import (
-    _dot_theta,
-    _drift_triple,
-    _momentum_triple,
-    _observer_rates,
-    _shifted,
-    _steps,
-)
 from ..control.sensors import measure
-from ..model.polarization import combine
 from . import compiled
-from .compiled import _call5, _command, _regress, _triples
+from .compiled import _command, _observe, _regress
 
 __all__ = ["period"]
 
@@ -94,83 +86,6 @@ def _advance(z, dz, period):  # pragma: no cover
 
 
 @numba.njit(cache=True)
-def _momenta(triple, regressor, arms, q, zeros, dq, raw):  # pragma: no cover
-    """raw[b, 0] = R_F(q_b, 0, dq_b), the columns of M̂(q_b) dq_b: one regressor call
-    where the build has it, else the triple (whose second call, R_F(q, 0, 0), is zero
-    on the gravity-free arm and is not read)."""
-    if regressor == 0:
-        _triples(triple, arms, q, zeros, zeros, dq, raw)
-        return
-    for b in range(q.shape[0]):
-        _call5(
-            regressor,
-            arms[0],
-            q[b].ctypes.data,
-            zeros[b].ctypes.data,
-            dq[b].ctypes.data,
-            raw[b].ctypes.data,
-        )
-
-
-@numba.njit(cache=True)
-def _observe(q, dq, z, dz, observer, residual):  # pragma: no cover
-    """The momentum observer's residual r into ``residual`` and the rate of its integral
-    (without the applied torque) into dz: :meth:`MomentumObserver.bind
-    <arsmc.control.observer.MomentumObserver.bind>`'s steps, in compiled code."""
-    triple, here_arms, shifted_arms, at, gain = (
-        observer[0],
-        observer[1],
-        observer[2],
-        observer[3],
-        observer[4],
-    )
-    zeros, h, q_plus, q_minus = observer[5], observer[6], observer[7], observer[8]
-    here, ahead, behind, raw, zero_raw = (
-        observer[9],
-        observer[10],
-        observer[11],
-        observer[12],
-        observer[13],
-    )
-    Y, spec, options, transform, selected = (
-        observer[14],
-        observer[15],
-        observer[16],
-        observer[17],
-        observer[18],
-    )
-    momentum, drift, friction, regressor = observer[19], observer[20], observer[21], observer[22]
-    i_theta, p, i_integral, i_p0 = at[0], at[1], at[2], at[3]
-    nv = dq.shape[1]
-    theta = z[:, i_theta : i_theta + p]
-    # p̂ = M̂(q) dq, and the triple (M̂ dq, Ĉ dq, ĝ) at q
-    _triples(triple, here_arms, q, zeros, dq, dq, here)
-    _momentum_triple(here, raw)
-    combine(raw, zeros, spec, options, transform, selected, Y)
-    _dot_theta(Y, theta, momentum)
-    # Ṁ̂ dq by a central difference of M̂(q ± h dq) dq
-    _steps(dq, h)
-    _shifted(q, dq, h, q_plus, q_minus)
-    _momenta(triple, regressor, shifted_arms, q_plus, zeros, dq, ahead)
-    _momenta(triple, regressor, shifted_arms, q_minus, zeros, dq, behind)
-    _drift_triple(here, ahead, behind, h, raw)
-    combine(raw, zeros, spec, options, transform, selected, Y)
-    _dot_theta(Y, theta, drift)
-    combine(zero_raw, dq, spec, options, transform, selected, Y)
-    _dot_theta(Y, theta, friction)
-    _observer_rates(
-        momentum,
-        z[:, i_p0 : i_p0 + nv],
-        z[:, i_integral : i_integral + nv],
-        gain,
-        drift,
-        friction,
-        residual,
-        dz[:, i_integral : i_integral + nv],
-    )
-
-
-@numba.njit(cache=True)
 def period(ref, q, dq, noise, sense, control, observer, act, z, dz):  # pragma: no cover
     """One period of the digital controller for B runs, from the true q, dq (B, nv).
 
@@ -225,7 +140,7 @@ def period(ref, q, dq, noise, sense, control, observer, act, z, dz):  # pragma: 
 
 
 compiled.flush_stale(
-    (_momenta, _observe, period),
+    (period,),
     (
         *compiled._INLINED,
         "arsmc.sim.compiled",

@@ -51,6 +51,13 @@ def _served(scenario) -> bool:
         },
         {"robot": {"source": "ur5"}, "simulator": {"duration": 0.2}},
         {"robot": {"source": "kinova"}, "simulator": {"duration": 0.3}},
+        {"controller": {"estimator": "observer"}, "simulator": {"duration": 0.3}},
+        {
+            "robot": {"source": "panda"},
+            "controller": {"estimator": "observer"},
+            "plant": {"disturbance": "step", "disturbance_amplitude": [1.0] * 7},
+            "simulator": {"duration": 0.3},
+        },
         {
             "robot": {"source": "double_pendulum_continuous"},
             "controller": {"name": "pd-gravity"},
@@ -68,6 +75,8 @@ def _served(scenario) -> bool:
         "computed-torque",
         "ur5",
         "kinova",
+        "observer",
+        "observer on panda",
         "through pi",
     ],
 )
@@ -138,12 +147,12 @@ def test_a_compiled_batch_is_its_runs(monkeypatch):
 @pytest.mark.parametrize(
     "scenario",
     [
-        {"controller": {"estimator": "observer"}},
+        {"robot": {"source": "kinova"}, "controller": {"estimator": "observer"}},
         {"plant": {"saturation": True}},
         {"simulator": {"integrator": "euler"}},
         {"controller": {"physical": True}},
     ],
-    ids=["observer", "saturation", "euler", "physical"],
+    ids=["observer on continuous joints", "saturation", "euler", "physical"],
 )
 def test_what_the_compiled_loop_leaves_to_python(scenario):
     assert not _served(scenario)
@@ -236,8 +245,18 @@ def test_divergence_is_caught_in_the_compiled_loop(monkeypatch):
         {"robot": {"source": "panda"}, "controller": {"name": "computed-torque"}},
         {"robot": {"source": "ur5"}},
         {"robot": {"source": "kinova"}},
+        {"robot": {"source": "panda"}, "controller": {"estimator": "observer"}},
     ],
-    ids=["paper", "slotine-li", "compared", "pd-gravity", "computed-torque", "ur5", "kinova"],
+    ids=[
+        "paper",
+        "slotine-li",
+        "compared",
+        "pd-gravity",
+        "computed-torque",
+        "ur5",
+        "kinova",
+        "observer",
+    ],
 )
 @pytest.mark.parametrize("batch", [1, 3])
 def test_every_served_run_has_the_paper_runs_compiled_signature(scenario, batch):
