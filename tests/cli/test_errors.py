@@ -588,10 +588,11 @@ def test_a_bad_mplbackend_is_one_line_before_the_run_and_no_plots_needs_none(tmp
 
 
 def test_a_huge_value_is_not_echoed_whole(tmp_path, capsys):
-    """A 20 MB string where a number belongs: the error line quotes its start and says
-    how much it left out."""
+    """A 2 MB string where a number belongs (a thousand times what a line may quote;
+    Python's TOML reader takes about 0.4 s a megabyte of it): the error line quotes its
+    start and says how much it left out."""
     scenario = tmp_path / "huge.toml"
-    scenario.write_text(f'[simulator]\ndt = "{"x" * 20_000_000}"\n')
+    scenario.write_text(f'[simulator]\ndt = "{"x" * 2_000_000}"\n')
     assert main(["simulate", str(scenario), "--no-plots", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1
