@@ -640,6 +640,24 @@ def control_pack(controller: Controller, polarized: bool = False) -> tuple | Non
     return pack, keep
 
 
+def torque_slot(controller: Controller) -> np.ndarray | None:
+    """Where the compiled loops add the applied torque into dz: (start, size) of the
+    momentum observer's integral in the law's state, (0, 0) for a law without a torque
+    input, or None for a torque input they do not know (the Python path)."""
+    slot = np.zeros(2, dtype=np.int64)
+    if controller.torque_input is None:
+        return slot
+    if not (
+        isinstance(controller, ArsmcController)
+        and getattr(controller, "observer", None) is not None
+        and controller.torque_input == "observer_integral"
+    ):
+        return None
+    part = controller.layout.slices[controller.torque_input]
+    slot[:] = part.start, part.stop - part.start
+    return slot
+
+
 def observer_pack(
     controller: Controller, observer: MomentumObserver | None, B: int, nv: int
 ) -> tuple | None:
@@ -718,17 +736,9 @@ def plan(f: ClosedLoop, settings: SimulatorSettings) -> tuple | None:
         return None
     B, nv = f.batch, f.nv
     joints = joint_map(f.model)
-    observer = getattr(controller, "observer", None)
-    if joints is None or (
-        controller.torque_input is not None
-        and not (
-            isinstance(controller, ArsmcController)
-            and observer is not None
-            and controller.torque_input == "observer_integral"
-            and joints.shape[0] == 0  # its shifted configurations add (nq = nv)
-        )
-    ):
-        return None
+    slot = torque_slot(controller)
+    if joints is None or slot is None or (slot[1] and joints.shape[0]):
+        return None  # (the observer's shifted configurations must add: nq = nv)
     arm = native.NativeDynamics.create(plant._loop_model)
     if arm is None:
         return None
@@ -736,14 +746,10 @@ def plan(f: ClosedLoop, settings: SimulatorSettings) -> tuple | None:
     if packed is None:
         return None
     control, keep = packed
-    observed = observer_pack(controller, observer, B, nv)
+    observed = observer_pack(controller, getattr(controller, "observer", None), B, nv)
     if observed is None:
         return None
     observing, observer_keep = observed
-    slot = np.zeros(2, dtype=np.int64)
-    if controller.torque_input is not None:
-        part = controller.layout.slices[controller.torque_input]
-        slot[:] = part.start, part.stop - part.start
     forces, u = plant.new_forces(), np.zeros((B, nv))
     plant_pack = (
         native.addresses()["aba"],

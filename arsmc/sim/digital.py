@@ -35,7 +35,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..control.arsmc_law import ArsmcController
 from ..control.base import ControlIO, Controller
 from ..control.sensors import VELOCITY_SOURCES, Actuators, Sensors, filter_coefficient, measure
 from ..core.errors import OracleUnavailableError
@@ -324,13 +323,10 @@ def plan(sampled: SampledController) -> Packs | None:
     if packed is None:
         return None
     control, keep = packed
-    observer = getattr(controller, "observer", None)
-    if controller.torque_input is not None and not (
-        isinstance(controller, ArsmcController)
-        and observer is not None
-        and controller.torque_input == "observer_integral"
-    ):
+    slot = compiled.torque_slot(controller)
+    if slot is None:
         return None
+    observer = getattr(controller, "observer", None)
     B, nv = sampled.batch, sampled.nv
     # the law's S and w are the controller's own buffers
     control = (*control[:4], sampled.S, *control[5:16], sampled.w, *control[17:])
@@ -349,10 +345,6 @@ def plan(sampled: SampledController) -> Packs | None:
         sampled.x,
         sampled.v,
     )
-    slot = np.zeros(2, dtype=np.int64)
-    if controller.torque_input is not None:
-        part = controller.layout.slices[controller.torque_input]
-        slot[:] = part.start, part.stop - part.start
     act = (
         sampled._last_v,
         sampled.acceleration,
