@@ -82,7 +82,7 @@ def _served(scenario) -> bool:
 )
 def test_compiled_run_is_the_python_run(scenario, monkeypatch):
     """To round-off: 1e-10 of each record's size (measured: under 1e-13). Continuous
-    joints too (kinova: four of six; the double pendulum's two, with a reference that
+    joints too (kinova: three of six; the double pendulum's two, with a reference that
     crosses ±π): the loop steps their angles, the Python path their (cos, sin) by
     ``pin.integrate``, which is the same rotation."""
     assert _served(scenario)
