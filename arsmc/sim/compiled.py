@@ -864,7 +864,7 @@ def integrate_compiled(
             k,
             Xs,
             worst,
-            nv if joints.shape[0] else nq,
+            nv,  # the loop's configurations: nq = nv, or the joint angles
             plant_pack,
             control_pack,
             record,
@@ -876,8 +876,8 @@ def integrate_compiled(
             alive = rec.alive.copy()
             rec.check(n_next * h, worst, settings.divergence_limit, X, X0)
             worst[:] = 0.0
-            if joints.shape[0] and not np.array_equal(alive, rec.alive):  # parked at X0
-                parked = alive != rec.alive
+            parked = alive & ~rec.alive  # set back to X0
+            if joints.shape[0] and parked.any():
                 angles = np.zeros((int(parked.sum()), f.nk))
                 _angles(X[parked], joints, nq, angles)
                 state[parked] = angles
