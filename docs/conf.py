@@ -9,6 +9,9 @@ from __future__ import annotations
 
 import re
 
+from sphinx import addnodes
+from sphinx.transforms.post_transforms import SphinxPostTransform
+
 project = "arsmc"
 author = "the arsmc authors"
 copyright = "the arsmc authors"  # Sphinx's name for it
@@ -31,6 +34,9 @@ autodoc_member_order = "bysource"
 autodoc_typehints = "description"
 autodoc_typehints_format = "short"
 autodoc_preserve_defaults = True
+# The package annotates in Python's syntax, never in ``# type:`` comments: reading every
+# function's source for such comments took a twentieth of the build (Sphinx >= 8.2).
+autodoc_use_type_comments = False
 # pinocchio and numba are real imports: the reference documents the package a user
 # installs, imported as it runs.
 
@@ -52,5 +58,38 @@ def _bars(app, what, name, obj, options, lines):  # Sphinx's signature
         lines[i] = "".join(p if p.startswith("``") else p.replace("|", "\\|") for p in parts)
 
 
+class _Unresolvable(SphinxPostTransform):
+    """Type names no object of the reference can match (``float``, ``np.ndarray``) left
+    as the text they are, before Sphinx resolves references: its Python domain looks each
+    one up by scanning every documented name for a suffix (``autodoc_typehints =
+    "description"`` marks the field types so), which took a fifth of the build. A name
+    that some documented object's name ends with is left to Sphinx, so every link it
+    would make is still made, and nothing that it would warn about is hidden (the
+    Python domain warns about no missing name unless ``nitpicky``)."""
+
+    default_priority = 5  # Sphinx's ReferencesResolver: 10
+
+    def run(self, **kwargs):
+        objects = self.env.domains["py"].objects
+        suffixes = getattr(self.env, "_arsmc_suffixes", None)
+        if suffixes is None or suffixes[0] != len(objects):
+            names = {
+                "." + ".".join(parts[i:])
+                for name in objects
+                for parts in [name.split(".")]
+                for i in range(len(parts))
+            }
+            suffixes = self.env._arsmc_suffixes = (len(objects), names)
+        for node in list(self.document.findall(addnodes.pending_xref)):
+            if node.get("refdomain") != "py" or not node.get("refspecific"):
+                continue
+            if isinstance(node[0], addnodes.pending_xref_condition):
+                continue
+            target = node["reftarget"].removesuffix("()")
+            if target and target not in objects and "." + target not in suffixes[1]:
+                node.replace_self(node[0].deepcopy())
+
+
 def setup(app):
     app.connect("autodoc-process-docstring", _bars)
+    app.add_post_transform(_Unresolvable)
