@@ -92,11 +92,10 @@ def frame_poses(
     coords = np.atleast_2d(np.asarray(coords, dtype=float))
     positions = np.full((len(coords), 3), np.nan)
     rotations = np.full((len(coords), 3, 3), np.nan)
-    for i, row in enumerate(coords):
-        if not np.all(np.isfinite(row)):
-            continue
-        pin.framesForwardKinematics(model, data, robot.configuration(row))
-        placement = data.oMf[fid]
+    for i in np.flatnonzero(np.isfinite(coords).all(axis=1)):
+        # the joints' placements, then this frame's alone (all frames: ten times the cost)
+        pin.forwardKinematics(model, data, robot.configuration(coords[i]))
+        placement = pin.updateFramePlacement(model, data, fid)
         positions[i], rotations[i] = placement.translation, placement.rotation
     return positions, rotations
 

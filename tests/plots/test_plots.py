@@ -146,6 +146,40 @@ def test_end_effector_is_the_tool_frame(short_run):
     assert fig.axes[0].get_xlabel() == "x [m]" and fig.axes[0].get_ylabel() == "z [m]"
 
 
+def test_end_effector_paths_are_pinocchio_s_frame_through_continuous_joints(robots):
+    """kinova (three continuous joints of six: configuration is not coordinates) at
+    angles beyond ±π, with a row that is not finite: each point is the last frame's origin
+    (and, from frame_poses, its rotation) from Pinocchio's frames' kinematics on the
+    configuration of those angles."""
+    from types import SimpleNamespace
+
+    import pinocchio as pin
+
+    from arsmc.signals.cartesian import frame_poses
+
+    robot = robots.get("kinova")
+    model = robot.model
+    assert model.nq != model.nv
+    rng = np.random.default_rng(3)
+    angles = rng.uniform(-2 * np.pi, 2 * np.pi, (2, 6, model.nv))
+    angles[0, 2, 1] = np.nan
+    run = SimpleNamespace(t=np.arange(6.0), q_coordinates=angles[0], q_d=angles[1])
+    actual, desired = end_effector_paths(run, robot)  # type: ignore[arg-type]
+    positions, rotations = frame_poses(robot, model.frames[model.nframes - 1].name, angles[0])
+    data = model.createData()
+    for path, rows in ((actual, angles[0]), (desired, angles[1])):
+        for k, x in enumerate(rows):
+            if not np.all(np.isfinite(x)):
+                assert np.all(np.isnan(path[k])) and np.all(np.isnan(positions[k]))
+                continue
+            pin.framesForwardKinematics(model, data, pin.integrate(model, pin.neutral(model), x))
+            tool = data.oMf[model.nframes - 1]
+            np.testing.assert_allclose(path[k], tool.translation, atol=1e-14)
+            if path is actual:
+                np.testing.assert_allclose(positions[k], tool.translation, atol=1e-14)
+                np.testing.assert_allclose(rotations[k], tool.rotation, atol=1e-14)
+
+
 def test_zoom_window_is_where_runs_differ():
     a, b = synthetic(2), synthetic(2)
     b.tau = a.tau.copy()
