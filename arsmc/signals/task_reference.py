@@ -53,13 +53,45 @@ def _jacobian(robot: Robot, fid: int, x: np.ndarray, data: Any) -> np.ndarray:
     return pin.getFrameJacobian(robot.model, data, fid, pin.LOCAL_WORLD_ALIGNED)
 
 
+_HOMES: dict[bytes, np.ndarray] = {}
+
+
+def _kinematics_key(robot: Robot, fid: int, rows: slice) -> bytes:
+    """What :func:`home_posture` depends on: the joints' kinds, parents and placements,
+    the frame's parent and placement, the limits and the rows."""
+    import hashlib
+
+    model = robot.model
+    digest = hashlib.sha1(repr((fid, rows.start, rows.stop, rows.step)).encode())
+    for i in range(1, model.njoints):
+        digest.update(f"{model.joints[i].shortname()} {model.parents[i]}".encode())
+        digest.update(np.asarray(model.jointPlacements[i].homogeneous).tobytes())
+    frame = model.frames[fid]
+    digest.update(f"{frame.parentJoint}".encode())
+    digest.update(np.asarray(frame.placement.homogeneous).tobytes())
+    for array in (robot.position_lower, robot.position_upper):
+        digest.update(np.asarray(array, dtype=float).tobytes())
+    return digest.digest()
+
+
 def home_posture(robot: Robot, fid: int, rows: slice) -> np.ndarray:
     """The posture of greatest manipulability near the middle of the joints' ranges:
     the ascent of Σ log σ_i of the task Jacobian, less a weak pull (0.01 |x - x_m|²)
     to x_m, the middle of each range (the neutral posture where a joint has none),
     from x_m + 0.2 rad per joint (the middle is often a saddle of the manipulability,
     a singularity it cannot leave by its gradient), inside the limits with 10 % of
-    each range kept free."""
+    each range kept free.
+
+    The ascent (0.2-0.7 s) is made once per arm, frame and rows in a process: the
+    posture is kept by what it depends on (:func:`_kinematics_key`), so the same arm
+    loaded again, or every run of a sweep, finds it."""
+    key = _kinematics_key(robot, fid, rows)
+    if key not in _HOMES:
+        _HOMES[key] = _ascend(robot, fid, rows)
+    return _HOMES[key].copy()
+
+
+def _ascend(robot: Robot, fid: int, rows: slice) -> np.ndarray:
     _, neutral, _ = fit_sinusoid(robot)
     rank = task_rank(robot, fid, rows)
     data = robot.model.createData()

@@ -299,3 +299,23 @@ def test_bad_waypoint_files(arms, starts, tmp_path):
                 arms["panda"], shape="waypoints", file=str(path), q0=starts["panda"][1]
             )
         assert e.value.source == str(path)
+
+
+def test_the_home_posture_is_the_ascent_kept_per_arm_frame_and_limits(arms, starts):
+    """The posture search runs once per arm, frame and rows (``starts`` made ur5's): what
+    is kept is the ascent's own result, a caller's change to it does not reach the kept
+    one, and an arm whose limits differ gets its own."""
+    import dataclasses
+
+    from arsmc.signals import task_reference
+    from arsmc.signals.cartesian import frame_id
+
+    robot = arms["ur5"]
+    fid, rows = frame_id(robot, tool_frame(robot)), slice(0, 6)
+    ascent = task_reference._ascend(robot, fid, rows)
+    kept = task_reference.home_posture(robot, fid, rows)
+    np.testing.assert_array_equal(kept, ascent)
+    kept[:] = 0.0
+    np.testing.assert_array_equal(task_reference.home_posture(robot, fid, rows), ascent)
+    narrower = dataclasses.replace(robot, position_upper=robot.position_upper - 1.0)
+    assert np.abs(task_reference.home_posture(narrower, fid, rows) - ascent).max() > 1e-3
