@@ -255,6 +255,10 @@ SLOW: dict[str, str | dict[str, tuple[str, ...]]] = {
         ),
     },
     "test_warnings_once": "arsmc compare of two laws in a child process",
+    "test_paper_claims": "the paper's claims on its own runs (20 s each, one with the observer)",
+    "test_layers": "lint-imports on the checkout and on copies with a planted import",
+    "test_code_layout": "scans of every module's source for the layout's conventions",
+    "test_native_build": "objdump of each built module",
     "test_xacro_sources": {
         "arsmc simulate of a xacro arm in child processes": (
             "test_the_command_line_runs_a_xacro_arm_and_reports_a_failure_in_one_line",
@@ -285,6 +289,11 @@ SLOW: dict[str, str | dict[str, tuple[str, ...]]] = {
         "headless Chromium": ("test_the_live_page_shows_the_arm_moving_and_everything_stops",),
     },
     "test_viz": {
+        "the panda's and ur5's pages, with their meshes": (
+            "test_panda_meshes_are_embedded_as_parsed_geometry",
+            "test_page_sizes_of_a_20_s_run",
+            "test_ur5_builds_one_mesh_object_per_visual",
+        ),
         "headless Chromium": (
             "test_the_kelly_page_renders_the_arm_in_its_colours",
             "test_the_panda_page_renders_its_meshes",
@@ -300,6 +309,7 @@ SLOW: dict[str, str | dict[str, tuple[str, ...]]] = {
     "test_cli_outputs": {
         "arsmc simulate and show end to end, with plots": (
             "test_simulate_writes_result_metrics_and_plots",
+            "test_a_diverged_run_says_so_above_its_table",
             "test_show_prints_and_plots_a_saved_run",
             "test_a_diverged_run_is_saved_and_exit_1",
             "test_an_output_that_is_a_file_is_bad_input",  # the same module fixture's run
@@ -321,6 +331,9 @@ SLOW: dict[str, str | dict[str, tuple[str, ...]]] = {
         "a study: the panda sampled against continuous": (
             "test_sampled_panda_tracks_like_continuous",
         ),
+        "5 s of the stiff compared method until it diverges": (
+            "test_divergence_is_reported_with_the_partial_result",
+        ),
     },
     "test_compare": {
         "arsmc compare of every law end to end (one module fixture)": (
@@ -334,6 +347,9 @@ SLOW: dict[str, str | dict[str, tuple[str, ...]]] = {
             "test_no_law_is_tuned_above_its_matched_error",
             "test_every_law_gets_the_same_budget_of_trials",
             "test_tuning_computed_torque_with_integral_action_beats_its_matched_gains_on_panda",
+        ),
+        "three tunings of panda's computed torque, three trials each": (
+            "test_a_seed_gives_the_same_trials_and_another_seed_others",
         ),
         "worker processes and a Dask LocalCluster started for three trials": (
             "test_the_trials_are_the_same_on_every_executor_of_the_sweep_engine",
@@ -357,8 +373,19 @@ SLOW: dict[str, str | dict[str, tuple[str, ...]]] = {
             "test_panda_payload_identification_meets_the_target",
             "test_theta0_from_identification_shortens_the_transient",
         ),
+        "identification from a log, and arsmc identify end to end": (
+            "test_identify_recovers_parameters_from_exact_torques",
+            "test_identify_command_from_a_result_and_from_a_csv",
+        ),
     },
     "test_sweep": {
+        "a sweep end to end, with its table and plots (the module's grid fixture)": (
+            "test_sweep_table_plots_and_status",
+            "test_parquet_matches_csv",
+            "test_resume_skips_stored_runs_and_matches_one_shot",
+            "test_cli_limit_and_batch",
+            "test_single_runs_give_the_batched_rows",
+        ),
         "sweeps and executors in worker processes (local and Dask)": (
             "test_a_short_sweep_uses_every_worker",
             "test_local_executor_survives_a_dead_worker",
@@ -403,10 +430,64 @@ SLOW: dict[str, str | dict[str, tuple[str, ...]]] = {
         "arsmc simulate end to end, with its plots": (
             "test_a_second_run_replaces_the_output_folder_whole",
         ),
+        "arsmc simulate in a child process": (
+            "test_a_bad_mplbackend_is_one_line_before_the_run_and_no_plots_needs_none",
+        ),
     },
-    "test_paper_claims": {
-        "the paper's 20 s run once more, with the observer": (
-            "test_observer_tracks_within_20_percent_of_the_oracle",
+    "test_faults_round3": {
+        "identification from 3 s logs": (
+            "test_a_log_of_constant_signals_is_refused_with_its_rank",
+        ),
+        "arsmc simulate in child processes, one killed": (
+            "test_the_stage_of_a_killed_run_is_removed_by_the_next",
+        ),
+        "URDFs of 10,000 joints through the commands": (
+            "test_a_chain_of_too_many_joints_is_refused",
+        ),
+    },
+    "test_urdf_files": {
+        "arsmc simulate in a child process": (
+            "test_a_link_with_two_parents_does_not_reach_pinocchio",
+        ),
+    },
+    "test_bags": {
+        "identification from a bag": ("test_identify_reads_a_bag",),
+    },
+    "test_integral_action": {
+        "4 s of a drive held at its limit": (
+            "test_the_integral_stops_where_the_drive_clips_and_the_error_pushes_further",
+        ),
+    },
+    "test_compiled": {
+        "5 s of the stiff compared method until it diverges": (
+            "test_divergence_is_caught_in_the_compiled_loop",
+        ),
+    },
+    "test_confirmation": {
+        "runs confirming a verdict (the scenario's whole 20 s, every scale of the gains)": (
+            "test_default_gains_that_diverge_at_every_scale_are_refused_saying_so",
+            "test_paper_digital_kp_40_20_passes_linear_and_is_refused",
+        ),
+    },
+    "test_task_metrics": {
+        "the meshcat page of a Cartesian run": (
+            "test_the_offline_view_traces_the_reference_frame",
+        ),
+    },
+    "test_robot_loading": {
+        "every named robot loaded": ("test_cli_lists_robots_with_joint_counts",),
+    },
+    "test_nesting": {
+        "20,000 generated texts for each seed": (
+            "test_the_depth_is_the_character_scanner_s_on_generated_texts",
+        ),
+    },
+    "test_startup": {
+        "imports measured in child processes": ("test_a_name_loads_what_it_needs",),
+    },
+    "test_sampled_loop": {
+        "five sampled runs, the types of their kernels' calls recorded": (
+            "test_every_served_sampled_run_has_the_warm_up_runs_types",
         ),
     },
     "test_digital": {
