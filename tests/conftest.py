@@ -235,10 +235,12 @@ def sampled_paper(
 
 # -- the fast tier: pytest -m "not slow" ------------------------------------------------
 # `pytest -q` runs every test; `pytest -q -m "not slow"` leaves out the ones named here,
-# and runs in under a minute: the ground truth of every layer (the model's dynamics and
-# regressors, the laws and their contract, the plant and both loops, runs, studies'
-# logic, the viewer's scene and stream) stays in it. What is slow is named in this one
-# table, with why: whole modules by a reason, or a module's tests under their reason.
+# and runs in about a minute and a half on two workers (960 tests, 88-93 s on this
+# project's 2-core machine, 2026-12-25; the aim is one minute): the ground truth of
+# every layer (the model's dynamics and regressors, the laws and their contract, the
+# plant and both loops, runs, studies' logic, the viewer's scene and stream) stays in
+# it. What is slow is named in this one table, with why: whole modules by a reason, or
+# a module's tests under their reason.
 # A name that is not a test of its module is an error, so a rename cannot move a slow
 # test into the fast tier unseen.
 SLOW: dict[str, str | dict[str, tuple[str, ...]]] = {
