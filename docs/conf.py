@@ -64,12 +64,14 @@ class _Unresolvable(SphinxPostTransform):
     one up by scanning every documented name for a suffix (``autodoc_typehints =
     "description"`` marks the field types so), which took a fifth of the build. A name
     that some documented object's name ends with is left to Sphinx, so every link it
-    would make is still made, and nothing that it would warn about is hidden (the
-    Python domain warns about no missing name unless ``nitpicky``)."""
+    would make is still made; with ``nitpicky``, where Sphinx warns about every missing
+    name, nothing is left out."""
 
     default_priority = 5  # Sphinx's ReferencesResolver: 10
 
     def run(self, **kwargs):
+        if self.config.nitpicky:  # then Sphinx warns about every missing name: let it
+            return
         objects = self.env.domains["py"].objects
         suffixes = getattr(self.env, "_arsmc_suffixes", None)
         if suffixes is None or suffixes[0] != len(objects):

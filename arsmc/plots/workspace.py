@@ -37,14 +37,12 @@ def end_effector_paths(
     model = robot.model
     data = model.createData()
     frame_id = model.nframes - 1 if frame is None else model.getFrameId(frame)
-    # Coordinates are the configuration where every joint has one (no continuous joint).
-    configure = robot.configuration if model.nq != model.nv else np.asarray
     paths = []
     for coords in (result.q_coordinates, result.q_d):
         points = np.full((len(result.t), 3), np.nan)
         for k in np.flatnonzero(np.isfinite(coords).all(axis=1)):
             # the joints' placements, then the one frame's (all frames: ten times the cost)
-            pin.forwardKinematics(model, data, configure(coords[k]))
+            pin.forwardKinematics(model, data, robot.configuration(coords[k]))
             points[k] = pin.updateFramePlacement(model, data, frame_id).translation
         paths.append(points)
     return paths[0], paths[1]
