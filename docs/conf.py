@@ -68,20 +68,25 @@ class _Unresolvable(SphinxPostTransform):
     name, nothing is left out."""
 
     default_priority = 5  # Sphinx's ReferencesResolver: 10
+    # The names' suffixes, made once per build: keyed by the domain's dict of objects,
+    # which a build reads whole before it writes (kept here, not on the environment,
+    # which an incremental build unpickles with other objects under the same count).
+    _suffixes: tuple[tuple[int, int], set[str]] = ((0, -1), set())
 
     def run(self, **kwargs):
         if self.config.nitpicky:  # then Sphinx warns about every missing name: let it
             return
         objects = self.env.domains["py"].objects
-        suffixes = getattr(self.env, "_arsmc_suffixes", None)
-        if suffixes is None or suffixes[0] != len(objects):
+        key = (id(objects), len(objects))
+        if _Unresolvable._suffixes[0] != key:
             names = {
                 "." + ".".join(parts[i:])
                 for name in objects
                 for parts in [name.split(".")]
                 for i in range(len(parts))
             }
-            suffixes = self.env._arsmc_suffixes = (len(objects), names)
+            _Unresolvable._suffixes = (key, names)
+        suffixes = _Unresolvable._suffixes
         for node in list(self.document.findall(addnodes.pending_xref)):
             if node.get("refdomain") != "py" or not node.get("refspecific"):
                 continue
