@@ -47,8 +47,13 @@ Inlined: :func:`_law`, :func:`_regress` and :func:`_command` are inlined into th
 callers at Numba's level (``inline="always"``), not called: as functions of their own
 they cost a run alone about an eighth of its time (the paper run, 20 s, 0.25-0.26 s
 against 0.21-0.23 s inlined; computed torque on panda, 10 s, 0.17 against 0.16 s), and
-the first compile takes no longer. :func:`_stage`, called four times per step, is not:
-inlining it too gained nothing measurable.
+the first compile takes no longer. :func:`_stage` is inlined too, from one call site
+in a loop over RK4's four stages, so that it is compiled once: the first compile of the
+paper's run takes 28 s of CPU against 38 s when it was a function of its own (compiled
+twice: for the first stage, which also writes the applied torque, and for the other
+three), and the runs take the same time (xArm 6 under the proposed law, panda
+under computed torque, the paper's run: within 3 %). Four inlined copies ran 6-16 %
+faster, but their first compile took 47 s.
 
 Between chunks (``progress.every`` steps, else about a hundredth of the run) it fills
 the reference and disturbance tables of the next chunk, marks diverged runs and calls
@@ -348,7 +353,7 @@ def _configure(theta, q_d, joints, q, x):  # pragma: no cover
             x[b, j] = value
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")  # see the module doc, "Inlined"
 def _stage(X, K, ref, tau_d, torque, nq, nv, plant, control):  # pragma: no cover
     """dX/dt of X into K (as :class:`arsmc.sim.closed_loop.Stage` does); ``torque``: also the
     applied torque into the plant pack's ``u``. With continuous joints X holds the joint
@@ -449,37 +454,46 @@ def _run(
     for n in range(n0, n1 + 1):
         t = n * h
         g = 2 * n - g0
-        _stage(X, k1, references[g], disturbances[g], True, nq, nv, plant, control)
-        if n % every == 0 and counter[0] < out_t.shape[0]:
-            recorded = X
-            if plant[11].shape[0]:  # the record keeps configurations (from this stage)
-                recorded = plant[14]
-                _stack(plant[12], X[:, nq:], recorded)
-            _record(
-                counter[0],
-                t,
-                references[g],
-                recorded,
-                k1[:, nv : 2 * nv],
-                u,
-                S,
-                forces,
-                rows,
-                alive,
-                out_t,
-                out_ref,
-                out_state,
-                out_signals,
+        for s in range(4):  # one call site: the inlined stage is compiled once, not four times
+            half = g + (s + 1) // 2  # the samples at t, t + h/2 (twice) and t + h
+            _stage(
+                X if s == 0 else Xs,
+                k[s],
+                references[half],
+                disturbances[half],
+                s == 0,
+                nq,
+                nv,
+                plant,
+                control,
             )
-            counter[0] += 1
-        if n == steps:
-            return n + 1
-        _axpy(Xs, X, 0.5 * h, k1)
-        _stage(Xs, k2, references[g + 1], disturbances[g + 1], False, nq, nv, plant, control)
-        _axpy(Xs, X, 0.5 * h, k2)
-        _stage(Xs, k3, references[g + 1], disturbances[g + 1], False, nq, nv, plant, control)
-        _axpy(Xs, X, h, k3)
-        _stage(Xs, k4, references[g + 2], disturbances[g + 2], False, nq, nv, plant, control)
+            if s == 0:
+                if n % every == 0 and counter[0] < out_t.shape[0]:
+                    recorded = X
+                    if plant[11].shape[0]:  # the record keeps configurations (from this stage)
+                        recorded = plant[14]
+                        _stack(plant[12], X[:, nq:], recorded)
+                    _record(
+                        counter[0],
+                        t,
+                        references[g],
+                        recorded,
+                        k1[:, nv : 2 * nv],
+                        u,
+                        S,
+                        forces,
+                        rows,
+                        alive,
+                        out_t,
+                        out_ref,
+                        out_state,
+                        out_signals,
+                    )
+                    counter[0] += 1
+                if n == steps:
+                    return n + 1
+            if s < 3:  # the next stage's state: X + h/2 k1, X + h/2 k2, X + h k3
+                _axpy(Xs, X, (0.5 if s < 2 else 1.0) * h, k[s])
         _rk4_finish(X, h, k1, k2, k3, k4, nq, nv, worst)
         if _over(worst, limit):
             return n + 1
