@@ -3,6 +3,9 @@
 Ground truth: MuJoCo's compiler with ``inertiafromgeom="true"`` on the same URDF (its
 mass, centre of mass and inertia of every body), and the closed forms of boxes,
 cylinders and spheres where MuJoCo does otherwise (a visual shape, a non-convex mesh).
+
+MuJoCo and trimesh are imported by the tests that use them, not at collection: trimesh's
+import takes about a second, which every test worker would pay.
 """
 
 from __future__ import annotations
@@ -20,9 +23,6 @@ from arsmc import load_robot
 from arsmc.core.errors import ConfigError, RobotFileError, UnsupportedRobotError
 from arsmc.model.inferred_inertia import DEFAULT_DENSITY
 from arsmc.run.sections import RobotConfig
-
-mujoco = pytest.importorskip("mujoco")
-trimesh = pytest.importorskip("trimesh")
 
 ARM = Path(__file__).parents[1] / "data" / "kinematic_only" / "three_link.urdf"
 MUJOCO = '<mujoco><compiler inertiafromgeom="true" discardvisual="true"/></mujoco></robot>'
@@ -52,6 +52,7 @@ def mujoco_bodies(path: Path, names: list[str]) -> list[tuple[float, np.ndarray,
     """(mass, com, inertia about the com in body axes) of each body, MuJoCo's.
 
     MuJoCo reads collision shapes only: the wrist's visual cylinder is made one."""
+    mujoco = pytest.importorskip("mujoco")
     text = path.read_text()
     start = text.index('<link name="wrist">')
     end = text.index("</link>", start)
@@ -112,6 +113,8 @@ def test_boxes_cylinders_and_spheres_match_mujoco_inertiafromgeom(tmp_path):
 
 
 def test_a_scaled_mesh_matches_mujoco(tmp_path):
+    import trimesh
+
     # A convex mesh in millimetres, off its origin: every convention of MuJoCo's agrees.
     mesh = trimesh.creation.cylinder(radius=40.0, height=200.0, sections=48)
     mesh.apply_translation([10.0, 0.0, 100.0])
@@ -125,6 +128,8 @@ def test_a_scaled_mesh_matches_mujoco(tmp_path):
 def test_a_non_convex_closed_mesh_is_exact_where_mujoco_counts_its_hull(tmp_path):
     """Two separate boxes in one closed mesh: the exact solid is the two boxes (closed
     form, parallel axis theorem); MuJoCo's default ('legacy') mesh inertia differs."""
+    import trimesh
+
     size_a, size_b = (0.04, 0.04, 0.1), (0.1, 0.04, 0.04)
     at_a, at_b = np.array([0.0, 0.0, 0.05]), np.array([0.08, 0.0, 0.12])
     parts = [trimesh.creation.box(extents=size_a), trimesh.creation.box(extents=size_b)]
@@ -180,6 +185,8 @@ def test_one_report_names_every_inferred_link_and_the_total():
 
 
 def test_an_open_mesh_is_taken_as_its_convex_hull_and_the_report_says_so(tmp_path):
+    import trimesh
+
     mesh = trimesh.creation.box(extents=(0.05, 0.06, 0.2))
     mesh.update_faces(np.arange(len(mesh.faces)) != 0)  # one triangle gone: not closed
     assert not mesh.is_watertight
@@ -257,6 +264,8 @@ def test_strict_refuses_to_infer_unless_asked():
 
 # -- meshes not found ---------------------------------------------------------------------
 def test_meshes_not_found_name_the_links_the_files_and_the_keys(tmp_path):
+    import trimesh
+
     mesh = trimesh.creation.box(extents=(0.05, 0.06, 0.2))
     path = with_mesh_wrist(tmp_path, mesh, "package://demo_meshes/wrist.stl")
     package = tmp_path / "vendor" / "demo_meshes"
@@ -324,6 +333,7 @@ def test_abbs_irb2400_loads_as_shipped_and_matches_mujoco(tmp_path):
     """ROS-Industrial's IRB 2400: xacro only, $(find abb_resources) a sibling package,
     no <inertial> at all, visual meshes absent. Its collision meshes are convex, so
     MuJoCo's inertiafromgeom on the same expansion gives the same bodies."""
+    mujoco = pytest.importorskip("mujoco")
     import re
 
     from arsmc.model.xacro import expand_xacro
