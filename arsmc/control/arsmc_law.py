@@ -43,21 +43,22 @@ def arsmc_law(Y, z, dz, at, e, S, ddq_r, target, joint, rate_theta, w):  # pragm
     see :mod:`arsmc.sim.compiled`)."""
     B, n, p = Y.shape
     i_int, i_theta, i_F = at[0], at[1], at[2]
-    y_theta = np.empty(n)
     for b in range(B):
+        for c in range(p):
+            dz[b, i_theta + c] = 0.0
         for i in range(n):
             acc = 0.0
             for c in range(p):
                 acc += Y[b, i, c] * z[b, i_theta + c]
-            y_theta[i] = acc
             w[b, i] = acc - joint[0, i] * S[b, i] + joint[1, i] * ddq_r[b, i] - z[b, i_F + i]
             dz[b, i_int + i] = e[b, i]
+            # sign(Y θ̂)_i |S_i| into each parameter's sum, joint by joint (no array of
+            # its own: the compiled loop has no reference counts, so it cannot allocate)
+            sgn = (acc > 0.0) - (acc < 0.0)
+            for c in range(p):
+                dz[b, i_theta + c] += Y[b, i, c] * sgn * abs(S[b, i])
         for c in range(p):
-            acc = 0.0
-            for i in range(n):
-                sgn = (y_theta[i] > 0.0) - (y_theta[i] < 0.0)
-                acc += Y[b, i, c] * sgn * abs(S[b, i])
-            dz[b, i_theta + c] = -rate_theta[c] * acc
+            dz[b, i_theta + c] = -rate_theta[c] * dz[b, i_theta + c]
         for i in range(n):
             E = z[b, i_F + i] - target[b, i]
             sgn = (E > 0.0) - (E < 0.0)

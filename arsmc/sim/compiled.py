@@ -55,6 +55,21 @@ three), and the runs take the same time (xArm 6 under the proposed law, panda
 under computed torque, the paper's run: within 3 %). Four inlined copies ran 6-16 %
 faster, but their first compile took 47 s.
 
+Reference counts: :func:`_run` is compiled without Numba's reference counting of
+arrays (its ``_nrt`` option, :data:`_NO_REFCOUNTS`). Every array a compiled function
+takes out of a tuple, slices or passes on costs two atomic operations, one when it
+is bound and one when it dies, and the packs are tuples of dozens of arrays read at
+every stage: on xArm 6 under the proposed law a fifth of the run went to them. The
+loop owns no array (every one comes from Python, which keeps it alive for the call),
+so it needs none; the kernels it calls allocate nothing either (without reference
+counts the compile refuses an allocation), whichever of the loop or the Python path
+compiles them first. Runs, with the kernels loaded (the same steps, the same bits):
+xArm 6 under the proposed law, 1 s at 2e-5 s steps, 1.85 s against 2.41 s; under
+Slotine-Li, at 1e-5 s, 3.53 s against 4.54 s; panda under computed torque, 5 s,
+0.18 s against 0.23 s; the paper's run, 20 s, 0.29 s against 0.51 s. The first compile
+of the paper's run: 26 s of CPU. Where a Numba does not know the option, the loop
+counts references as before.
+
 Between chunks (``progress.every`` steps, else about a hundredth of the run) it fills
 the reference and disturbance tables of the next chunk, marks diverged runs and calls
 ``progress(step, steps)``: the live viewer's callback sees the samples so far.
@@ -70,6 +85,7 @@ from collections.abc import Callable, Iterable, Sequence
 from typing import TYPE_CHECKING, Any, cast
 
 import numba
+import numba.core.cpu
 import numpy as np
 from llvmlite import ir
 from numba.extending import intrinsic
@@ -112,6 +128,11 @@ if TYPE_CHECKING:
 __all__ = ["enabled", "integrate_compiled", "plan"]
 
 _PASSIVE, _COMPUTED_TORQUE, _PD_GRAVITY, _ADAPTIVE = 0, 1, 2, 3
+_NO_REFCOUNTS: dict[str, bool] = (
+    {"_nrt": False} if hasattr(numba.core.cpu.CPUTargetOptions, "_nrt") else {}
+)
+"""The loop's compile option that leaves out Numba's reference counts (see the module
+doc, "Reference counts"); nothing where a Numba does not know it."""
 _LAWS = (arsmc_law, compared_law, slotine_li_law)  # law index in the compiled switch
 _ADAPTIVE_BIND = ArsmcController.bind  # the regressor laws' one step (AdaptiveSliding.bind)
 
@@ -354,14 +375,14 @@ def _configure(theta, q_d, joints, q, x):  # pragma: no cover
 
 
 @numba.njit(cache=True, inline="always")  # see the module doc, "Inlined"
-def _stage(X, K, ref, tau_d, torque, nq, nv, plant, control):  # pragma: no cover
+def _stage(X, K, ref, tau_d, torque, observing, nq, nv, plant, control):  # pragma: no cover
     """dX/dt of X into K (as :class:`arsmc.sim.closed_loop.Stage` does); ``torque``: also the
     applied torque into the plant pack's ``u``. With continuous joints X holds the joint
     angles (nq = nv here) and the plant pack's map gives the configurations that
     Pinocchio's calls take (:func:`_configure`)."""
     aba, arm, scale, coefficients, smoothing = plant[0], plant[1], plant[2], plant[3], plant[4]
     lumped, gain, forces, drive, u = plant[5], plant[6], plant[7], plant[8], plant[9]
-    joints, observer, slot, residual = plant[11], plant[15], plant[16], plant[17]
+    joints, slot, residual = plant[11], plant[16], plant[17]
     w = control[16]
     B = X.shape[0]
     x = X[:, :nq]
@@ -375,8 +396,8 @@ def _stage(X, K, ref, tau_d, torque, nq, nv, plant, control):  # pragma: no cove
     _forces(dq, tau_d, scale, coefficients, smoothing, lumped, forces)
     _regress(x, q, dq, z, ref, control)
     target = forces[PERTURBATION]  # what sign(E) compares F_est with: the oracle's F̃
-    if observer[3][1] > 0:  # or the momentum observer's residual (its θ̂ size: 0 without)
-        _observe(q, dq, z, dz, observer, residual)
+    if observing:  # or the momentum observer's residual
+        _observe(q, dq, z, dz, plant[15], residual)
         target = residual
     _command(x, q, dq, z, dz, ref, target, control)
     for b in range(B):
@@ -425,7 +446,7 @@ def _stack(q, rest, out):  # pragma: no cover
             out[b, m + i] = rest[b, i]
 
 
-@numba.njit(cache=True, nogil=True)  # a live viewer's thread runs while a chunk does
+@numba.njit(cache=True, nogil=True, **_NO_REFCOUNTS)  # nogil: a live viewer's thread runs
 def _run(
     n0,
     n1,
@@ -451,6 +472,7 @@ def _run(
     counter, alive, out_t, out_ref, out_state, out_signals, rows = record
     forces, u, S = plant[7], plant[9], control[4]
     nv = k1.shape[1] - X.shape[1] + nq
+    observing = plant[15][3][1] > 0  # the momentum observer's θ̂ size: 0 without one
     for n in range(n0, n1 + 1):
         t = n * h
         g = 2 * n - g0
@@ -462,6 +484,7 @@ def _run(
                 references[half],
                 disturbances[half],
                 s == 0,
+                observing,
                 nq,
                 nv,
                 plant,

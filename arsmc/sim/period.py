@@ -27,7 +27,7 @@ import numpy as np
 
 from ..control.sensors import measure
 from . import compiled
-from .compiled import _command, _observe, _regress
+from .compiled import _NO_REFCOUNTS, _command, _observe, _regress
 
 __all__ = ["period"]
 
@@ -85,7 +85,7 @@ def _advance(z, dz, period):  # pragma: no cover
             z[b, i] += period * dz[b, i]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, **_NO_REFCOUNTS)  # no reference counts (arsmc.sim.compiled's doc)
 def period(ref, q, dq, noise, sense, control, observer, act, z, dz):  # pragma: no cover
     """One period of the digital controller for B runs, from the true q, dq (B, nv).
 

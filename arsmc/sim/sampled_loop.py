@@ -84,7 +84,7 @@ def _plant_stage(P, K, tau_d, command, nq, nv, plant):  # pragma: no cover
             K[b, j] = P[b, nq + j]
 
 
-@numba.njit(cache=True, nogil=True)  # a live viewer's thread runs while a chunk does
+@numba.njit(cache=True, nogil=True, **compiled._NO_REFCOUNTS)  # nogil: a live viewer's thread
 def _run(
     n0,
     n1,
