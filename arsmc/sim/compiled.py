@@ -55,20 +55,25 @@ three), and the runs take the same time (xArm 6 under the proposed law, panda
 under computed torque, the paper's run: within 3 %). Four inlined copies ran 6-16 %
 faster, but their first compile took 47 s.
 
-Reference counts: :func:`_run` is compiled without Numba's reference counting of
-arrays (its ``_nrt`` option, :data:`_NO_REFCOUNTS`). Every array a compiled function
-takes out of a tuple, slices or passes on costs two atomic operations, one when it
-is bound and one when it dies, and the packs are tuples of dozens of arrays read at
-every stage: on xArm 6 under the proposed law a fifth of the run went to them. The
-loop owns no array (every one comes from Python, which keeps it alive for the call),
-so it needs none; the kernels it calls allocate nothing either (without reference
-counts the compile refuses an allocation), whichever of the loop or the Python path
-compiles them first. Runs, with the kernels loaded (the same steps, the same bits):
-xArm 6 under the proposed law, 1 s at 2e-5 s steps, 1.85 s against 2.41 s; under
-Slotine-Li, at 1e-5 s, 3.53 s against 4.54 s; panda under computed torque, 5 s,
-0.18 s against 0.23 s; the paper's run, 20 s, 0.29 s against 0.51 s. The first compile
-of the paper's run: 26 s of CPU. Where a Numba does not know the option, the loop
-counts references as before.
+Reference counts: this loop (:func:`_run`), the sampled loop and the digital period are
+compiled without Numba's reference counting of arrays (its ``_nrt`` option,
+:data:`_NO_REFCOUNTS`). Every array a compiled function takes out of a tuple, slices or
+passes on costs two atomic operations, one when it is bound and one when it dies, and
+the packs are tuples of dozens of arrays read at every stage: on xArm 6 under the
+proposed law a fifth of the run went to them. The loops own no array (every one comes
+from Python, which keeps it alive for the call), so they need none. A kernel they call
+is compiled in the same mode when they compile it first (Numba keeps one build per
+signature, whichever caller made it), so the kernels follow two rules: they allocate
+nothing (Numba refuses to compile an allocation there, but only when a loop compiles
+the kernel first), and they return no array they were given (their callers would
+release a count never taken); ``tests/sim/test_kernel_rules.py`` reads them for both.
+A kernel compiled first by the Python path keeps its counts, which act on nothing:
+arrays reach the loops without a count of their own. Runs, kernels loaded (the same
+steps, the same bits): xArm 6 under the proposed law, 1 s at 2e-5 s steps, 1.85 s
+against 2.41 s; under Slotine-Li, at 1e-5 s, 3.53 s against 4.54 s; panda under
+computed torque, 5 s, 0.18 s against 0.23 s; the paper's run, 20 s, 0.29 s against
+0.51 s. The first compile of the paper's run: 26 s of CPU. Where a Numba does not know
+the option, the loops count references as before.
 
 Between chunks (``progress.every`` steps, else about a hundredth of the run) it fills
 the reference and disturbance tables of the next chunk, marks diverged runs and calls
