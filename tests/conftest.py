@@ -235,8 +235,8 @@ def sampled_paper(
 
 # -- the fast tier: pytest -m "not slow" ------------------------------------------------
 # `pytest -q` runs every test; `pytest -q -m "not slow"` leaves out the ones named here,
-# and runs in about a minute and a half on two workers (960 tests, 88-93 s on this
-# project's 2-core machine, 2026-12-25; the aim is one minute): the ground truth of
+# and runs in under a minute on two workers when the machine is quick (962 tests, 49-51 s
+# on this project's 2-core machine, 2026-12-25; 88-93 s in a slow spell): the ground truth of
 # every layer (the model's dynamics and regressors, the laws and their contract, the
 # plant and both loops, runs, studies' logic, the viewer's scene and stream) stays in
 # it. What is slow is named in this one table, with why: whole modules by a reason, or
@@ -517,23 +517,23 @@ def _slow_tests(module: ModuleType) -> tuple[str, ...] | None:
 
 
 LONGEST_FIRST = (
-    "test_reproduce",
-    "test_simulator",
-    "test_corpus_baselines",
     "test_corpus_smallest_steps",
     "test_api_reference",
-    "test_errors",
+    "test_corpus_baselines",
     "test_viz",
-    "test_corpus",
-    "test_live",
-    "test_sweep",
-    "test_tuning",
     "test_signals",
+    "test_tuning",
+    "test_corpus",
+    "test_sweep",
+    "test_live",
+    "test_reproduce",
+    "test_simulator",
+    "test_realizability",
 )
-"""The modules that take longest (each 20-110 s of a worker's time in a CI run, longest
-first), run before the others: pytest-xdist hands a worker one module at a time in
-this order, so that the workers end together instead of one finishing a long module
-alone."""
+"""The modules that take longest (14-53 s of a worker's time each in a run of the whole
+suite on two workers, 2026-12-25, longest first), run before the others: pytest-xdist
+hands a worker one module at a time in this order (pyproject's --no-loadscope-reorder),
+so that the workers end together instead of one finishing a long module alone."""
 
 
 def _run_the_longest_first(items: list[pytest.Item]) -> None:
