@@ -11,11 +11,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-import pinocchio as pin
 from matplotlib.figure import Figure
 
 from ..model.robot import Robot
 from ..run.result import SimulationResult
+from ..signals.cartesian import poses_at
 from .figure import Runs, as_runs, color_of, finish, new_figure, shown
 
 __all__ = ["end_effector_paths", "plot_end_effector"]
@@ -36,16 +36,9 @@ def end_effector_paths(
     robot = robot if robot is not None else result.load_robot()
     model = robot.model
     data = model.createData()
-    frame_id = model.nframes - 1 if frame is None else model.getFrameId(frame)
-    paths = []
-    for coords in (result.q_coordinates, result.q_d):
-        points = np.full((len(result.t), 3), np.nan)
-        for k in np.flatnonzero(np.isfinite(coords).all(axis=1)):
-            # the joints' placements, then the one frame's (all frames: ten times the cost)
-            pin.forwardKinematics(model, data, robot.configuration(coords[k]))
-            points[k] = pin.updateFramePlacement(model, data, frame_id).translation
-        paths.append(points)
-    return paths[0], paths[1]
+    fid = model.nframes - 1 if frame is None else model.getFrameId(frame)
+    actual, desired = (poses_at(robot, fid, c, data)[0] for c in (result.q_coordinates, result.q_d))
+    return actual, desired
 
 
 def plot_end_effector(

@@ -86,9 +86,15 @@ def frame_poses(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Positions (N, 3) [m] and rotations (N, 3, 3) of ``frame`` at joint coordinates
     ``coords`` (N, nv); rows that are not finite give NaN."""
+    return poses_at(robot, frame_id(robot, frame), coords, data)
+
+
+def poses_at(
+    robot: Robot, fid: int, coords: np.ndarray, data: Any = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`frame_poses` of the frame of index ``fid``."""
     model = robot.model
     data = model.createData() if data is None else data
-    fid = frame_id(robot, frame)
     coords = np.atleast_2d(np.asarray(coords, dtype=float))
     positions = np.full((len(coords), 3), np.nan)
     rotations = np.full((len(coords), 3, 3), np.nan)
